@@ -1,0 +1,79 @@
+"""The `roblm` command: data fetch, prepare, simulate."""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--alfred", default=os.environ.get("ROBLM_ALFRED"),
+                   help="folder holding json_2.1.0/ or json_2.1.0.tar.xz (env ROBLM_ALFRED)")
+    p.add_argument("--layouts", default=os.environ.get("ROBLM_LAYOUTS"),
+                   help="folder of FloorPlanN-layout.npy/-openable.json/-objects.json (env ROBLM_LAYOUTS; "
+                        "default: <alfred>/layouts)")
+    p.add_argument("--object-types", default="", help="ai2thor_object_types.csv (default: beside the layouts)")
+    p.add_argument("--splits", default="train,valid_seen,valid_unseen", help="comma-separated splits")
+    p.add_argument("--summary-json", default=None, help="write the run's summary here as JSON")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+
+
+def _locations(args: argparse.Namespace) -> tuple[str, str]:
+    if not args.alfred:
+        sys.exit("roblm: no data location: pass --alfred or set ROBLM_ALFRED")
+    layouts = args.layouts or os.path.join(args.alfred, "layouts")
+    if not os.path.isdir(layouts):
+        sys.exit(f"roblm: layouts folder {layouts!r} not found: pass --layouts or set ROBLM_LAYOUTS")
+    return args.alfred, layouts
+
+
+def cmd_fetch(args: argparse.Namespace) -> int:
+    from roblm.fetch import fetch
+    r = fetch(args.dest, args.json_url, args.layouts_url, args.sha256)
+    print(json.dumps({"json_root": str(r.json_root), "layouts": str(r.layouts), "files": r.files, "sha256": r.sha256}))
+    return 0
+
+
+def cmd_prepare(args: argparse.Namespace) -> int:
+    from roblm.prepare import PrepareOptions, prepare
+    alfred, layouts = _locations(args)
+    s = prepare(PrepareOptions(alfred, layouts, args.out, args.object_types, tuple(args.splits.split(",")),
+                               args.summary_json, not args.no_progress))
+    brief = {k: s[k] for k in ("rows", "skipped", "skipped_by_reason", "seconds")}
+    brief["containment_agreement"] = {k: v["agreement"] for k, v in s["containment_leave_one_out"].items()}
+    print(json.dumps(brief, indent=2))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    from roblm import fetch as fetch_mod
+    ap = argparse.ArgumentParser(prog="roblm", description="RobLM: GPT-2 robot task planning on ALFRED")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    data = sub.add_parser("data", help="data management").add_subparsers(dest="data_command", required=True)
+    f = data.add_parser("fetch", help="download the ALFRED json archive and layouts, check and unpack them")
+    f.add_argument("--dest", required=True, help="folder to put json_2.1.0/ and layouts/ in")
+    f.add_argument("--json-url", default=fetch_mod.ALFRED_JSON_TAR_URL, help="trajectory archive URL (file:// works)")
+    f.add_argument("--layouts-url", default=fetch_mod.LAYOUTS_URL, help="layouts archive URL (zip or tar)")
+    f.add_argument("--sha256", default=None, help="expected sha256 of the trajectory archive")
+    f.set_defaults(func=cmd_fetch)
+
+    p = sub.add_parser("prepare", help="build the RobLM dataset: <out>/<split>.parquet")
+    _common(p)
+    p.add_argument("--out", required=True, help="output folder")
+    p.set_defaults(func=cmd_prepare)
+
+    for register in _extra_commands():
+        register(sub, _common, _locations)
+    args = ap.parse_args(argv)
+    return args.func(args)
+
+
+def _extra_commands():
+    """Subcommands registered by the modules that own them."""
+    return []
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,117 @@
+"""`roblm data fetch`: download the official ALFRED json archive and layouts, check them, unpack safely."""
+from __future__ import annotations
+
+import hashlib
+import shutil
+import tarfile
+import urllib.request
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path, PurePosixPath
+
+# ALFRED's official download locations (alfred/data/download_data.sh and the alfred repo's layouts folder).
+ALFRED_JSON_URL = "https://ai2-vision-alfred.s3-us-west-2.amazonaws.com/json_2.1.0.7z"
+ALFRED_JSON_TAR_URL = "https://ai2-vision-alfred.s3-us-west-2.amazonaws.com/json_2.1.0.tar.xz"
+LAYOUTS_URL = "https://github.com/askforalfred/alfred/archive/refs/heads/master.zip"
+
+
+class FetchError(RuntimeError):
+    """A download or archive that failed its checks; names the URL or member."""
+
+
+@dataclass
+class FetchResult:
+    json_root: Path
+    layouts: Path
+    files: int
+    sha256: dict[str, str]
+
+
+def download(url: str, dest: Path) -> Path:
+    """Fetch `url` (http(s) or file://) to `dest`, via a temporary file."""
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dest.with_suffix(dest.suffix + ".part")
+    try:
+        with urllib.request.urlopen(url, timeout=60) as r, open(tmp, "wb") as f:
+            shutil.copyfileobj(r, f, 1 << 20)
+    except OSError as e:
+        tmp.unlink(missing_ok=True)
+        raise FetchError(f"{url}: download failed: {e}") from None
+    tmp.replace(dest)
+    return dest
+
+
+def _safe_name(name: str) -> PurePosixPath:
+    p = PurePosixPath(name)
+    drive = bool(p.parts) and ":" in p.parts[0]
+    if p.is_absolute() or ".." in p.parts or name.startswith(("/", "\\")) or drive:
+        raise FetchError(f"unsafe path in archive: {name!r}")
+    return p
+
+
+def safe_extract_tar(archive: Path, dest: Path) -> int:
+    """Unpack a tar archive, refusing absolute paths, `..`, links and device files."""
+    n = 0
+    with tarfile.open(archive, "r:*") as tf:
+        members = tf.getmembers()
+        for m in members:
+            _safe_name(m.name)
+            if not (m.isfile() or m.isdir()):
+                raise FetchError(f"{archive}: refusing {m.name!r}: not a plain file or folder")
+        tf.extractall(dest, members=members, filter="data")
+        n = sum(m.isfile() for m in members)
+    return n
+
+
+def safe_extract_zip(archive: Path, dest: Path, prefix: str = "") -> int:
+    """Unpack the members of a zip under `prefix`, refusing absolute paths and `..`."""
+    n = 0
+    with zipfile.ZipFile(archive) as zf:
+        for info in zf.infolist():
+            p = _safe_name(info.filename)
+            if prefix and prefix not in info.filename:
+                continue
+            target = dest / (PurePosixPath(info.filename.split(prefix, 1)[1]) if prefix else p)
+            if info.is_dir():
+                continue
+            target.parent.mkdir(parents=True, exist_ok=True)
+            with zf.open(info) as src, open(target, "wb") as out:
+                shutil.copyfileobj(src, out)
+            n += 1
+    return n
+
+
+def sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def fetch(dest: str | Path, json_url: str = ALFRED_JSON_TAR_URL, layouts_url: str = LAYOUTS_URL,
+          expected_sha256: str | None = None) -> FetchResult:
+    """Download, verify and unpack the trajectories into `dest/json_2.1.0` and the layouts into `dest/layouts`."""
+    dest = Path(dest)
+    archive = download(json_url, dest / "downloads" / PurePosixPath(json_url.split("?")[0]).name)
+    digest = sha256(archive)
+    if expected_sha256 and digest != expected_sha256:
+        raise FetchError(f"{json_url}: sha256 {digest} does not match expected {expected_sha256}")
+    n = safe_extract_tar(archive, dest)
+    json_root = dest / "json_2.1.0"
+    if not json_root.is_dir() or not any(json_root.glob("*/*/*/traj_data.json")):
+        raise FetchError(f"{json_url}: archive holds no json_2.1.0/<split>/<task>/<trial>/traj_data.json")
+    lay = download(layouts_url, dest / "downloads" / PurePosixPath(layouts_url.split("?")[0]).name)
+    layouts = dest / "layouts"
+    if zipfile.is_zipfile(lay):
+        safe_extract_zip(lay, layouts, prefix="gen/layouts/")
+    else:
+        tmp = dest / "downloads" / "layouts_unpacked"
+        safe_extract_tar(lay, tmp)
+        found = next((p.parent for p in tmp.rglob("*-layout.npy")), None)
+        if found is None:
+            raise FetchError(f"{layouts_url}: no *-layout.npy files inside")
+        shutil.copytree(found, layouts, dirs_exist_ok=True)
+    if not any(layouts.glob("*-layout.npy")):
+        raise FetchError(f"{layouts_url}: no FloorPlan*-layout.npy files unpacked into {layouts}")
+    return FetchResult(json_root, layouts, n, {archive.name: digest})
