@@ -39,6 +39,9 @@ class ObjectTypes:
     def __init__(self, types: dict[str, ObjectType]):
         self.types = types
         self._lower = {k.lower(): v for k, v in types.items()}
+        # Some receptacle types (Cart) have no row of their own but are named as others' receptacles.
+        self.receptacle_types = frozenset({k for k, v in types.items() if v.has("Receptacle")}
+                                          | {r for v in types.values() for r in v.receptacles} | MOVABLE_RECEPTACLES)
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "ObjectTypes":
@@ -63,6 +66,9 @@ class ObjectTypes:
     def compatible(self, obj_type: str, recep_type: str) -> bool:
         t = self.get(obj_type)
         return t is not None and recep_type in t.receptacles
+
+    def is_receptacle(self, name: str) -> bool:
+        return name in self.receptacle_types
 
     def by_word(self, word: str) -> ObjectType | None:
         return self._lower.get(word.lower())

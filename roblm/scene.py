@@ -110,11 +110,27 @@ class Evidence:
     object_type: str
     position: tuple[float, float, float]
     receptacle_id: str
+    picked: bool = True      # False: inferred from a movable-receptacle plan that never picks the object
+
+
+def plan_id_aliases(traj: Trajectory) -> dict[str, str]:
+    """Pose-derived ids -> the plan's ids where the two round a coordinate differently (-00.235 -> -00.23 / -00.24)."""
+    plan_ids = {i for s in traj.steps for i in (s.object_id, s.receptacle_id) if i and "Sliced" not in i}
+    poses = {o.object_id: o for o in traj.object_poses}
+    out = {}
+    for pid in plan_ids - poses.keys():
+        t, (x, y, z) = parse_object_id(pid)
+        for o in traj.object_poses:
+            if o.type == t and all(abs(a - b) <= 0.0101 for a, b in zip(o.position, (x, y, z))):
+                out[o.object_id] = pid
+                break
+    return out
 
 
 def own_evidence(traj: Trajectory) -> list[Evidence]:
     """Initial containment the trajectory's own plan proves: first pickups of objects not moved before."""
-    poses = {o.object_id: o for o in traj.object_poses}
+    aliases = plan_id_aliases(traj)
+    poses = {aliases.get(o.object_id, o.object_id): o for o in traj.object_poses}
     moved: set[str] = set()
     out = []
     for s in traj.steps:
@@ -122,10 +138,30 @@ def own_evidence(traj: Trajectory) -> list[Evidence]:
             o = poses.get(s.object_id)
             if o is not None and s.source_receptacle is not None:
                 rtype, rpos = s.source_receptacle
-                out.append(Evidence(traj.trial_id, o.object_id, o.type, o.position, object_id(rtype, rpos)))
+                out.append(Evidence(traj.trial_id, s.object_id, o.type, o.position, object_id(rtype, rpos)))
         if s.action in ("PickupObject", "PutObject") and s.object_id:
             moved.add(s.object_id)
+    out += _already_in_mrecep(traj, poses, out)
     return out
+
+
+def _already_in_mrecep(traj: Trajectory, poses: dict, found: list[Evidence]) -> list[Evidence]:
+    """A movable-receptacle plan that never picks its target proves the target started in that receptacle."""
+    p = traj.pddl_params
+    if traj.task_type != "pick_and_place_with_movable_recep":
+        return []
+    target, mrecep = p.get("object_target", ""), p.get("mrecep_target", "")
+    picked = [s.object_id for s in traj.steps if s.action == "PickupObject" and s.object_id]
+    if any(parse_object_id(i)[0] == target for i in picked):
+        return []
+    holder = next((poses[i] for i in picked if i in poses and poses[i].type == mrecep), None)
+    if holder is None:
+        return []
+    cands = [(k, o) for k, o in poses.items() if o.type == target]
+    if not cands:
+        return []
+    k, o = min(cands, key=lambda ko: (sum((a - b) ** 2 for a, b in zip(ko[1].position, holder.position)), ko[0]))
+    return [Evidence(traj.trial_id, k, o.type, o.position, next(i for i, h in poses.items() if h is holder), False)]
 
 
 def _fix_sink_id(rid: str, known: Iterable[str]) -> str:
@@ -180,8 +216,9 @@ class SceneBuilder:
         for rid, pose in self.extra_receptacles.get(traj.floor_plan, {}).items():
             if rid not in objects:
                 objects[rid] = self._object(rid, False, pose or layout.approach_pose(parse_object_id(rid)[1]), plans=True)
+        aliases = plan_id_aliases(traj)
         for op in traj.object_poses:
-            oid = op.object_id
+            oid = aliases.get(op.object_id, op.object_id)
             if oid not in objects:
                 objects[oid] = self._object(oid, True, layout.approach_pose(op.position), op.type, op.position)
         # Objects the plan toggles or uses but that object_poses omits (lamps are fixed): add from the plan's ids.
@@ -201,7 +238,7 @@ class SceneBuilder:
         t, pos = type_ or t, position or pos
         info = self.types.get(t)
         has = (lambda p: info is not None and info.has(p))
-        return SceneObject(oid, t, pos, movable, has("Receptacle") or t in MOVABLE_RECEPTACLES,
+        return SceneObject(oid, t, pos, movable, self.types.is_receptacle(t),
                            has("Openable"), has("Toggleable"), has("Sliceable"), pose, plans)
 
     def infer_containment(self, traj: Trajectory, objects: dict[str, SceneObject], own: bool = True
@@ -259,7 +296,7 @@ class ContainmentCheck:
     confusions: dict[tuple[str, str], int] = field(default_factory=lambda: defaultdict(int))
 
     def add(self, builder: SceneBuilder, traj: Trajectory) -> None:
-        ev = own_evidence(traj)
+        ev = [e for e in own_evidence(traj) if e.picked]
         if not ev:
             return
         scene = builder.build(traj, own=False)

@@ -1,0 +1,277 @@
+"""Task grounding (high-level step -> primitives), geometric grounding (word -> instances), plan execution."""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+from roblm.data import Pose, Trajectory
+from roblm.metrics import GoalResult, goal_conditions
+from roblm.plan import Plan, PlanStep
+from roblm.sim import OK, ActionResult, Simulator, fail
+
+APPLIANCE = {"HeatObject": "Microwave", "CoolObject": "Fridge", "CleanObject": "SinkBasin"}
+PROPERTY = {"HeatObject": "hot", "CoolObject": "cool", "CleanObject": "clean"}
+DEFAULT_CANDIDATE_CAP = 10
+
+
+@dataclass(frozen=True)
+class StepIds:
+    """Instance ids of a ground-truth step (ALFRED's planner_action), for execution with `--use-ids`."""
+
+    object_id: str | None = None
+    receptacle_id: str | None = None
+    location: Pose | None = None
+
+    @classmethod
+    def of(cls, traj: Trajectory) -> list["StepIds"]:
+        return [cls(s.object_id, s.receptacle_id, s.location) for s in traj.steps]
+
+
+@dataclass(frozen=True)
+class StepOutcome:
+    index: int
+    action: str
+    args: tuple[str, ...]
+    ok: bool
+    reason: str
+    instance: str            # the instance the step was grounded to ("" when none worked)
+    candidates: int          # candidates tried for this step
+    low_actions: int
+
+
+@dataclass
+class Execution:
+    steps: list[StepOutcome]
+    goal: GoalResult | None
+    low_actions: int = 0
+    path_m: float = 0.0
+    seconds: float = 0.0
+
+    @property
+    def success(self) -> bool:
+        return self.goal is not None and self.goal.success
+
+    @property
+    def candidates_tried(self) -> int:
+        return sum(s.candidates for s in self.steps)
+
+    @property
+    def failure_reason(self) -> str:
+        bad = next((s for s in self.steps if not s.ok), None)
+        if bad is not None:
+            return f"step {bad.index} {bad.action}({','.join(bad.args)}): {bad.reason}"
+        return "" if self.success else "goal_not_reached"
+
+
+def word_matches(sim: Simulator, oid: str, word: str) -> bool:
+    """An argument word names a type (`apple`), and also that type's slices."""
+    t = sim.object(oid).type.lower()
+    return t == word or t == word + "sliced"
+
+
+def interaction_pose(sim: Simulator, oid: str) -> Pose | None:
+    """Where to stand for `oid`: its own pose, or that of the fixed receptacle it now lies in."""
+    return sim.object(sim.top(oid)).pose or sim.object(oid).pose
+
+
+def ground_argument(sim: Simulator, word: str, role: str) -> list[str]:
+    """Every instance an argument word may mean, best first: reachable ones, then nearest to the agent."""
+    a = sim.agent_pose()
+    cands = [o for o in sim.object_ids() if word_matches(sim, o, word)]
+    if role == "receptacle":
+        cands = [o for o in cands if sim.object(o).receptacle]
+    elif role == "goto":
+        cands = [o for o in cands if interaction_pose(sim, o) is not None]
+    slices_first = any(sim.object(o).type.endswith("Sliced") for o in cands)
+    at = sim.located_at()
+
+    def key(o: str):
+        x, _, z = sim.position(o)
+        sliced_rank = 0 if (not slices_first or sim.object(o).type.endswith("Sliced")) else 1
+        # What lies in the receptacle the agent went to comes first, then anything within reach.
+        reach = 0 if role == "goto" else (0 if o in at or sim.top(o) in at else 1 if sim.reachable(o) else 2)
+        # Objects the plan already moved come last: a plan rarely undoes its own work.
+        return (sliced_rank, sim.moved(o), reach, round(math.hypot(x - a.x, z - a.z), 6), o)
+    return sorted(cands, key=key)
+
+
+def appliances(sim: Simulator, action: str) -> list[str]:
+    t = APPLIANCE[action]
+    a = sim.agent_pose()
+    c = [o for o in sim.object_ids() if sim.object(o).type == t]
+    return sorted(c, key=lambda o: (not sim.reachable(o), round(math.hypot(sim.position(o)[0] - a.x,
+                                                                            sim.position(o)[2] - a.z), 6), o))
+
+
+def primitives(sim: Simulator, step: PlanStep, inst: str) -> list[Callable[[], ActionResult]]:
+    """Task grounding: the primitive actions of one high-level step on a chosen instance."""
+    a = step.action
+    if a == "GotoLocation":
+        pose = interaction_pose(sim, inst)
+        at = tuple(sorted({inst, sim.top(inst)}))
+        return [lambda: sim.navigate(pose, at)]
+    if a == "PickupObject":
+        c = sim.container(inst)
+        if c and sim.object(c).openable and not sim.is_("open", c):
+            return [lambda: sim.open(c), lambda: sim.pickup(inst), lambda: sim.close(c)]
+        return [lambda: sim.pickup(inst)]
+    if a == "PutObject":
+        if sim.object(inst).openable and not sim.is_("open", inst):
+            return [lambda: sim.open(inst), lambda: sim.put(inst), lambda: sim.close(inst)]
+        return [lambda: sim.put(inst)]
+    held = sim.holding()
+    if a == "HeatObject":
+        return [lambda: sim.open(inst), lambda: sim.put(inst), lambda: sim.close(inst), lambda: sim.toggle_on(inst),
+                lambda: sim.toggle_off(inst), lambda: sim.open(inst), lambda: sim.pickup(held), lambda: sim.close(inst)]
+    if a == "CoolObject":
+        return [lambda: sim.open(inst), lambda: sim.put(inst), lambda: sim.close(inst), lambda: sim.open(inst),
+                lambda: sim.pickup(held), lambda: sim.close(inst)]
+    if a == "CleanObject":
+        return [lambda: sim.put(inst), lambda: sim.toggle_on(inst), lambda: sim.toggle_off(inst),
+                lambda: sim.pickup(held)]
+    if a == "SliceObject":
+        return [lambda: sim.slice(inst)]
+    if a == "ToggleObject":
+        return [lambda: sim.toggle_on(inst)]
+    raise ValueError(f"unknown action {a!r}")
+
+
+def precheck(sim: Simulator, step: PlanStep) -> str:
+    """A failed precondition that no instance can fix ('' when none)."""
+    held = sim.holding()
+    if step.action == "PutObject" and held is None:
+        return "not_holding"
+    if step.action == "PutObject" and not word_matches(sim, held, step.args[0]):
+        return "holding_other_object"
+    if step.action in APPLIANCE and held is None:
+        return "not_holding"
+    return ""
+
+
+def post_condition(sim: Simulator, step: PlanStep) -> bool:
+    """Whether the state satisfies what `step` is for (used for lookahead and sub-task success)."""
+    a, w = step.action, step.args[0] if step.args else ""
+    ids = sim.object_ids()
+    if a == "GotoLocation":
+        return any(word_matches(sim, o, w) and sim.reachable(o) for o in ids)
+    if a == "PickupObject":
+        return sim.holding() is not None and word_matches(sim, sim.holding(), w)
+    if a == "PutObject":
+        return any(word_matches(sim, o, w) and (c := sim.container(o)) and sim.object(c).type.lower() == step.args[1]
+                   for o in ids)
+    if a in PROPERTY:
+        return sim.holding() is not None and sim.is_(PROPERTY[a], sim.holding())
+    if a == "SliceObject":
+        return any(sim.object(o).type.lower() == w + "sliced" for o in ids)
+    if a == "ToggleObject":
+        return any(word_matches(sim, o, w) and sim.is_("on", o) for o in ids)
+    return False
+
+
+def candidates(sim: Simulator, step: PlanStep, ids: StepIds | None) -> list[str]:
+    if ids is not None:
+        inst = {"PutObject": ids.receptacle_id}.get(step.action, ids.object_id)
+        return [inst] if inst and sim.present(inst) else []
+    if step.action in APPLIANCE:
+        return appliances(sim, step.action)
+    role = {"GotoLocation": "goto", "PutObject": "receptacle"}.get(step.action, "object")
+    return ground_argument(sim, step.args[-1] if step.action == "PutObject" else step.args[0], role)
+
+
+@dataclass
+class Executor:
+    """Runs a high-level plan in a simulator, trying each candidate grounding under save()/restore()."""
+
+    sim: Simulator
+    candidate_cap: int = DEFAULT_CANDIDATE_CAP
+
+    def _apply(self, step: PlanStep, inst: str) -> ActionResult:
+        for prim in primitives(self.sim, step, inst):
+            r = prim()
+            if not r.ok:
+                return r
+        return OK if post_condition(self.sim, step) else fail("post_condition_unmet")
+
+    def attempt(self, step: PlanStep, ids: StepIds | None = None, then: Callable[[], bool] | None = None) -> Attempt:
+        """The first candidate whose primitives succeed (and after which `then()` holds); no effect on failure."""
+        if ids is not None and step.action == "GotoLocation":
+            return self._goto_pose(ids.location, then)
+        reason = precheck(self.sim, step)
+        if reason:
+            return Attempt(False, reason, "", 0)
+        cands = candidates(self.sim, step, ids)[: self.candidate_cap]
+        if not cands:
+            return Attempt(False, "no_such_object", "", 0)
+        first_reason = ""
+        for n, inst in enumerate(cands, 1):
+            snap = self.sim.save()
+            r = self._apply(step, inst)
+            if r.ok and (then is None or then()):
+                return Attempt(True, "", inst, n)
+            first_reason = first_reason or (r.reason if not r.ok else "next_step_fails")
+            self.sim.restore(snap)
+        return Attempt(False, first_reason, "", len(cands))
+
+    def _goto_pose(self, pose: Pose, then: Callable[[], bool] | None) -> Attempt:
+        sim = self.sim
+        cell = pose.grid
+        # Standing at a recorded interaction pose puts the agent "at" the receptacles that use it.
+        at = tuple(o for o in sim.object_ids() if sim.object(o).pose is not None and sim.object(o).pose.grid == cell)
+        snap = sim.save()
+        r = sim.navigate(pose, at)
+        if r.ok and (then is None or then()):
+            return Attempt(True, "", f"loc|{cell[0]}|{cell[1]}|{pose.rotation // 90}|{pose.horizon}", 1)
+        sim.restore(snap)
+        return Attempt(False, r.reason or "next_step_fails", "", 1)
+
+    def run(self, plan: Plan, ids: list[StepIds] | None = None, task_type: str | None = None,
+            pddl: dict | None = None) -> Execution:
+        """Execute every step (a failed step has no effect and the rest still run); then check the goal."""
+        t0 = time.perf_counter()
+        sim, steps, out = self.sim, plan.steps, []
+        i = 0
+        while i < len(steps):
+            step, sid = steps[i], ids[i] if ids else None
+            nxt = steps[i + 1] if i + 1 < len(steps) and steps[i + 1].action != "GotoLocation" else None
+            start = sim.counters()[0]
+            if step.action == "GotoLocation" and nxt is not None:
+                # A GotoLocation candidate is right when the next step can succeed from there.
+                nid = ids[i + 1] if ids else None
+                inner: list[Attempt] = []
+                mark: list[int] = []
+
+                def then(nxt=nxt, nid=nid, inner=inner, mark=mark) -> bool:
+                    mark[:] = [sim.counters()[0]]
+                    inner[:] = [self.attempt(nxt, nid)]
+                    return inner[0].ok
+                got = self.attempt(step, sid, then)
+                if got.ok:
+                    end = sim.counters()[0]
+                    out.append(got.outcome(i, step, mark[0] - start))
+                    out.append(inner[0].outcome(i + 1, nxt, end - mark[0]))
+                    i += 2
+                    continue
+                tried = got.candidates
+                got = self.attempt(step, sid)   # go to the best one; the next step then fails there
+                got = Attempt(got.ok, got.reason, got.instance, got.candidates + tried)
+            else:
+                got = self.attempt(step, sid)
+            out.append(got.outcome(i, step, sim.counters()[0] - start))
+            i += 1
+        goal = goal_conditions(sim, task_type, pddl) if task_type and pddl else None
+        low, path = sim.counters()
+        return Execution(out, goal, low, path, time.perf_counter() - t0)
+
+
+@dataclass(frozen=True)
+class Attempt:
+    ok: bool
+    reason: str
+    instance: str
+    candidates: int
+
+    def outcome(self, index: int, step: PlanStep, low_actions: int) -> StepOutcome:
+        return StepOutcome(index, step.action, step.args, self.ok, self.reason, self.instance, self.candidates,
+                           low_actions)

@@ -1,0 +1,373 @@
+"""Simulators: the backend interface and the embedded symbolic ALFRED simulator with exact save/restore."""
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, replace
+from typing import Any
+
+from roblm.data import Pose
+from roblm.navigation import navigator
+from roblm.scene import Scene, SceneObject
+
+REACH_M = 1.5          # AI2-THOR's interaction (visibility) distance, to an object's centre
+REACH_FURNITURE_M = 3.5  # fixed receptacles are large (counters up to 3.3 m from the expert's pose): centre
+                         # distance up to this, in the agent's front half, stands in for distance to the surface
+SLICES = 10            # slice objects made by SliceObject (ALFRED plans use up to BreadSliced_8)
+KNIVES = ("Knife", "ButterKnife")
+
+
+@dataclass(frozen=True)
+class ActionResult:
+    ok: bool
+    reason: str = ""               # not_holding, receptacle_closed, no_such_object, not_reachable, ...
+    low_actions: tuple[str, ...] = ()
+    path_m: float = 0.0
+
+
+OK = ActionResult(True)
+
+
+def fail(reason: str) -> ActionResult:
+    return ActionResult(False, reason)
+
+
+@dataclass(frozen=True)
+class SymbolicState:
+    """Everything that changes; immutable sets and a copied dict make save/restore exact and cheap."""
+
+    pose: Pose
+    at: frozenset[str]                  # objects whose interaction pose the agent stands at
+    held: str | None
+    parent: dict[str, str | None]       # movable object -> what it is in or on (None: held or nowhere)
+    opened: frozenset[str]
+    on: frozenset[str]
+    clean: frozenset[str]
+    hot: frozenset[str]
+    cool: frozenset[str]
+    sliced: frozenset[str]              # originals that were sliced (their slices are present)
+    low_actions: int = 0
+    path_m: float = 0.0
+
+
+class Simulator(ABC):
+    """What every backend offers: reset, primitive actions, save/restore, queries."""
+
+    @abstractmethod
+    def reset(self, scene: Scene) -> None: ...
+
+    @abstractmethod
+    def navigate(self, pose: Pose, at: tuple[str, ...] = ()) -> ActionResult: ...
+
+    @abstractmethod
+    def open(self, oid: str) -> ActionResult: ...
+
+    @abstractmethod
+    def close(self, oid: str) -> ActionResult: ...
+
+    @abstractmethod
+    def pickup(self, oid: str) -> ActionResult: ...
+
+    @abstractmethod
+    def put(self, receptacle: str) -> ActionResult: ...
+
+    @abstractmethod
+    def toggle_on(self, oid: str) -> ActionResult: ...
+
+    @abstractmethod
+    def toggle_off(self, oid: str) -> ActionResult: ...
+
+    @abstractmethod
+    def slice(self, oid: str) -> ActionResult: ...
+
+    @abstractmethod
+    def save(self) -> Any: ...
+
+    @abstractmethod
+    def restore(self, snapshot: Any) -> None: ...
+
+    # Queries
+    @abstractmethod
+    def holding(self) -> str | None: ...
+
+    @abstractmethod
+    def container(self, oid: str) -> str | None: ...
+
+    @abstractmethod
+    def present(self, oid: str) -> bool: ...
+
+    @abstractmethod
+    def is_(self, prop: str, oid: str) -> bool:
+        """prop: open, on, clean, hot, cool, sliced."""
+
+    @abstractmethod
+    def object_ids(self) -> list[str]: ...
+
+    @abstractmethod
+    def object(self, oid: str) -> SceneObject: ...
+
+    @abstractmethod
+    def agent_pose(self) -> Pose: ...
+
+    @abstractmethod
+    def reachable(self, oid: str) -> bool: ...
+
+    @abstractmethod
+    def located_at(self) -> frozenset[str]:
+        """The objects whose interaction pose the agent stands at."""
+
+    @abstractmethod
+    def moved(self, oid: str) -> bool:
+        """Whether the object (or what carries it) left where it started."""
+
+    @abstractmethod
+    def position(self, oid: str) -> tuple[float, float, float]: ...
+
+    @abstractmethod
+    def top(self, oid: str) -> str:
+        """The outermost thing holding `oid` (itself when it lies in nothing movable)."""
+
+    @abstractmethod
+    def located_at(self) -> frozenset[str]:
+        return self.state.at
+
+    def counters(self) -> tuple[int, float]:
+        """Low-level actions taken and metres walked since reset."""
+
+
+class SymbolicSimulator(Simulator):
+    """ALFRED's PDDL semantics over a Scene, with navigation on the layout grid."""
+
+    def __init__(self, scene: Scene | None = None):
+        self.scene: Scene | None = None
+        self.state: SymbolicState | None = None
+        if scene is not None:
+            self.reset(scene)
+
+    # --- setup -------------------------------------------------------------------------------------------------
+    def reset(self, scene: Scene) -> None:
+        self.scene = scene
+        objs = dict(scene.objects)
+        for o in scene.objects.values():
+            if o.sliceable and o.movable:
+                for k in range(1, SLICES + 1):
+                    sid = f"{o.object_id}|{o.type}Sliced_{k}"
+                    objs[sid] = SceneObject(sid, o.type + "Sliced", o.position, True, False, pose=o.pose)
+        self.objects = objs
+        self.slices_of = {o.object_id: [f"{o.object_id}|{o.type}Sliced_{k}" for k in range(1, SLICES + 1)]
+                          for o in scene.objects.values() if o.sliceable and o.movable}
+        self.origin_of = {s: orig for orig, ss in self.slices_of.items() for s in ss}
+        parent = {oid: scene.containment.get(oid) for oid, o in scene.objects.items() if o.movable}
+        for orig, ss in self.slices_of.items():
+            for s in ss:
+                parent[s] = parent.get(orig)
+        self.initial_parent = dict(parent)
+        self.nav = navigator(scene.floor_plan, scene.grid)
+        self.state = SymbolicState(scene.agent, frozenset(), None, parent, frozenset(), frozenset(scene.toggled_on),
+                                   frozenset(), frozenset(), frozenset(), frozenset())
+
+    # --- save / restore ----------------------------------------------------------------------------------------
+    def located_at(self) -> frozenset[str]:
+        return self.state.at
+
+    def counters(self) -> tuple[int, float]:
+        return self.state.low_actions, self.state.path_m
+
+    def save(self) -> SymbolicState:
+        return replace(self.state, parent=dict(self.state.parent))
+
+    def restore(self, snapshot: SymbolicState) -> None:
+        self.state = replace(snapshot, parent=dict(snapshot.parent))
+
+    # --- queries -----------------------------------------------------------------------------------------------
+    def holding(self) -> str | None:
+        return self.state.held
+
+    def container(self, oid: str) -> str | None:
+        return self.state.parent.get(oid)
+
+    def present(self, oid: str) -> bool:
+        if oid not in self.objects:
+            return False
+        if oid in self.origin_of:
+            return self.origin_of[oid] in self.state.sliced
+        return oid not in self.state.sliced
+
+    def is_(self, prop: str, oid: str) -> bool:
+        s = self.state
+        return oid in {"open": s.opened, "on": s.on, "clean": s.clean, "hot": s.hot, "cool": s.cool,
+                       "sliced": s.sliced}[prop]
+
+    def object_ids(self) -> list[str]:
+        return [o for o in self.objects if self.present(o)]
+
+    def object(self, oid: str) -> SceneObject:
+        return self.objects[oid]
+
+    def agent_pose(self) -> Pose:
+        return self.state.pose
+
+    def moved(self, oid: str, depth: int = 0) -> bool:
+        s = self.state
+        if oid not in s.parent or depth > 8:
+            return False
+        p = s.parent[oid]
+        return p != self.initial_parent.get(oid) or (p is not None and self.moved(p, depth + 1))
+
+    def position(self, oid: str) -> tuple[float, float, float]:
+        """Where an object is now: where it started, in the agent's hand, or where what holds it is."""
+        s = self.state
+        for _ in range(8):
+            if oid == s.held:
+                return (s.pose.x, s.pose.y, s.pose.z)
+            p = s.parent.get(oid)
+            if p is None or not self.moved(oid):
+                break
+            oid = p
+        return self.objects[oid].position
+
+    def top(self, oid: str) -> str:
+        """The outermost thing holding `oid` (through movable receptacles)."""
+        s, seen = self.state, 0
+        while s.parent.get(oid) and seen < 8:
+            oid, seen = s.parent[oid], seen + 1
+        return oid
+
+    def reachable(self, oid: str) -> bool:
+        s = self.state
+        if oid in s.at or self.top(oid) in s.at or oid == s.held:
+            return True
+        x, _, z = self.position(oid)
+        d = math.hypot(x - s.pose.x, z - s.pose.z)
+        if d <= REACH_M:
+            return True
+        o = self.objects[oid]
+        if o.movable or d > REACH_FURNITURE_M:
+            return False
+        bearing = math.degrees(math.atan2(x - s.pose.x, z - s.pose.z))
+        return abs((bearing - s.pose.rotation + 180.0) % 360.0 - 180.0) <= 90.0
+
+    def _closed_around(self, oid: str) -> str | None:
+        p = self.state.parent.get(oid)
+        if p and self.objects[p].openable and p not in self.state.opened:
+            return p
+        return None
+
+    # --- actions -----------------------------------------------------------------------------------------------
+    def navigate(self, pose: Pose, at: tuple[str, ...] = ()) -> ActionResult:
+        route = self.nav.route(self.state.pose, pose)
+        if not route.ok:
+            return fail(route.reason)
+        self.state = replace(self.state, pose=pose, at=frozenset(at), low_actions=self.state.low_actions + len(route.actions),
+                             path_m=self.state.path_m + route.length_m)
+        return ActionResult(True, "", route.actions, route.length_m)
+
+    def _check(self, oid: str) -> ActionResult | None:
+        if not self.present(oid):
+            return fail("no_such_object")
+        if not self.reachable(oid):
+            return fail("not_reachable")
+        return None
+
+    def _count(self, **changes) -> ActionResult:
+        self.state = replace(self.state, low_actions=self.state.low_actions + 1, **changes)
+        return OK
+
+    def open(self, oid: str) -> ActionResult:
+        if (bad := self._check(oid)):
+            return bad
+        o = self.objects[oid]
+        if not o.openable:
+            return fail("not_openable")
+        if oid in self.state.opened:
+            return fail("already_open")
+        if o.type == "Microwave" and oid in self.state.on:
+            return fail("microwave_on")
+        return self._count(opened=self.state.opened | {oid})
+
+    def close(self, oid: str) -> ActionResult:
+        if (bad := self._check(oid)):
+            return bad
+        if oid not in self.state.opened:
+            return fail("not_open")
+        s = self.state
+        cool = s.cool
+        if self.objects[oid].type == "Fridge":  # ALFRED's env cools what is in a fridge when it closes
+            cool = cool | {k for k, p in s.parent.items() if p == oid}
+        return self._count(opened=s.opened - {oid}, cool=cool)
+
+    def pickup(self, oid: str) -> ActionResult:
+        s = self.state
+        if s.held is not None:
+            return fail("hand_full")
+        if (bad := self._check(oid)):
+            return bad
+        if not self.objects[oid].movable:
+            return fail("not_pickupable")
+        if self._closed_around(oid):
+            return fail("receptacle_closed")
+        parent = dict(s.parent)
+        parent[oid] = None
+        self.state = replace(s, held=oid, parent=parent, low_actions=s.low_actions + 1)
+        return OK
+
+    def put(self, receptacle: str) -> ActionResult:
+        s = self.state
+        if s.held is None:
+            return fail("not_holding")
+        if (bad := self._check(receptacle)):
+            return bad
+        r = self.objects[receptacle]
+        if not r.receptacle:
+            return fail("not_a_receptacle")
+        if receptacle == s.held or self.top(receptacle) == s.held:
+            return fail("receptacle_held")
+        if r.openable and receptacle not in s.opened:
+            return fail("receptacle_closed")
+        parent = dict(s.parent)
+        parent[s.held] = receptacle
+        self.state = replace(s, held=None, parent=parent, low_actions=s.low_actions + 1)
+        return OK
+
+    def _inside(self, rid: str) -> set[str]:
+        return {k for k, p in self.state.parent.items() if p == rid and self.present(k)}
+
+    def toggle_on(self, oid: str) -> ActionResult:
+        if (bad := self._check(oid)):
+            return bad
+        o, s = self.objects[oid], self.state
+        # A sink basin stands for its faucet (the faucet is not a scene object here).
+        if not (o.toggleable or o.type == "SinkBasin"):
+            return fail("not_toggleable")
+        if oid in s.on:
+            return fail("already_on")
+        if o.type == "Microwave":
+            if oid in s.opened:
+                return fail("microwave_open")
+            return self._count(on=s.on | {oid}, hot=s.hot | self._inside(oid))
+        if o.type == "SinkBasin":
+            return self._count(on=s.on | {oid}, clean=s.clean | self._inside(oid))
+        return self._count(on=s.on | {oid})
+
+    def toggle_off(self, oid: str) -> ActionResult:
+        if (bad := self._check(oid)):
+            return bad
+        if oid not in self.state.on:
+            return fail("not_on")
+        return self._count(on=self.state.on - {oid})
+
+    def slice(self, oid: str) -> ActionResult:
+        s = self.state
+        if (bad := self._check(oid)):
+            return bad
+        if s.held is None or self.objects[s.held].type not in KNIVES:
+            return fail("no_knife")
+        if oid not in self.slices_of:
+            return fail("not_sliceable")
+        if oid == s.held:
+            return fail("object_held")
+        parent = dict(s.parent)
+        for sid in self.slices_of[oid]:
+            parent[sid] = s.parent.get(oid)
+        self.state = replace(s, sliced=s.sliced | {oid}, parent=parent, low_actions=s.low_actions + 1)
+        return OK
