@@ -72,7 +72,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def _extra_commands():
     """Subcommands registered by the modules that own them."""
-    return []
+    from roblm import simulate
+    return [simulate.register_cli]
 
 
 if __name__ == "__main__":

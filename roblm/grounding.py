@@ -13,7 +13,7 @@ from roblm.sim import OK, ActionResult, Simulator, fail
 
 APPLIANCE = {"HeatObject": "Microwave", "CoolObject": "Fridge", "CleanObject": "SinkBasin"}
 PROPERTY = {"HeatObject": "hot", "CoolObject": "cool", "CleanObject": "clean"}
-DEFAULT_CANDIDATE_CAP = 10
+DEFAULT_CANDIDATE_CAP = 32
 
 
 @dataclass(frozen=True)
@@ -92,8 +92,9 @@ def ground_argument(sim: Simulator, word: str, role: str) -> list[str]:
         sliced_rank = 0 if (not slices_first or sim.object(o).type.endswith("Sliced")) else 1
         # What lies in the receptacle the agent went to comes first, then anything within reach.
         reach = 0 if role == "goto" else (0 if o in at or sim.top(o) in at else 1 if sim.reachable(o) else 2)
-        # Objects the plan already moved come last: a plan rarely undoes its own work.
-        return (sliced_rank, sim.moved(o), reach, round(math.hypot(x - a.x, z - a.z), 6), o)
+        # Objects to pick that the plan already moved come last: a plan rarely undoes its own work.
+        moved = role != "receptacle" and sim.moved(o)
+        return (sliced_rank, moved, reach, round(math.hypot(x - a.x, z - a.z), 6), o)
     return sorted(cands, key=key)
 
 
@@ -170,99 +171,25 @@ def post_condition(sim: Simulator, step: PlanStep) -> bool:
     return False
 
 
-def candidates(sim: Simulator, step: PlanStep, ids: StepIds | None) -> list[str]:
+def candidates(sim: Simulator, step: PlanStep, ids: StepIds | None, fresh: bool = False) -> list[str]:
+    """Instances to try for a step; `fresh` leaves out objects the plan already moved."""
     if ids is not None:
+        if step.action == "GotoLocation":
+            return [] if ids.location is None else [f"loc|{ids.location.grid[0]}|{ids.location.grid[1]}|"
+                                                    f"{ids.location.rotation // 90}|{ids.location.horizon}"]
         inst = {"PutObject": ids.receptacle_id}.get(step.action, ids.object_id)
         return [inst] if inst and sim.present(inst) else []
     if step.action in APPLIANCE:
         return appliances(sim, step.action)
     role = {"GotoLocation": "goto", "PutObject": "receptacle"}.get(step.action, "object")
-    return ground_argument(sim, step.args[-1] if step.action == "PutObject" else step.args[0], role)
-
-
-@dataclass
-class Executor:
-    """Runs a high-level plan in a simulator, trying each candidate grounding under save()/restore()."""
-
-    sim: Simulator
-    candidate_cap: int = DEFAULT_CANDIDATE_CAP
-
-    def _apply(self, step: PlanStep, inst: str) -> ActionResult:
-        for prim in primitives(self.sim, step, inst):
-            r = prim()
-            if not r.ok:
-                return r
-        return OK if post_condition(self.sim, step) else fail("post_condition_unmet")
-
-    def attempt(self, step: PlanStep, ids: StepIds | None = None, then: Callable[[], bool] | None = None) -> Attempt:
-        """The first candidate whose primitives succeed (and after which `then()` holds); no effect on failure."""
-        if ids is not None and step.action == "GotoLocation":
-            return self._goto_pose(ids.location, then)
-        reason = precheck(self.sim, step)
-        if reason:
-            return Attempt(False, reason, "", 0)
-        cands = candidates(self.sim, step, ids)[: self.candidate_cap]
-        if not cands:
-            return Attempt(False, "no_such_object", "", 0)
-        first_reason = ""
-        for n, inst in enumerate(cands, 1):
-            snap = self.sim.save()
-            r = self._apply(step, inst)
-            if r.ok and (then is None or then()):
-                return Attempt(True, "", inst, n)
-            first_reason = first_reason or (r.reason if not r.ok else "next_step_fails")
-            self.sim.restore(snap)
-        return Attempt(False, first_reason, "", len(cands))
-
-    def _goto_pose(self, pose: Pose, then: Callable[[], bool] | None) -> Attempt:
-        sim = self.sim
-        cell = pose.grid
-        # Standing at a recorded interaction pose puts the agent "at" the receptacles that use it.
-        at = tuple(o for o in sim.object_ids() if sim.object(o).pose is not None and sim.object(o).pose.grid == cell)
-        snap = sim.save()
-        r = sim.navigate(pose, at)
-        if r.ok and (then is None or then()):
-            return Attempt(True, "", f"loc|{cell[0]}|{cell[1]}|{pose.rotation // 90}|{pose.horizon}", 1)
-        sim.restore(snap)
-        return Attempt(False, r.reason or "next_step_fails", "", 1)
-
-    def run(self, plan: Plan, ids: list[StepIds] | None = None, task_type: str | None = None,
-            pddl: dict | None = None) -> Execution:
-        """Execute every step (a failed step has no effect and the rest still run); then check the goal."""
-        t0 = time.perf_counter()
-        sim, steps, out = self.sim, plan.steps, []
-        i = 0
-        while i < len(steps):
-            step, sid = steps[i], ids[i] if ids else None
-            nxt = steps[i + 1] if i + 1 < len(steps) and steps[i + 1].action != "GotoLocation" else None
-            start = sim.counters()[0]
-            if step.action == "GotoLocation" and nxt is not None:
-                # A GotoLocation candidate is right when the next step can succeed from there.
-                nid = ids[i + 1] if ids else None
-                inner: list[Attempt] = []
-                mark: list[int] = []
-
-                def then(nxt=nxt, nid=nid, inner=inner, mark=mark) -> bool:
-                    mark[:] = [sim.counters()[0]]
-                    inner[:] = [self.attempt(nxt, nid)]
-                    return inner[0].ok
-                got = self.attempt(step, sid, then)
-                if got.ok:
-                    end = sim.counters()[0]
-                    out.append(got.outcome(i, step, mark[0] - start))
-                    out.append(inner[0].outcome(i + 1, nxt, end - mark[0]))
-                    i += 2
-                    continue
-                tried = got.candidates
-                got = self.attempt(step, sid)   # go to the best one; the next step then fails there
-                got = Attempt(got.ok, got.reason, got.instance, got.candidates + tried)
-            else:
-                got = self.attempt(step, sid)
-            out.append(got.outcome(i, step, sim.counters()[0] - start))
-            i += 1
-        goal = goal_conditions(sim, task_type, pddl) if task_type and pddl else None
-        low, path = sim.counters()
-        return Execution(out, goal, low, path, time.perf_counter() - t0)
+    out = ground_argument(sim, step.args[-1] if step.action == "PutObject" else step.args[0], role)
+    if step.action == "SliceObject":
+        out = [o for o in out if not sim.object(o).type.endswith("Sliced")]
+    if step.action == "PickupObject" and any(sim.object(o).type.endswith("Sliced") for o in out):
+        out = [o for o in out if sim.object(o).type.endswith("Sliced")]   # once sliced, `apple` means a slice
+    if fresh and step.action == "PickupObject":
+        out = [o for o in out if not sim.moved(o)]
+    return out
 
 
 @dataclass(frozen=True)
@@ -275,3 +202,153 @@ class Attempt:
     def outcome(self, index: int, step: PlanStep, low_actions: int) -> StepOutcome:
         return StepOutcome(index, step.action, step.args, self.ok, self.reason, self.instance, self.candidates,
                            low_actions)
+
+
+@dataclass
+class Executor:
+    """Runs a high-level plan in a simulator, trying each candidate grounding under save()/restore()."""
+
+    sim: Simulator
+    candidate_cap: int = DEFAULT_CANDIDATE_CAP
+    search_budget: int = 256   # GotoLocation candidates tried in the backtracking search, per plan
+    fresh: bool = False        # during lookahead: first try plans that leave moved objects alone
+
+    def _apply(self, step: PlanStep, inst: str, ids: StepIds | None) -> ActionResult:
+        if ids is not None and step.action == "GotoLocation":
+            # Standing at a recorded interaction pose puts the agent "at" the receptacles that use it.
+            cell = ids.location.grid
+            at = tuple(o for o in self.sim.object_ids()
+                       if self.sim.object(o).pose is not None and self.sim.object(o).pose.grid == cell)
+            return self.sim.navigate(ids.location, at)
+        for prim in primitives(self.sim, step, inst):
+            r = prim()
+            if not r.ok:
+                return r
+        return OK if post_condition(self.sim, step) else fail("post_condition_unmet")
+
+    def attempt(self, step: PlanStep, ids: StepIds | None = None) -> Attempt:
+        """The first candidate whose primitives succeed and reach the step's post-condition; no effect on failure."""
+        reason = precheck(self.sim, step)
+        if reason:
+            return Attempt(False, reason, "", 0)
+        cands = candidates(self.sim, step, ids, self.fresh)[: self.candidate_cap]
+        if not cands:
+            return Attempt(False, "no_such_object", "", 0)
+        first_reason = ""
+        for n, inst in enumerate(cands, 1):
+            snap = self.sim.save()
+            r = self._apply(step, inst, ids)
+            if r.ok:
+                return Attempt(True, "", inst, n)
+            first_reason = first_reason or r.reason
+            self.sim.restore(snap)
+        return Attempt(False, first_reason, "", len(cands))
+
+    def _segment(self, seg: list[tuple[int, PlanStep, StepIds | None]], stop_on_fail: bool = False
+                 ) -> list[StepOutcome]:
+        out = []
+        for i, st, sid in seg:
+            start = self.sim.counters()[0]
+            out.append(self.attempt(st, sid).outcome(i, st, self.sim.counters()[0] - start))
+            if stop_on_fail and not out[-1].ok:
+                break
+        return out
+
+    def _search(self, segs: list, k: int, budget: list[int]) -> list[StepOutcome] | None:
+        """Depth-first over GotoLocation choices until every step succeeds; None if not found within budget."""
+        if k == len(segs):
+            return []
+        i, step, sid, seg = segs[k]
+        sim = self.sim
+        if step.action != "GotoLocation":
+            res = self._segment([(i, step, sid)] + seg, stop_on_fail=True)
+            if all(o.ok for o in res) and (tail := self._search(segs, k + 1, budget)) is not None:
+                return res + tail
+            return None
+        snap = sim.save()
+        tried = 0
+        for fresh in ((True, False) if sid is None else (False,)):
+            self.fresh = fresh
+            for inst in candidates(sim, step, sid)[: self.candidate_cap]:
+                if budget[0] <= 0:
+                    self.fresh = False
+                    return None
+                budget[0] -= 1
+                tried += 1
+                start = sim.counters()[0]
+                if self._apply(step, inst, sid).ok:
+                    first = StepOutcome(i, step.action, step.args, True, "", inst, tried, sim.counters()[0] - start)
+                    rest = self._segment(seg, stop_on_fail=True)
+                    self.fresh = False
+                    if all(o.ok for o in rest) and (tail := self._search(segs, k + 1, budget)) is not None:
+                        return [first] + rest + tail
+                    self.fresh = fresh
+                sim.restore(snap)
+        self.fresh = False
+        return None
+
+    def _goto(self, i: int, step: PlanStep, sid: StepIds | None, seg) -> list[StepOutcome]:
+        """A GotoLocation candidate is right when the steps up to the next GotoLocation succeed from there."""
+        sim = self.sim
+        snap = sim.save()
+        tried, best = 0, None
+        for fresh in ((True, False) if sid is None else (False,)):
+            self.fresh = fresh
+            cands = candidates(sim, step, sid)[: self.candidate_cap]
+            for inst in cands:
+                tried += 1
+                start = sim.counters()[0]
+                r = self._apply(step, inst, sid)
+                if r.ok:
+                    first = StepOutcome(i, step.action, step.args, True, "", inst, tried, sim.counters()[0] - start)
+                    rest = self._segment(seg)
+                    score = sum(o.ok for o in rest)
+                    if score == len(seg):
+                        self.fresh = False
+                        return [first] + rest
+                    if best is None or score > best[0]:
+                        best = (score, inst, fresh)
+                sim.restore(snap)
+            if not cands:
+                break
+        self.fresh = False
+        if best is None:
+            bad = Attempt(False, "no_such_object" if tried == 0 else "no_path", "", tried)
+            return [bad.outcome(i, step, 0)] + self._segment(seg)
+        # No candidate lets every following step succeed: take the one that lets the most succeed.
+        _, inst, fresh = best
+        start = sim.counters()[0]
+        self._apply(step, inst, sid)
+        first = StepOutcome(i, step.action, step.args, True, "", inst, tried, sim.counters()[0] - start)
+        self.fresh = fresh
+        rest = self._segment(seg)
+        self.fresh = False
+        return [first] + rest
+
+    def run(self, plan: Plan, ids: list[StepIds] | None = None, task_type: str | None = None,
+            pddl: dict | None = None) -> Execution:
+        """Execute every step (a failed step has no effect and the rest still run); then check the goal."""
+        t0 = time.perf_counter()
+        steps = list(plan.steps)
+        sids = list(ids) if ids else [None] * len(steps)
+        segs, i = [], 0
+        while i < len(steps):   # a segment: a step (usually GotoLocation) and the steps up to the next one
+            j = i + 1
+            while j < len(steps) and steps[j].action != "GotoLocation":
+                j += 1
+            segs.append((i, steps[i], sids[i], [(k, steps[k], sids[k]) for k in range(i + 1, j)]))
+            i = j
+        snap = self.sim.save()
+        out = self._search(segs, 0, [self.search_budget])
+        if out is None:
+            # No grounding makes every step succeed: greedy, best effort per segment, every step reported.
+            self.sim.restore(snap)
+            out = []
+            for i, step, sid, seg in segs:
+                if step.action == "GotoLocation":
+                    out += self._goto(i, step, sid, seg)
+                else:
+                    out += self._segment([(i, step, sid)] + seg)
+        goal = goal_conditions(self.sim, task_type, pddl) if task_type and pddl else None
+        low, path = self.sim.counters()
+        return Execution(out, goal, low, path, time.perf_counter() - t0)

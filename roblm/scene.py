@@ -282,8 +282,9 @@ class SceneBuilder:
             dx, dy, dz = o.position[0] - r.position[0], o.position[1] - r.position[1], o.position[2] - r.position[2]
             penalty = 0.0 if self.types.compatible(o.type, r.type) else 1.0
             return math.hypot(dx, dz) + 0.5 * abs(dy) + penalty + (2.0 if dy < -0.1 else 0.0)
-        best = min(fixed, key=lambda r: (cost(r), r.object_id), default=None)
-        return best.object_id if best else None
+        near = [r for r in fixed if math.hypot(o.position[0] - r.position[0], o.position[2] - r.position[2]) <= 1.5]
+        best = min(near, key=lambda r: (cost(r), r.object_id), default=None)
+        return best.object_id if best else None   # nothing near: it lies on the floor
 
 
 @dataclass

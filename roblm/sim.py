@@ -46,6 +46,7 @@ class SymbolicState:
     hot: frozenset[str]
     cool: frozenset[str]
     sliced: frozenset[str]              # originals that were sliced (their slices are present)
+    slice_home: tuple[tuple[str, str | None], ...] = ()   # original -> where it lay when sliced
     low_actions: int = 0
     path_m: float = 0.0
 
@@ -212,7 +213,8 @@ class SymbolicSimulator(Simulator):
         if oid not in s.parent or depth > 8:
             return False
         p = s.parent[oid]
-        return p != self.initial_parent.get(oid) or (p is not None and self.moved(p, depth + 1))
+        home = dict(s.slice_home).get(self.origin_of[oid], p) if oid in self.origin_of else self.initial_parent.get(oid)
+        return p != home or (p is not None and self.moved(p, depth + 1))
 
     def position(self, oid: str) -> tuple[float, float, float]:
         """Where an object is now: where it started, in the agent's hand, or where what holds it is."""
@@ -221,6 +223,9 @@ class SymbolicSimulator(Simulator):
             if oid == s.held:
                 return (s.pose.x, s.pose.y, s.pose.z)
             p = s.parent.get(oid)
+            if oid in self.origin_of and not self.moved(oid):
+                oid = self.origin_of[oid]   # a slice lies where its whole object was when it was cut
+                continue
             if p is None or not self.moved(oid):
                 break
             oid = p
@@ -358,10 +363,10 @@ class SymbolicSimulator(Simulator):
 
     def slice(self, oid: str) -> ActionResult:
         s = self.state
-        if (bad := self._check(oid)):
-            return bad
         if s.held is None or self.objects[s.held].type not in KNIVES:
             return fail("no_knife")
+        if (bad := self._check(oid)):
+            return bad
         if oid not in self.slices_of:
             return fail("not_sliceable")
         if oid == s.held:
@@ -369,5 +374,6 @@ class SymbolicSimulator(Simulator):
         parent = dict(s.parent)
         for sid in self.slices_of[oid]:
             parent[sid] = s.parent.get(oid)
-        self.state = replace(s, sliced=s.sliced | {oid}, parent=parent, low_actions=s.low_actions + 1)
+        self.state = replace(s, sliced=s.sliced | {oid}, parent=parent, low_actions=s.low_actions + 1,
+                             slice_home=s.slice_home + ((oid, s.parent.get(oid)),))
         return OK

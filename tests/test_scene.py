@@ -48,4 +48,4 @@ def test_leave_one_out_check(trajectories, builder):
     for t in trajectories:
         c.add(builder, t)
     # With only 49 sample trajectories there is little other evidence; the figure on the archive is >= 0.95.
-    assert c.total == sum(len(own_evidence(t)) for t in trajectories) and 0.5 < c.rate <= 1.0
+    assert c.total == sum(e.picked for t in trajectories for e in own_evidence(t)) and 0.5 < c.rate <= 1.0
