@@ -79,7 +79,7 @@ def interaction_pose(sim: Simulator, oid: str) -> Pose | None:
 def ground_argument(sim: Simulator, word: str, role: str) -> list[str]:
     """Every instance an argument word may mean, best first: reachable ones, then nearest to the agent."""
     a = sim.agent_pose()
-    cands = [o for o in sim.object_ids() if word_matches(sim, o, word)]
+    cands = sim.instances(word)
     if role == "receptacle":
         cands = [o for o in cands if sim.object(o).receptacle]
     elif role == "goto":
@@ -154,20 +154,18 @@ def precheck(sim: Simulator, step: PlanStep) -> str:
 def post_condition(sim: Simulator, step: PlanStep) -> bool:
     """Whether the state satisfies what `step` is for (used for lookahead and sub-task success)."""
     a, w = step.action, step.args[0] if step.args else ""
-    ids = sim.object_ids()
     if a == "GotoLocation":
-        return any(word_matches(sim, o, w) and sim.reachable(o) for o in ids)
+        return any(sim.reachable(o) for o in sim.instances(w))
     if a == "PickupObject":
         return sim.holding() is not None and word_matches(sim, sim.holding(), w)
     if a == "PutObject":
-        return any(word_matches(sim, o, w) and (c := sim.container(o)) and sim.object(c).type.lower() == step.args[1]
-                   for o in ids)
+        return any((c := sim.container(o)) and sim.object(c).type.lower() == step.args[1] for o in sim.instances(w))
     if a in PROPERTY:
         return sim.holding() is not None and sim.is_(PROPERTY[a], sim.holding())
     if a == "SliceObject":
-        return any(sim.object(o).type.lower() == w + "sliced" for o in ids)
+        return any(sim.object(o).type.endswith("Sliced") for o in sim.instances(w))
     if a == "ToggleObject":
-        return any(word_matches(sim, o, w) and sim.is_("on", o) for o in ids)
+        return any(sim.is_("on", o) for o in sim.instances(w))
     return False
 
 

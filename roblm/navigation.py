@@ -73,11 +73,15 @@ class Navigator:
         return n
 
     def snap(self, pose: Pose, piece: int | None = None) -> tuple[int, int, int]:
+        return self._snap(pose.x, pose.z, pose.rotation, piece)
+
+    @functools.lru_cache(maxsize=8192)
+    def _snap(self, x: float, z: float, rotation: int, piece: int | None) -> tuple[int, int, int]:
         """The grid state nearest a pose (poses can sit off the grid), optionally within one connected piece."""
-        gx, gz = pose.x / 0.25, pose.z / 0.25
+        gx, gz = x / 0.25, z / 0.25
         cells = self.grid if piece is None else [c for c in self.grid if self.piece[c] == piece]
         cell = min(cells, key=lambda c: ((c[0] - gx) ** 2 + (c[1] - gz) ** 2, c))
-        return cell[0], cell[1], int(round(pose.rotation / 90.0)) % 4
+        return cell[0], cell[1], int(round(rotation / 90.0)) % 4
 
     def route(self, start: Pose, goal: Pose) -> Route:
         """Low-level actions from `start` to `goal`, camera horizon included."""

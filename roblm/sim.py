@@ -105,6 +105,10 @@ class Simulator(ABC):
     def object_ids(self) -> list[str]: ...
 
     @abstractmethod
+    def instances(self, word: str) -> list[str]:
+        """Present objects an argument word names: its type, or that type's slices."""
+
+    @abstractmethod
     def object(self, oid: str) -> SceneObject: ...
 
     @abstractmethod
@@ -163,6 +167,12 @@ class SymbolicSimulator(Simulator):
             for s in ss:
                 parent[s] = parent.get(orig)
         self.initial_parent = dict(parent)
+        self._ids_cache: dict[frozenset[str], list[str]] = {}
+        self.by_word: dict[str, list[str]] = {}
+        for oid, o in objs.items():
+            self.by_word.setdefault(o.word, []).append(oid)
+            if o.type.endswith("Sliced"):
+                self.by_word.setdefault(o.word.removesuffix("sliced"), []).append(oid)
         self.nav = navigator(scene.floor_plan, scene.grid)
         self.state = SymbolicState(scene.agent, frozenset(), None, parent, frozenset(), frozenset(scene.toggled_on),
                                    frozenset(), frozenset(), frozenset(), frozenset())
@@ -200,7 +210,15 @@ class SymbolicSimulator(Simulator):
                        "sliced": s.sliced}[prop]
 
     def object_ids(self) -> list[str]:
-        return [o for o in self.objects if self.present(o)]
+        key = self.state.sliced   # presence changes only when something is sliced
+        ids = self._ids_cache.get(key)
+        if ids is None:
+            ids = self._ids_cache[key] = [o for o in self.objects if self.present(o)]
+        return ids
+
+    def instances(self, word: str) -> list[str]:
+        """Present objects whose type word is `word` or its slices, e.g. `apple` -> apples or apple slices."""
+        return [o for o in self.by_word.get(word, ()) if self.present(o)]
 
     def object(self, oid: str) -> SceneObject:
         return self.objects[oid]

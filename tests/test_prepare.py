@@ -1,0 +1,40 @@
+import json
+
+import pandas as pd
+
+from roblm.cli import main
+from roblm.prepare import CONTEXT_COLUMNS
+from tests.conftest import LAYOUTS, SAMPLE
+
+
+def test_prepare_sample(tmp_path, trajectories):
+    args = ["prepare", "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--no-progress"]
+    assert main(args + ["--out", str(tmp_path / "a"), "--summary-json", str(tmp_path / "s.json")]) == 0
+    assert main(args + ["--out", str(tmp_path / "b")]) == 0
+    summary = json.loads((tmp_path / "s.json").read_text())
+    n_ann = {s: sum(len(t.annotations) for t in trajectories if t.split == s) for s in ("train", "valid_seen", "valid_unseen")}
+    assert summary["rows"] == n_ann == {"train": 66, "valid_seen": 42, "valid_unseen": 42}
+    assert summary["skipped"] == 0
+    for split in n_ann:
+        a = pd.read_parquet(tmp_path / "a" / f"{split}.parquet")
+        b = pd.read_parquet(tmp_path / "b" / f"{split}.parquet")
+        pd.testing.assert_frame_equal(a, b)   # deterministic
+        assert len(a) == n_ann[split] and set(CONTEXT_COLUMNS) <= set(a.columns)
+    seen = pd.read_parquet(tmp_path / "a" / "valid_seen.parquet")
+    row = seen[seen.trial_id == "trial_T20190907_231206_512424"].iloc[0]
+    assert row.plan.startswith("0.GotoLocation(shelf) 1.PickupObject(plate)")
+    assert row.goal == "Put a chilled plate in a cabinet."
+    assert row.context_scene_graph_symbols.startswith("[Kitchen= - cnk plate")
+    assert json.loads(row.pddl_params)["object_target"] == "Plate"
+
+
+def test_simulate_cli(tmp_path):
+    out = tmp_path / "sim"
+    assert main(["simulate", "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--splits", "valid_seen,valid_unseen",
+                 "--use-ids", "--out", str(out), "--summary-json", str(tmp_path / "s.json"), "--no-progress"]) == 0
+    s = json.loads((tmp_path / "s.json").read_text())
+    assert (s["trajectories"], s["success"]) == (28, 28)
+    df = pd.read_parquet(out / "valid_seen.parquet")
+    assert len(df) == 14 and df.success.all() and (df.goal_fraction == 1.0).all()
+    assert {"steps", "low_actions", "candidates_tried", "failure_reason", "seconds"} <= set(df.columns)
+    assert df.steps.iloc[0][0]["action"] == "GotoLocation"
