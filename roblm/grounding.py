@@ -350,3 +350,16 @@ class Executor:
         goal = goal_conditions(self.sim, task_type, pddl) if task_type and pddl else None
         low, path = self.sim.counters()
         return Execution(out, goal, low, path, time.perf_counter() - t0)
+
+
+def subtask_success(sim: Simulator, execution: Execution, plan: Plan, truth: Plan) -> list[bool]:
+    """Per ground-truth step i: predicted step i succeeded, executed from the state reached so far, and the
+    state then meets ground-truth step i's post-condition. `sim` must be freshly reset to the same scene."""
+    out = []
+    for k, gt in enumerate(truth.steps):
+        o = execution.steps[k] if k < len(execution.steps) else None
+        if o is not None and o.ok:
+            for prim in primitives(sim, plan.steps[k], o.instance):
+                prim()
+        out.append(o is not None and o.ok and post_condition(sim, gt))
+    return out
