@@ -1,4 +1,4 @@
-"""The `roblm` command: data fetch, prepare, simulate, train, evaluate."""
+"""The `roblm` command: data fetch, prepare, simulate, baseline, train, evaluate."""
 from __future__ import annotations
 
 import argparse
@@ -72,8 +72,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def _extra_commands():
     """Subcommands registered by the modules that own them."""
-    from roblm import evaluate, simulate, train
-    return [simulate.register_cli, train.register_cli, evaluate.register_cli]
+    from roblm import baseline, evaluate, simulate, train
+    return [simulate.register_cli, baseline.register_cli, train.register_cli, evaluate.register_cli]
 
 
 if __name__ == "__main__":

@@ -4,7 +4,7 @@ from __future__ import annotations
 import json
 import time
 from collections import defaultdict
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import pandas as pd
@@ -18,7 +18,7 @@ from roblm.lm import LoadedModel, load_checkpoint
 from roblm.metrics import plan_accuracy
 from roblm.plan import Plan, parse_plan
 from roblm.prepare import context_column
-from roblm.scene import SceneBuilder
+from roblm.scene import Scene, SceneBuilder
 from roblm.sim import SymbolicSimulator
 
 
@@ -39,10 +39,9 @@ def score_sample(row: dict, text: str) -> dict:
             "step_acc": [{"action": a, "ok": ok} for a, ok in acc.step_action]}
 
 
-def simulate_sample(builder: SceneBuilder, traj: Trajectory, text: str, truth_text: str,
+def simulate_sample(scene: Scene, traj: Trajectory, text: str, truth_text: str,
                     candidate_cap: int = DEFAULT_CANDIDATE_CAP) -> dict:
     """Execute a generated plan (words only, multi-candidate grounding) from the trajectory's initial scene."""
-    scene = builder.build(traj)
     plan, truth = parse_plan(text).plan, parse_plan(truth_text).plan
     ex = Executor(SymbolicSimulator(scene), candidate_cap).run(plan, None, traj.task_type, traj.pddl_params)
     sub = subtask_success(SymbolicSimulator(scene), ex, plan, truth)
@@ -61,7 +60,7 @@ class EvaluateOptions:
     splits: tuple[str, ...] = ("valid_seen", "valid_unseen")
     context: str | None = None          # default: the checkpoint's training context
     symbols: bool | None = None
-    generation: GenerationConfig = GenerationConfig()
+    generation: GenerationConfig = field(default_factory=GenerationConfig)
     simulate: bool = False
     alfred: str | None = None
     layouts: str | None = None
@@ -117,7 +116,7 @@ def evaluate(opts: EvaluateOptions) -> dict:
                 if traj is None:
                     row["error"] = f"trajectory {r['split']}/{r['trial_id']} not found under {opts.alfred}"
                 else:
-                    row |= simulate_sample(builder, traj, text, r["plan"], opts.candidate_cap)
+                    row |= simulate_sample(builder.build(traj), traj, text, r["plan"], opts.candidate_cap)
             out_rows.append(row)
     out = Path(opts.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -1,0 +1,92 @@
+"""Distributed evaluation: `ray job submit --working-dir . -- python jobs/eval.py ...` (or plain `python jobs/eval.py`)."""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from dataclasses import MISSING, dataclass, field, fields
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the working dir Ray ships holds roblm/
+
+
+def opt(default, help_text, **kw):
+    return field(default=default, metadata={"help": help_text, **kw})
+
+
+@dataclass
+class EvalOptions:
+    data: str = opt(os.environ.get("ROBLM_DATA", "results/demo/data"), "output folder of `roblm prepare`")
+    alfred: str = opt(os.environ.get("ROBLM_ALFRED", "../shared/alfred"), "ALFRED json folder or archive")
+    layouts: str = opt(os.environ.get("ROBLM_LAYOUTS", ""), "layouts folder (default: <alfred>/layouts)")
+    splits: str = opt("valid_seen,valid_unseen", "comma-separated splits")
+    planner: str = opt("roblm", "roblm (needs --checkpoint), fd (Fast Downward) or expert (ground truth)")
+    checkpoint: str = opt("", "RobLM checkpoint folder")
+    context: str = opt("none", "context mode: none, scene_knowledge, scene_graph, full")
+    symbols: bool = opt(False, "context as 3-letter relation symbols")
+    decoding: str = opt("greedy", "greedy, sample or beam")
+    num_samples: int = opt(1, "sample: plans per goal")
+    constrained: bool = opt(False, "grammar- and scene-constrained decoding")
+    candidate_cap: int = opt(32, "most grounding candidates tried per step")
+    fd_time_limit: float = opt(30.0, "Fast Downward: seconds per problem")
+    shard_size: int = opt(64, "annotations per shard (one Ray task each)")
+    generation_actors: int = opt(1, "generation actors (each loads the model once)")
+    simulator_actors: int = opt(1, "simulator actors (each caches trajectories and scenes)")
+    gpus_per_actor: float = opt(1.0, "GPUs per generation actor, used where the cluster has GPUs")
+    max_samples: int = opt(0, "only the first N annotations of each split (0: all)")
+    seed: int = opt(0, "seed for sampling")
+    out: str = opt(os.environ.get("ROBLM_RESULTS", "results"), "results folder; the run goes to <out>/<run-id>/")
+    run_id: str = opt("", "run name (default: <planner>-<config hash>)")
+    resume: bool = opt(False, "finish an interrupted run: finished shards are kept, only missing ones run")
+    local: bool = opt(False, "no Ray: the same per-shard work in this process")
+    git_commit: str = opt("", "commit to record (default: ROBLM_GIT_COMMIT or git rev-parse HEAD)")
+
+
+def parse(argv=None) -> EvalOptions:
+    ap = argparse.ArgumentParser(description=__doc__)
+    for f in fields(EvalOptions):
+        name = "--" + f.name.replace("_", "-")
+        if f.type in ("bool", bool):
+            ap.add_argument(name, action="store_true", help=f.metadata["help"])
+        else:
+            typ = {"int": int, "float": float}.get(str(f.type), str)
+            ap.add_argument(name, type=typ, default=f.default, help=f.metadata["help"] + f" (default: {f.default})")
+    return EvalOptions(**vars(ap.parse_args(argv)))
+
+
+def main(argv=None) -> int:
+    from roblm.distributed import EvalConfig, RayPlan, aggregate, run_local, run_ray
+    o = parse(argv)
+    cfg = EvalConfig(data=o.data, alfred=o.alfred, layouts=o.layouts or os.path.join(o.alfred, "layouts"),
+                     planner=o.planner, checkpoint=o.checkpoint or None, splits=tuple(o.splits.split(",")),
+                     context=o.context, symbols=o.symbols, decoding=o.decoding, num_samples=o.num_samples,
+                     constrained=o.constrained, candidate_cap=o.candidate_cap, fd_time_limit=o.fd_time_limit,
+                     seed=o.seed, shard_size=o.shard_size, max_samples=o.max_samples or None)
+    if cfg.planner == "roblm" and not cfg.checkpoint:
+        sys.exit("jobs/eval.py: --planner roblm needs --checkpoint")
+    t0 = time.perf_counter()
+    if o.local:
+        info = run_local(cfg, o.out, o.run_id or None, o.resume)
+    else:
+        import ray
+        ray.init(address=os.environ.get("RAY_ADDRESS"), include_dashboard=False, log_to_driver=False)
+        plan = RayPlan(o.generation_actors, o.simulator_actors, o.gpus_per_actor)
+        info = run_ray(cfg, o.out, o.run_id or None, o.resume, plan, commit=o.git_commit or None)
+    m = aggregate(info.out)
+    seconds = time.perf_counter() - t0
+    n = int(m["n"].sum()) if len(m) else 0
+    summary = {"run_id": info.run_id, "run_dir": str(info.out), "rows": n, "seconds": round(seconds, 1),
+               "rows_per_s": round(n / seconds, 2) if seconds else None, "shards_run": len(info.shards)}
+    if len(m):
+        for split, g in m.groupby("split"):
+            summary[split] = {k: round(float(g[k].mean()), 4) for k in ("action_acc", "argument_acc", "full_acc",
+                                                                       "success", "goal_fraction")}
+    (info.out / "summary.json").write_text(json.dumps(summary, indent=2))
+    print(json.dumps(summary, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,323 @@
+"""Distributed evaluation on Ray: one task per shard of annotations, feeding generation and simulator actors."""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import subprocess
+import time
+import traceback
+import uuid
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from roblm.evaluate import generate_for, scene_words, score_sample, simulate_sample
+from roblm.grounding import DEFAULT_CANDIDATE_CAP
+from roblm.prepare import context_column
+
+PLANNERS = ("roblm", "expert", "fd")
+
+
+@dataclass
+class EvalConfig:
+    """Everything that decides a run's results; its hash goes on every row."""
+
+    data: str
+    alfred: str
+    layouts: str
+    planner: str = "roblm"
+    checkpoint: str | None = None
+    splits: tuple[str, ...] = ("valid_seen", "valid_unseen")
+    context: str = "none"
+    symbols: bool = False
+    decoding: str = "greedy"
+    num_samples: int = 1
+    constrained: bool = False
+    candidate_cap: int = DEFAULT_CANDIDATE_CAP
+    fd_time_limit: float = 30.0
+    seed: int = 0
+    shard_size: int = 64
+    max_samples: int | None = None
+    object_types: str = ""
+
+    def hash(self) -> str:
+        return hashlib.sha1(json.dumps(asdict(self), sort_keys=True, default=list).encode()).hexdigest()[:12]
+
+
+def git_commit(root: str | Path | None = None) -> str:
+    """The commit the code runs at: ROBLM_GIT_COMMIT (set by cluster/submit.sh), else `git rev-parse HEAD`."""
+    env = os.environ.get("ROBLM_GIT_COMMIT")
+    if env:
+        return env
+    try:
+        r = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root or Path(__file__).parent, capture_output=True,
+                           text=True, timeout=10)
+        return r.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+class GenerationWorker:
+    """Loads a checkpoint once and generates plans for batches of prepared rows (a Ray actor's class)."""
+
+    def __init__(self, cfg: EvalConfig, threads: int | None = None, device: str | None = None):
+        import torch
+        from roblm.generate import GenerationConfig
+        from roblm.lm import load_checkpoint
+        if threads:
+            torch.set_num_threads(threads)
+        self.m, _ = load_checkpoint(cfg.checkpoint)
+        self.device = device or ("cuda" if torch.cuda.is_available() else "cpu")
+        self.m.model.to(self.device)
+        self.cfg = cfg
+        self.col = context_column(cfg.context, cfg.symbols)
+        self.gen = GenerationConfig(cfg.decoding, cfg.num_samples, constrained=cfg.constrained, seed=cfg.seed)
+
+    def generate(self, rows: list[dict], domain: frozenset[str]) -> tuple[list[list[str]], float]:
+        return generate_for(self.m, rows, self.col, self.gen, domain)
+
+
+class SimulationWorker:
+    """Keeps trajectories and scenes of the splits cached; scores and executes plans (a Ray actor's class)."""
+
+    def __init__(self, cfg: EvalConfig):
+        from roblm.data import SkipReport, iter_trajectories
+        from roblm.prepare import default_object_types
+        from roblm.scene import SceneBuilder
+        self.cfg = cfg
+        self.report = SkipReport()
+        found = list(iter_trajectories(cfg.alfred, cfg.splits, self.report))
+        self.trajs = {(t.split, t.trial_id): t for t in found}
+        self.builder = SceneBuilder(cfg.layouts, cfg.object_types or default_object_types(cfg.layouts), found)
+        self.scenes: dict = {}
+
+    def scene(self, key):
+        if key not in self.scenes:
+            self.scenes[key] = self.builder.build(self.trajs[key])
+        return self.scenes[key]
+
+    def score(self, rows: list[dict], texts: list[list[str]], gen_seconds: list[float]) -> list[dict]:
+        """One result row per (annotation, generated plan); failures become rows with `error` set."""
+        out = []
+        for r, gens, secs in zip(rows, texts, gen_seconds):
+            for k, text in enumerate(gens):
+                row = base_row(r, k, self.cfg) | {"gen_seconds": secs}
+                try:
+                    row |= score_sample(r, text)
+                    key = (r["split"], r["trial_id"])
+                    if key not in self.trajs:
+                        raise LookupError(f"trajectory {r['split']}/{r['trial_id']} not found under {self.cfg.alfred}")
+                    row |= simulate_sample(self.scene(key), self.trajs[key], text, r["plan"], self.cfg.candidate_cap)
+                except Exception as e:  # a sample that fails is an error row, never a lost sample
+                    row |= {"error": f"{type(e).__name__}: {e}", "error_kind": type(e).__name__,
+                            "traceback": traceback.format_exc(limit=3)}
+                out.append(row)
+        return out
+
+    def fd_plans(self, rows: list[dict]) -> tuple[list[list[str]], list[float], list[dict]]:
+        """Fast Downward plans for rows (one solve per trajectory, shared by its annotations)."""
+        from roblm.fast_downward import find_domain, solve_trajectory
+        domain = find_domain(self.cfg.alfred)
+        cache: dict = {}
+        texts, secs, extra = [], [], []
+        for r in rows:
+            key = (r["split"], r["trial_id"])
+            if key not in cache:
+                traj = self.trajs.get(key)
+                cache[key] = (solve_trajectory(self.scene(key), traj, self.builder.types, domain, self.cfg.fd_time_limit)
+                              if traj else None)
+            res = cache[key]
+            texts.append([res.plan_text if res else ""])
+            secs.append(res.seconds if res else 0.0)
+            extra.append({"fd_status": res.status if res else "missing", "fd_message": res.message if res else ""})
+        return texts, secs, extra
+
+
+def base_row(r: dict, sample: int, cfg: EvalConfig) -> dict:
+    return {"split": r["split"], "trial_id": r["trial_id"], "annotation": int(r["annotation"]), "sample": sample,
+            "task_type": r["task_type"], "planner": cfg.planner, "context": cfg.context if cfg.planner == "roblm" else "",
+            "symbols": cfg.symbols, "decoding": cfg.decoding, "constrained": cfg.constrained, "goal": r["goal"],
+            "target_plan": r["plan"], "error": None, "error_kind": None}
+
+
+def process_shard(rows: list[dict], cfg: EvalConfig, gen, sim, domain: frozenset[str], call) -> list[dict]:
+    """A shard's work, written once for both paths: `call(actor_method, *args)` runs it locally or on Ray."""
+    t0 = time.perf_counter()
+    extra = [{} for _ in rows]
+    if cfg.planner == "roblm":
+        texts, seconds = call(gen.generate, rows, domain)
+        per = seconds / max(1, sum(len(t) for t in texts))
+        secs = [per] * len(rows)
+    elif cfg.planner == "expert":
+        texts, secs = [[r["plan"]] for r in rows], [0.0] * len(rows)
+    else:
+        texts, secs, extra = call(sim.fd_plans, rows)
+    out = call(sim.score, rows, texts, secs)
+    by_key = {}
+    for r, e in zip(rows, extra):
+        by_key[(r["split"], r["trial_id"], int(r["annotation"]))] = e
+    for row in out:
+        row |= by_key.get((row["split"], row["trial_id"], row["annotation"]), {})
+        row["shard_seconds"] = time.perf_counter() - t0
+    return out
+
+
+@dataclass
+class RunInfo:
+    run_id: str
+    out: Path
+    commit: str
+    config_hash: str
+    shards: list[tuple[str, list[dict]]] = field(default_factory=list)
+
+
+def plan_shards(cfg: EvalConfig) -> list[tuple[str, list[dict]]]:
+    """Deterministic shards `<split>-<k>` of the prepared annotations."""
+    shards = []
+    for split in cfg.splits:
+        df = pd.read_parquet(Path(cfg.data) / f"{split}.parquet")
+        if cfg.max_samples:
+            df = df.head(cfg.max_samples)
+        rows = df.to_dict("records")
+        for k in range(0, len(rows), cfg.shard_size):
+            shards.append((f"{split}-{k // cfg.shard_size:04d}", rows[k:k + cfg.shard_size]))
+    return shards
+
+
+def write_shard(path: Path, rows: list[dict], info: RunInfo, cfg: EvalConfig) -> None:
+    """Atomically: a temporary file, then rename; a finished shard file is never half written."""
+    for r in rows:
+        r.update(run_id=info.run_id, git_commit=info.commit, config_hash=info.config_hash, seed=cfg.seed)
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.tmp")
+    pq.write_table(pa.Table.from_pylist(rows), tmp)
+    tmp.replace(path)
+
+
+def aggregate(run_dir: Path) -> pd.DataFrame:
+    """metrics.parquet: per split x task type x planner, computed from the sample rows."""
+    files = sorted((run_dir / "samples").glob("*.parquet"))
+    df = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True) if files else pd.DataFrame()
+    if df.empty:
+        return df
+    for c in ("parsed", "action_acc", "argument_acc", "full_acc", "success", "goal_fraction"):
+        df[c] = df[c].astype("float64") if c in df else float("nan")
+    df["is_error"] = df["error"].notna()
+    g = df.groupby(["split", "task_type", "planner"], dropna=False)
+    m = g.agg(n=("trial_id", "size"), errors=("is_error", "sum"), parsed=("parsed", "mean"),
+              action_acc=("action_acc", "mean"), argument_acc=("argument_acc", "mean"), full_acc=("full_acc", "mean"),
+              success=("success", "mean"), goal_fraction=("goal_fraction", "mean"),
+              gen_seconds=("gen_seconds", "mean")).reset_index()
+    for col in ("run_id", "git_commit", "config_hash", "seed", "context", "decoding", "constrained"):
+        m[col] = df[col].iloc[0]
+    tmp = run_dir / ".metrics.parquet.tmp"
+    m.to_parquet(tmp, index=False)
+    tmp.replace(run_dir / "metrics.parquet")
+    return m
+
+
+def prepare_run(cfg: EvalConfig, out: str | Path, run_id: str | None, resume: bool, commit: str | None = None) -> RunInfo:
+    """The run folder with config.yaml; with resume, only shards without a finished file remain."""
+    import yaml
+    out = Path(out)
+    run_id = run_id or f"{cfg.planner}-{cfg.hash()}"
+    run_dir = out / run_id
+    samples = run_dir / "samples"
+    h = cfg.hash()
+    if (run_dir / "config.yaml").is_file():
+        old = yaml.safe_load((run_dir / "config.yaml").read_text())
+        if old.get("config_hash") != h:
+            raise ValueError(f"{run_dir} holds a run with another configuration ({old.get('config_hash')} != {h}); "
+                             f"choose another --run-id")
+        if not resume and any(samples.glob("*.parquet")):
+            raise ValueError(f"{run_dir} already has results: pass --resume to finish it, or another --run-id")
+    samples.mkdir(parents=True, exist_ok=True)
+    info = RunInfo(run_id, run_dir, commit or git_commit(), h)
+    (run_dir / "config.yaml").write_text(yaml.safe_dump({"run_id": run_id, "config_hash": h, "git_commit": info.commit,
+                                                         "config": json.loads(json.dumps(asdict(cfg)))}, sort_keys=True))
+    done = {p.stem for p in samples.glob("*.parquet")}
+    info.shards = [(name, rows) for name, rows in plan_shards(cfg) if name not in done]
+    return info
+
+
+def run_local(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume: bool = False) -> RunInfo:
+    """The same per-shard work in this process, without Ray (for tests and small runs)."""
+    info = prepare_run(cfg, out, run_id, resume)
+    gen = GenerationWorker(cfg) if cfg.planner == "roblm" else None
+    sim = SimulationWorker(cfg)
+    domain = _domain(cfg)
+    for name, rows in info.shards:
+        write_shard(info.out / "samples" / f"{name}.parquet",
+                    process_shard(rows, cfg, gen, sim, domain, lambda f, *a: f(*a)), info, cfg)
+    aggregate(info.out)
+    return info
+
+
+def _domain(cfg: EvalConfig) -> frozenset[str]:
+    words: set[str] = set()
+    for split in cfg.splits:
+        for t in pd.read_parquet(Path(cfg.data) / f"{split}.parquet", columns=["context_scene_knowledge_words"]).iloc[:, 0]:
+            words |= scene_words({"context_scene_knowledge_words": t})
+    return frozenset(words)
+
+
+def _ray_shard(rows: list[dict], cfg: EvalConfig, gen, sim, domain: frozenset[str]) -> list[dict]:
+    import ray
+    return process_shard(rows, cfg, gen, sim, domain, lambda method, *a: ray.get(method.remote(*a)))
+
+
+@dataclass
+class RayPlan:
+    generation_actors: int = 1
+    simulator_actors: int = 1
+    gpus_per_generation_actor: float = 1.0   # used only where the cluster has GPUs
+    generation_threads: int = 1
+    max_in_flight: int | None = None         # shards submitted at once (default: 2 per actor)
+    retries: int = 3
+
+
+def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume: bool = False,
+            plan: RayPlan | None = None, progress: bool = True, commit: str | None = None) -> RunInfo:
+    """Shard tasks on the connected Ray cluster; finished shards are written as they complete."""
+    import ray
+    from tqdm import tqdm
+    plan = plan or RayPlan()
+    info = prepare_run(cfg, out, run_id, resume, commit)
+    domain = _domain(cfg)
+    gpus = plan.gpus_per_generation_actor if ray.cluster_resources().get("GPU", 0) > 0 else 0
+    opts = dict(max_restarts=plan.retries, max_task_retries=plan.retries)
+    gens = []
+    if cfg.planner == "roblm":
+        Gen = ray.remote(GenerationWorker).options(num_cpus=1, num_gpus=gpus, **opts)
+        gens = [Gen.remote(cfg, plan.generation_threads) for _ in range(plan.generation_actors)]
+    Sim = ray.remote(SimulationWorker).options(num_cpus=1, **opts)
+    sims = [Sim.remote(cfg) for _ in range(plan.simulator_actors)]
+    # Shard tasks only orchestrate (they wait on actors), so they hold no CPU.
+    task = ray.remote(_ray_shard).options(num_cpus=0, max_retries=plan.retries, retry_exceptions=False)
+    limit = plan.max_in_flight or 2 * max(len(gens), len(sims))
+    todo = list(info.shards)
+    running: dict = {}
+    bar = tqdm(total=len(todo), desc=f"shards ({info.run_id})", disable=not progress)
+    k = 0
+    while todo or running:
+        while todo and len(running) < limit:
+            name, rows = todo.pop(0)
+            ref = task.remote(rows, cfg, gens[k % len(gens)] if gens else None, sims[k % len(sims)], domain)
+            running[ref] = (name, rows)
+            k += 1
+        ready, _ = ray.wait(list(running), num_returns=1)
+        for ref in ready:
+            name, rows = running.pop(ref)
+            try:
+                result = ray.get(ref)
+            except Exception as e:   # retries spent: the shard's samples become error rows, none is lost
+                result = [base_row(r, 0, cfg) | {"error": f"{type(e).__name__}: {e}", "error_kind": type(e).__name__}
+                          for r in rows]
+            write_shard(info.out / "samples" / f"{name}.parquet", result, info, cfg)
+            bar.update(1)
+    bar.close()
+    aggregate(info.out)
+    return info
