@@ -5,7 +5,7 @@ LAYOUTS ?= $(or $(ROBLM_LAYOUTS),$(ALFRED)/layouts)
 RUN ?= demo
 OUT ?= results/$(RUN)
 
-.PHONY: install demo prepare expert test bench
+.PHONY: install demo prepare expert model test bench
 install:
 	$(PY) -m pip install -q torch==2.13.0
 	$(PY) -m pip install -q -e '.[test]'
@@ -17,7 +17,22 @@ expert: install
 	roblm simulate --planner expert --alfred $(ALFRED) --layouts $(LAYOUTS) --out $(OUT)/expert \
 		--summary-json $(OUT)/expert.json
 
-demo: prepare expert
+MODEL ?= $(OUT)/model-none
+TRAIN_MINUTES ?= 5
+
+model: prepare
+	@test -f $(MODEL)/model.safetensors || roblm train --data $(OUT)/data --out $(MODEL) --context none \
+		--model-config tiny --max-minutes $(TRAIN_MINUTES)
+
+EVAL = $(PY) jobs/eval.py --data $(OUT)/data --alfred $(ALFRED) --layouts $(LAYOUTS) --out results --resume
+
+# The main job: data, dataset, a small offline model, distributed evaluation of RobLM, Fast Downward and the
+# expert on both validation splits (local Ray), and the report. Reruns reuse what is finished.
+demo: model expert
+	$(EVAL) --planner roblm --checkpoint $(MODEL) --run-id $(RUN)-roblm --generation-actors 2 --simulator-actors 1
+	$(EVAL) --planner fd --run-id $(RUN)-fd --simulator-actors 2 --shard-size 16
+	$(EVAL) --planner expert --run-id $(RUN)-expert
+	roblm report results/$(RUN)-roblm results/$(RUN)-fd results/$(RUN)-expert --out $(OUT)
 
 test: install
 	ROBLM_ALFRED=$(ALFRED) $(PY) -m pytest -q

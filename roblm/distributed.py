@@ -291,10 +291,14 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
     opts = dict(max_restarts=plan.retries, max_task_retries=plan.retries)
     gens = []
     if cfg.planner == "roblm":
-        Gen = ray.remote(GenerationWorker).options(num_cpus=1, num_gpus=gpus, **opts)
-        gens = [Gen.remote(cfg, plan.generation_threads) for _ in range(plan.generation_actors)]
-    Sim = ray.remote(SimulationWorker).options(num_cpus=1, **opts)
-    sims = [Sim.remote(cfg) for _ in range(plan.simulator_actors)]
+        Gen = ray.remote(GenerationWorker)
+        gens = [Gen.options(name=f"roblm-gen-{info.run_id}-{i}", num_cpus=1, num_gpus=gpus, **opts)
+                .remote(cfg, plan.generation_threads)
+                for i in range(plan.generation_actors)]
+    Sim = ray.remote(SimulationWorker)
+    # Named, so that operators (and the fault tests) can find them: `ray.get_actor("roblm-sim-<run>-0")`.
+    sims = [Sim.options(name=f"roblm-sim-{info.run_id}-{i}", num_cpus=1, **opts).remote(cfg)
+            for i in range(plan.simulator_actors)]
     # Shard tasks only orchestrate (they wait on actors), so they hold no CPU.
     task = ray.remote(_ray_shard).options(num_cpus=0, max_retries=plan.retries, retry_exceptions=False)
     limit = plan.max_in_flight or 2 * max(len(gens), len(sims))

@@ -33,3 +33,22 @@ def builder(trajectories):
 @pytest.fixture(scope="session")
 def plate_traj(trajectories):
     return next(t for t in trajectories if t.trial_id == "trial_T20190907_231206_512424")
+
+
+@pytest.fixture(scope="session")
+def prepared_sample(tmp_path_factory):
+    """`roblm prepare` of the sample (all splits)."""
+    from roblm.prepare import PrepareOptions, prepare
+    out = tmp_path_factory.mktemp("prepared")
+    prepare(PrepareOptions(str(SAMPLE), str(LAYOUTS), str(out), progress=False))
+    return out
+
+
+@pytest.fixture(scope="session")
+def tiny_checkpoint(prepared_sample, tmp_path_factory):
+    """A tiny no-context RobLM trained for a few seconds on the sample's train split."""
+    from roblm.train import TrainOptions, train
+    out = tmp_path_factory.mktemp("ckpt") / "tiny-none"
+    train(TrainOptions(str(prepared_sample), str(out), model_config="tiny", vocab_size=500, epochs=3, lr=3e-3,
+                       batch_size=8, progress=False, threads=2))
+    return out

@@ -7,16 +7,12 @@ from safetensors.torch import load_file
 from roblm.generate import GenerationConfig, PlanGrammar, generate
 from roblm.lm import SYMBOLS, encode_sample, load_checkpoint, train_tokenizer
 from roblm.plan import parse_plan
-from roblm.prepare import PrepareOptions, prepare
 from roblm.train import TrainOptions, train
-from tests.conftest import LAYOUTS, SAMPLE
 
 
 @pytest.fixture(scope="session")
-def prepared(tmp_path_factory):
-    out = tmp_path_factory.mktemp("prep")
-    prepare(PrepareOptions(str(SAMPLE), str(LAYOUTS), str(out), progress=False))
-    return out
+def prepared(prepared_sample):
+    return prepared_sample
 
 
 @pytest.fixture(scope="session")
