@@ -29,7 +29,7 @@ EVAL = $(PY) jobs/eval.py --data $(OUT)/data --alfred $(ALFRED) --layouts $(LAYO
 # The main job: data, dataset, a small offline model, distributed evaluation of RobLM, Fast Downward and the
 # expert on both validation splits (local Ray), and the report. Reruns reuse what is finished.
 demo: model expert
-	$(EVAL) --planner roblm --checkpoint $(MODEL) --run-id $(RUN)-roblm --generation-actors 2 --simulator-actors 1
+	$(EVAL) --planner roblm --checkpoint $(MODEL) --run-id $(RUN)-roblm --generation-actors 1 --simulator-actors 1
 	$(EVAL) --planner fd --run-id $(RUN)-fd --simulator-actors 2 --shard-size 16
 	$(EVAL) --planner expert --run-id $(RUN)-expert
 	roblm report results/$(RUN)-roblm results/$(RUN)-fd results/$(RUN)-expert --out $(OUT)
@@ -37,6 +37,10 @@ demo: model expert
 test: install
 	ROBLM_ALFRED=$(ALFRED) $(PY) -m pytest -q
 
+# Measurements, not tests (minutes each); the eval and generation benchmarks use the demo's data and model.
 bench: install
 	ROBLM_ALFRED=$(ALFRED) $(PY) benchmarks/prepare_bench.py
 	ROBLM_ALFRED=$(ALFRED) $(PY) benchmarks/sim_bench.py
+	ROBLM_ALFRED=$(ALFRED) $(PY) benchmarks/fd_bench.py
+	ROBLM_ALFRED=$(ALFRED) ROBLM_DATA=$(OUT)/data ROBLM_CHECKPOINT=$(MODEL) $(PY) benchmarks/eval_bench.py
+	ROBLM_DATA=$(OUT)/data $(PY) benchmarks/generation_bench.py none=$(MODEL)

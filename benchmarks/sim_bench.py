@@ -36,7 +36,6 @@ def main() -> None:
                                     "success_rate": round(ok / len(trajs), 4)}
     sim = SymbolicSimulator(scenes[0])
     n = 20000
-    snap = sim.save()
     out["save_restore_us"] = round(timeit.timeit(lambda: sim.restore(sim.save()), number=n) / n * 1e6, 2)
     out["objects_in_scene0"] = len(sim.objects)
     save("sim", out)

@@ -14,7 +14,9 @@ spec:
   runtimeEnvYAML: |
     working_dir: /app
   rayClusterSpec:
-    rayVersion: "2.60.0"
+    rayVersion: "2.61.0"
+    # Ray >= 2.61 authenticates with a token; KubeRay makes and shares it when asked:
+    authOptions: {mode: token}
     headGroupSpec:
       rayStartParams:
         dashboard-host: "127.0.0.1"   # not exposed; use kubectl port-forward to reach it

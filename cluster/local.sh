@@ -14,6 +14,9 @@ export RAY_ADDRESS_JOBS="http://127.0.0.1:${DASH}"
 case "${1:-}" in
   start)
     shift
+    # Ray >= 2.61 requires token authentication: make this machine's token once (~/.ray/auth_token, or the file
+    # RAY_AUTH_TOKEN_PATH names); clients on this machine (ray job submit, jobs/eval.py) read it from there.
+    ray get-auth-token --generate >/dev/null
     workers=0
     [[ "${1:-}" == "--workers" ]] && workers="$2"
     ray start --head --port "$PORT" --dashboard-host "$HOST" --dashboard-port "$DASH" --num-cpus "$CPUS" \

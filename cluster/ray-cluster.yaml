@@ -26,6 +26,9 @@ available_node_types:
 head_node_type: head
 file_mounts:
   /data/alfred: ./data/alfred          # your ALFRED download (roblm data fetch --dest data/alfred)
+  # Ray >= 2.61 authenticates with a token: make it once here (`ray get-auth-token --generate`); every node
+  # and this machine's `ray job submit` use the same one.
+  ~/.ray/auth_token: ~/.ray/auth_token
 setup_commands:
   - pip install -q "torch>=2.4,<2.14" "ray[default]>=2.30"
   - pip install -q -e ~/roblm || true

@@ -6,7 +6,7 @@ import json
 import os
 import sys
 import time
-from dataclasses import MISSING, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the working dir Ray ships holds roblm/
@@ -31,6 +31,18 @@ class EvalOptions:
     constrained: bool = opt(False, "grammar- and scene-constrained decoding")
     candidate_cap: int = opt(32, "most grounding candidates tried per step")
     fd_time_limit: float = opt(30.0, "Fast Downward: seconds per problem")
+    simulator: str = opt("symbolic", "simulator backend: symbolic (embedded) or thor (AI2-THOR, needs ai2thor)")
+    thor_platform: str = opt("auto", "thor: auto (CloudRendering with a GPU, else Linux64 on $DISPLAY), "
+                             "CloudRendering or Linux64")
+    thor_x_display: str = opt("", "thor: X display for Linux64, e.g. :0")
+    thor_navigation: str = opt("teleport", "thor: teleport (one TeleportFull per GotoLocation) or steps "
+                               "(the A* MoveAhead/Rotate/Look actions)")
+    thor_api: str = opt("5", "thor: action API, 5 (ai2thor 5.x) or 2.1 (ALFRED's THOR build)")
+    thor_local_executable: str = opt("", "thor: path of a local Unity build (offline machines)")
+    thor_controller: str = opt("ai2thor", "thor: ai2thor (real Controller) or standin (THOR's formats over the "
+                               "symbolic scene, for dry runs)")
+    thor_gpus: float = opt(0.0, "thor: GPUs per simulator actor")
+    thor_memory_gb: float = opt(4.0, "thor: memory per simulator actor (GiB, a Ray resource)")
     shard_size: int = opt(64, "annotations per shard (one Ray task each)")
     generation_actors: int = opt(1, "generation actors (each loads the model once)")
     simulator_actors: int = opt(1, "simulator actors (each caches trajectories and scenes)")
@@ -41,6 +53,7 @@ class EvalOptions:
     run_id: str = opt("", "run name (default: <planner>-<config hash>)")
     resume: bool = opt(False, "finish an interrupted run: finished shards are kept, only missing ones run")
     local: bool = opt(False, "no Ray: the same per-shard work in this process")
+    ray_num_cpus: int = opt(0, "CPUs of the Ray instance this job starts when RAY_ADDRESS is unset (0: all cores)")
     git_commit: str = opt("", "commit to record (default: ROBLM_GIT_COMMIT or git rev-parse HEAD)")
 
 
@@ -52,8 +65,20 @@ def parse(argv=None) -> EvalOptions:
             ap.add_argument(name, action="store_true", help=f.metadata["help"])
         else:
             typ = {"int": int, "float": float}.get(str(f.type), str)
-            ap.add_argument(name, type=typ, default=f.default, help=f.metadata["help"] + f" (default: {f.default})")
+            h = f.metadata["help"]
+            ap.add_argument(name, type=typ, default=f.default, help=h if "default" in h else f"{h} (default: {f.default})")
     return EvalOptions(**vars(ap.parse_args(argv)))
+
+
+def thor_options(o: EvalOptions) -> dict:
+    """The ThorOptions fields the command line sets (the rest keep their defaults)."""
+    t = {"platform": o.thor_platform, "navigation": o.thor_navigation, "api": o.thor_api,
+         "controller": o.thor_controller}
+    if o.thor_x_display:
+        t["x_display"] = o.thor_x_display
+    if o.thor_local_executable:
+        t["local_executable_path"] = o.thor_local_executable
+    return t
 
 
 def main(argv=None) -> int:
@@ -63,17 +88,24 @@ def main(argv=None) -> int:
                      planner=o.planner, checkpoint=o.checkpoint or None, splits=tuple(o.splits.split(",")),
                      context=o.context, symbols=o.symbols, decoding=o.decoding, num_samples=o.num_samples,
                      constrained=o.constrained, candidate_cap=o.candidate_cap, fd_time_limit=o.fd_time_limit,
-                     seed=o.seed, shard_size=o.shard_size, max_samples=o.max_samples or None)
+                     seed=o.seed, shard_size=o.shard_size, max_samples=o.max_samples or None,
+                     simulator=o.simulator, thor=thor_options(o) if o.simulator == "thor" else {})
     if cfg.planner == "roblm" and not cfg.checkpoint:
         sys.exit("jobs/eval.py: --planner roblm needs --checkpoint")
     t0 = time.perf_counter()
-    if o.local:
-        info = run_local(cfg, o.out, o.run_id or None, o.resume)
-    else:
-        import ray
-        ray.init(address=os.environ.get("RAY_ADDRESS"), include_dashboard=False, log_to_driver=False)
-        plan = RayPlan(o.generation_actors, o.simulator_actors, o.gpus_per_actor)
-        info = run_ray(cfg, o.out, o.run_id or None, o.resume, plan, commit=o.git_commit or None)
+    try:
+        if o.local:
+            info = run_local(cfg, o.out, o.run_id or None, o.resume)
+        else:
+            import ray
+            address = os.environ.get("RAY_ADDRESS")
+            ray.init(address=address, include_dashboard=False, log_to_driver=False,
+                     num_cpus=None if address or not o.ray_num_cpus else o.ray_num_cpus)
+            plan = RayPlan(o.generation_actors, o.simulator_actors, o.gpus_per_actor, thor_gpus=o.thor_gpus,
+                           thor_memory_gb=o.thor_memory_gb)
+            info = run_ray(cfg, o.out, o.run_id or None, o.resume, plan, commit=o.git_commit or None)
+    except (RuntimeError, ValueError) as e:   # ThorUnavailable, a config clash: the cause, not a traceback
+        sys.exit(f"jobs/eval.py: {e}")
     m = aggregate(info.out)
     seconds = time.perf_counter() - t0
     n = int(m["n"].sum()) if len(m) else 0

@@ -109,12 +109,14 @@ def baseline(opts: BaselineOptions) -> dict:
     domain = opts.domain or find_domain(opts.alfred)
     items = [(builder.build(t), t) for t in trajs]
     args = (builder.types, domain, opts.time_limit, opts.search, opts.validate)
+    t_solve = time.perf_counter()
     if opts.workers > 1:
         with ProcessPoolExecutor(opts.workers, initializer=_init, initargs=args) as pool:
             rows = list(tqdm(pool.map(_work, items, chunksize=1), total=len(items), desc="fd", disable=not opts.progress))
     else:
         _init(*args)
         rows = [_work(i) for i in tqdm(items, desc="fd", disable=not opts.progress)]
+    solve_wall = time.perf_counter() - t_solve   # solving, validating and simulating; not loading the archive
     for e in report.errors:
         rows.append({"split": next((s for s in opts.splits if f"/{s}/" in e.source), ""), "planner": "fd",
                      "status": "data_error", "message": str(e), "success": False})
@@ -129,7 +131,9 @@ def baseline(opts: BaselineOptions) -> dict:
         pq.write_table(pa.Table.from_pylist(rs), tmp)
         tmp.replace(out / f"{split}.parquet")
     summary = summarize(rows) | {"wall_seconds": round(wall, 1), "workers": opts.workers,
-                                 "problems_per_s": round(len(rows) / wall, 3), "time_limit": opts.time_limit,
+                                 "solve_seconds": round(solve_wall, 1),
+                                 "problems_per_s": round(len(items) / solve_wall, 3) if items else None,
+                                 "time_limit": opts.time_limit,
                                  "search": opts.search}
     if opts.summary_json:
         Path(opts.summary_json).write_text(json.dumps(summary, indent=2))

@@ -72,9 +72,9 @@ def main(argv: list[str] | None = None) -> int:
 
 def _extra_commands():
     """Subcommands registered by the modules that own them."""
-    from roblm import baseline, evaluate, report, simulate, train
-    return [simulate.register_cli, baseline.register_cli, train.register_cli, evaluate.register_cli,
-            report.register_cli]
+    from roblm import baseline, evaluate, generate, report, simulate, train
+    return [simulate.register_cli, baseline.register_cli, train.register_cli, generate.register_cli,
+            evaluate.register_cli, report.register_cli]
 
 
 if __name__ == "__main__":

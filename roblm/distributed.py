@@ -15,7 +15,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from roblm.evaluate import generate_for, scene_words, score_sample, simulate_sample
+from roblm.evaluate import generate_for, scene_words, score_sample, simulate_sample, symbolic_backend
 from roblm.grounding import DEFAULT_CANDIDATE_CAP
 from roblm.prepare import context_column
 
@@ -40,6 +40,8 @@ class EvalConfig:
     candidate_cap: int = DEFAULT_CANDIDATE_CAP
     fd_time_limit: float = 30.0
     seed: int = 0
+    simulator: str = "symbolic"           # symbolic | thor
+    thor: dict = field(default_factory=dict)   # roblm.thor.ThorOptions fields, for --simulator thor
     shard_size: int = 64
     max_samples: int | None = None
     object_types: str = ""
@@ -86,14 +88,23 @@ class SimulationWorker:
 
     def __init__(self, cfg: EvalConfig):
         from roblm.data import SkipReport, iter_trajectories
-        from roblm.prepare import default_object_types
-        from roblm.scene import SceneBuilder
+        from roblm.prepare import evaluation_builder
         self.cfg = cfg
         self.report = SkipReport()
         found = list(iter_trajectories(cfg.alfred, cfg.splits, self.report))
         self.trajs = {(t.split, t.trial_id): t for t in found}
-        self.builder = SceneBuilder(cfg.layouts, cfg.object_types or default_object_types(cfg.layouts), found)
+        self.builder = evaluation_builder(cfg.layouts, cfg.object_types, found, cfg.data)
         self.scenes: dict = {}
+        self.backend = symbolic_backend
+        if cfg.simulator == "thor":   # starts THOR once per actor; ThorUnavailable names the cause if it cannot
+            from roblm.thor import ThorBackend, ThorOptions
+            self.backend = ThorBackend(ThorOptions(**cfg.thor))
+        elif cfg.simulator != "symbolic":
+            raise ValueError(f"unknown simulator {cfg.simulator!r}: symbolic or thor")
+
+    def ready(self) -> bool:
+        """Returns once the actor is constructed (a THOR actor has started its controller)."""
+        return True
 
     def scene(self, key):
         if key not in self.scenes:
@@ -111,7 +122,8 @@ class SimulationWorker:
                     key = (r["split"], r["trial_id"])
                     if key not in self.trajs:
                         raise LookupError(f"trajectory {r['split']}/{r['trial_id']} not found under {self.cfg.alfred}")
-                    row |= simulate_sample(self.scene(key), self.trajs[key], text, r["plan"], self.cfg.candidate_cap)
+                    row |= simulate_sample(self.scene(key), self.trajs[key], text, r["plan"], self.cfg.candidate_cap,
+                                           self.backend)
                 except Exception as e:  # a sample that fails is an error row, never a lost sample
                     row |= {"error": f"{type(e).__name__}: {e}", "error_kind": type(e).__name__,
                             "traceback": traceback.format_exc(limit=3)}
@@ -203,11 +215,12 @@ def aggregate(run_dir: Path) -> pd.DataFrame:
     df = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True) if files else pd.DataFrame()
     if df.empty:
         return df
-    for c in ("parsed", "action_acc", "argument_acc", "full_acc", "success", "goal_fraction"):
+    for c in ("parsed", "args_in_scene", "action_acc", "argument_acc", "full_acc", "success", "goal_fraction"):
         df[c] = df[c].astype("float64") if c in df else float("nan")
     df["is_error"] = df["error"].notna()
     g = df.groupby(["split", "task_type", "planner"], dropna=False)
     m = g.agg(n=("trial_id", "size"), errors=("is_error", "sum"), parsed=("parsed", "mean"),
+              args_in_scene=("args_in_scene", "mean"),
               action_acc=("action_acc", "mean"), argument_acc=("argument_acc", "mean"), full_acc=("full_acc", "mean"),
               success=("success", "mean"), goal_fraction=("goal_fraction", "mean"),
               gen_seconds=("gen_seconds", "mean")).reset_index()
@@ -277,6 +290,9 @@ class RayPlan:
     generation_threads: int = 1
     max_in_flight: int | None = None         # shards submitted at once (default: 2 per actor)
     retries: int = 3
+    thor_cpus: float = 1.0                   # per simulator actor with --simulator thor
+    thor_gpus: float = 0.0
+    thor_memory_gb: float = 4.0
 
 
 def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume: bool = False,
@@ -296,9 +312,16 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
                 .remote(cfg, plan.generation_threads)
                 for i in range(plan.generation_actors)]
     Sim = ray.remote(SimulationWorker)
+    sim_res: dict = {"num_cpus": 1}
+    if cfg.simulator == "thor":   # a THOR actor renders: it asks for its GPU share and memory
+        sim_res = {"num_cpus": plan.thor_cpus, "num_gpus": plan.thor_gpus, "memory": int(plan.thor_memory_gb * 2**30)}
     # Named, so that operators (and the fault tests) can find them: `ray.get_actor("roblm-sim-<run>-0")`.
-    sims = [Sim.options(name=f"roblm-sim-{info.run_id}-{i}", num_cpus=1, **opts).remote(cfg)
+    sims = [Sim.options(name=f"roblm-sim-{info.run_id}-{i}", **sim_res, **opts).remote(cfg)
             for i in range(plan.simulator_actors)]
+    try:   # an actor that cannot start (THOR without a display, say) stops the job with its cause, not error rows
+        ray.get([s.ready.remote() for s in sims])
+    except ray.exceptions.RayActorError as e:
+        raise RuntimeError(f"simulator actors could not start: {e}") from e
     # Shard tasks only orchestrate (they wait on actors), so they hold no CPU.
     task = ray.remote(_ray_shard).options(num_cpus=0, max_retries=plan.retries, retry_exceptions=False)
     limit = plan.max_in_flight or 2 * max(len(gens), len(sims))

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import json
-import time
 from collections import defaultdict
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -12,13 +11,13 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from roblm.data import Trajectory, iter_trajectories
-from roblm.generate import GenerationConfig, generate
+from roblm.generate import GenerationConfig, add_decoding_args, decoding_config, generate
 from roblm.grounding import DEFAULT_CANDIDATE_CAP, Executor, subtask_success
 from roblm.lm import LoadedModel, load_checkpoint
 from roblm.metrics import plan_accuracy
-from roblm.plan import Plan, parse_plan
+from roblm.plan import parse_plan
 from roblm.prepare import context_column
-from roblm.scene import Scene, SceneBuilder
+from roblm.scene import Scene
 from roblm.sim import SymbolicSimulator
 
 
@@ -33,18 +32,28 @@ def score_sample(row: dict, text: str) -> dict:
     truth = parse_plan(row["plan"]).plan
     parsed = parse_plan(text)
     acc = plan_accuracy(parsed.plan, truth)
-    return {"generated": text, "parsed_plan": parsed.plan.text(), "parsed": parsed.ok,
+    words = scene_words(row) if row.get("context_scene_knowledge_words") else None
+    in_scene = all(a in words for s in parsed.plan.steps for a in s.args) if words is not None else None
+    return {"generated": text, "parsed_plan": parsed.plan.text(), "parsed": parsed.ok, "args_in_scene": in_scene,
             "parse_errors": list(parsed.errors), "n_steps_pred": len(parsed.plan.steps), "n_steps_true": len(truth.steps),
             "action_acc": acc.action, "argument_acc": acc.argument, "full_acc": acc.full,
             "step_acc": [{"action": a, "ok": ok} for a, ok in acc.step_action]}
 
 
+def symbolic_backend(scene: Scene, traj: Trajectory) -> SymbolicSimulator:
+    """The embedded backend: a fresh symbolic simulator at the trajectory's initial state."""
+    return SymbolicSimulator(scene)
+
+
 def simulate_sample(scene: Scene, traj: Trajectory, text: str, truth_text: str,
-                    candidate_cap: int = DEFAULT_CANDIDATE_CAP) -> dict:
-    """Execute a generated plan (words only, multi-candidate grounding) from the trajectory's initial scene."""
+                    candidate_cap: int = DEFAULT_CANDIDATE_CAP, backend=symbolic_backend) -> dict:
+    """Execute a generated plan (words only, multi-candidate grounding) from the trajectory's initial scene.
+
+    `backend(scene, traj)` returns a Simulator reset to that state (symbolic, or roblm.thor.ThorBackend).
+    """
     plan, truth = parse_plan(text).plan, parse_plan(truth_text).plan
-    ex = Executor(SymbolicSimulator(scene), candidate_cap).run(plan, None, traj.task_type, traj.pddl_params)
-    sub = subtask_success(SymbolicSimulator(scene), ex, plan, truth)
+    ex = Executor(backend(scene, traj), candidate_cap).run(plan, None, traj.task_type, traj.pddl_params)
+    sub = subtask_success(backend(scene, traj), ex, plan, truth)
     return {"success": ex.success, "goal_fraction": ex.goal.fraction if ex.goal else 0.0,
             "sim_steps": [asdict(s) | {"args": list(s.args)} for s in ex.steps],
             "subtask": [{"action": gt.action, "ok": ok} for gt, ok in zip(truth.steps, sub)],
@@ -99,10 +108,10 @@ def evaluate(opts: EvaluateOptions) -> dict:
     if opts.simulate:
         if not opts.alfred or not opts.layouts:
             raise ValueError("--simulate needs --alfred and --layouts")
-        from roblm.prepare import default_object_types
+        from roblm.prepare import evaluation_builder
         found = list(iter_trajectories(opts.alfred, opts.splits))
         trajs = {(t.split, t.trial_id): t for t in found}
-        builder = SceneBuilder(opts.layouts, opts.object_types or default_object_types(opts.layouts), found)
+        builder = evaluation_builder(opts.layouts, opts.object_types, found, opts.data)
     per_plan = gen_seconds / max(1, sum(len(t) for t in texts))
     out_rows = []
     for r, gens in zip(rows, texts):
@@ -116,7 +125,10 @@ def evaluate(opts: EvaluateOptions) -> dict:
                 if traj is None:
                     row["error"] = f"trajectory {r['split']}/{r['trial_id']} not found under {opts.alfred}"
                 else:
-                    row |= simulate_sample(builder.build(traj), traj, text, r["plan"], opts.candidate_cap)
+                    try:
+                        row |= simulate_sample(builder.build(traj), traj, text, r["plan"], opts.candidate_cap)
+                    except Exception as e:   # a sample that fails is an error row, never a lost sample
+                        row["error"] = f"{type(e).__name__}: {e}"
             out_rows.append(row)
     out = Path(opts.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -140,7 +152,7 @@ def summarize(rows: list[dict]) -> dict:
     groups = defaultdict(list)
     for r in rows:
         groups[(r["split"], r["task_type"])].append(r)
-    keys = ["parsed", "action_acc", "argument_acc", "full_acc"] + (["success", "goal_fraction"] if rows and "success" in rows[0] else [])
+    keys = ["parsed", "args_in_scene", "action_acc", "argument_acc", "full_acc"] + (["success", "goal_fraction"] if rows and "success" in rows[0] else [])
     mean = lambda rs, k: round(sum(float(x.get(k) or 0) for x in rs) / len(rs), 4) if rs else None
     out: dict = {"by_split": {}}
     for split in sorted({r["split"] for r in rows}):
@@ -170,15 +182,7 @@ def register_cli(sub, common, locations) -> None:
     p.add_argument("--splits", default="valid_seen,valid_unseen")
     p.add_argument("--context", default=None, help="context mode (default: the checkpoint's)")
     p.add_argument("--symbols", action="store_true", default=None, help="symbol context (default: the checkpoint's)")
-    p.add_argument("--decoding", default="greedy", choices=["greedy", "sample", "beam"])
-    p.add_argument("--num-samples", type=int, default=1, help="sample: plans per goal")
-    p.add_argument("--top-k", type=int, default=10)
-    p.add_argument("--top-p", type=float, default=0.9)
-    p.add_argument("--num-beams", type=int, default=4)
-    p.add_argument("--constrained", action="store_true", help="grammar- and scene-constrained decoding")
-    p.add_argument("--batch-size", type=int, default=64)
-    p.add_argument("--max-new-tokens", type=int, default=256)
-    p.add_argument("--seed", type=int, default=0)
+    add_decoding_args(p)
     p.add_argument("--simulate", action="store_true", help="execute plans in the symbolic simulator")
     p.add_argument("--alfred", default=None, help="with --simulate: ALFRED json (env ROBLM_ALFRED)")
     p.add_argument("--layouts", default=None, help="with --simulate: layouts folder (env ROBLM_LAYOUTS)")
@@ -193,8 +197,7 @@ def register_cli(sub, common, locations) -> None:
         import os
         alfred = args.alfred or os.environ.get("ROBLM_ALFRED")
         layouts = args.layouts or os.environ.get("ROBLM_LAYOUTS") or (alfred and os.path.join(alfred, "layouts"))
-        cfg = GenerationConfig(args.decoding, args.num_samples, args.top_k, args.top_p, args.num_beams,
-                               args.constrained, args.batch_size, args.max_new_tokens, args.seed)
+        cfg = decoding_config(args)
         s = evaluate(EvaluateOptions(args.checkpoint, args.data, args.out, tuple(args.splits.split(",")),
                                      args.context, args.symbols, cfg, args.simulate, alfred, layouts,
                                      args.object_types, args.candidate_cap, args.max_samples, args.summary_json,

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Sequence
 
 import torch
@@ -194,3 +195,70 @@ def generate(m: LoadedModel, prompts: list[tuple[str, str]], cfg: GenerationConf
             new_tokens += len(seq)
             out[i].append(tok.decode(seq, skip_special_tokens=True).strip())
     return Generation(out, time.perf_counter() - t0, new_tokens, [len(e) for e in enc])
+
+
+def add_decoding_args(p) -> None:
+    """The decoding options `roblm generate` and `roblm evaluate` share."""
+    p.add_argument("--decoding", default="greedy", choices=list(DECODINGS))
+    p.add_argument("--num-samples", type=int, default=1, help="sample: plans per goal")
+    p.add_argument("--top-k", type=int, default=10, help="sample: top-k (the paper: 10)")
+    p.add_argument("--top-p", type=float, default=0.9, help="sample: nucleus p (the paper: 0.9)")
+    p.add_argument("--num-beams", type=int, default=4, help="beam: beams")
+    p.add_argument("--constrained", action="store_true", help="grammar- and scene-constrained decoding")
+    p.add_argument("--batch-size", type=int, default=64)
+    p.add_argument("--max-new-tokens", type=int, default=256, help="longest plan, in tokens")
+    p.add_argument("--seed", type=int, default=0)
+
+
+def decoding_config(args) -> GenerationConfig:
+    return GenerationConfig(args.decoding, args.num_samples, args.top_k, args.top_p, args.num_beams,
+                            args.constrained, args.batch_size, args.max_new_tokens, args.seed)
+
+
+def register_cli(sub, common, locations) -> None:
+    p = sub.add_parser("generate", help="plans for goals (given, or a prepared split), one JSON line each")
+    p.add_argument("--checkpoint", required=True, help="checkpoint folder from `roblm train`")
+    p.add_argument("--goal", action="append", default=[], help="a goal text (repeatable)")
+    p.add_argument("--context", default="", help="with --goal: the context text (Graph2NL)")
+    p.add_argument("--objects", default="", help="with --goal --constrained: comma-separated allowed argument words")
+    p.add_argument("--data", default=None, help="instead of --goal: output folder of `roblm prepare`")
+    p.add_argument("--splits", default="valid_unseen", help="with --data")
+    p.add_argument("--max-samples", type=int, default=None, help="with --data: the first N annotations")
+    add_decoding_args(p)
+    p.add_argument("--out", default=None, help="JSON lines file (default: stdout)")
+
+    def run(args) -> int:
+        import json
+        import sys
+        from roblm.lm import load_checkpoint
+        m, training = load_checkpoint(args.checkpoint)
+        cfg = decoding_config(args)
+        if args.data:
+            from roblm.evaluate import load_samples, scene_words
+            from roblm.prepare import context_column
+            col = context_column(training.get("context", "none"), training.get("symbols", False))
+            rows = load_samples(args.data, tuple(args.splits.split(",")), args.max_samples).to_dict("records")
+            prompts = [(r["goal"], r[col] if col else "") for r in rows]
+            domain = frozenset().union(*(scene_words(r) for r in rows)) if rows else frozenset()
+            words = [scene_words(r) if col else domain for r in rows]
+            keys = [{"split": r["split"], "trial_id": r["trial_id"], "annotation": int(r["annotation"])} for r in rows]
+        elif args.goal:
+            prompts = [(g, args.context) for g in args.goal]
+            allowed = frozenset(w.strip().lower() for w in args.objects.split(",") if w.strip())
+            if args.constrained and not allowed:
+                sys.exit("roblm generate: --constrained with --goal needs --objects")
+            words = [allowed] * len(prompts)
+            keys = [{"goal": g} for g in args.goal]
+        else:
+            sys.exit("roblm generate: give --goal TEXT or --data DIR")
+        g = generate(m, prompts, cfg, words if cfg.constrained else None)
+        lines = [json.dumps(k | {"plans": t}) for k, t in zip(keys, g.texts)]
+        if args.out:
+            Path(args.out).write_text("\n".join(lines) + "\n")
+        else:
+            print("\n".join(lines))
+        print(json.dumps({"plans": sum(len(t) for t in g.texts), "seconds": round(g.seconds, 3),
+                          "plans_per_s": round(sum(len(t) for t in g.texts) / g.seconds, 1) if g.seconds else None}),
+              file=sys.stderr)
+        return 0
+    p.set_defaults(func=run)

@@ -17,6 +17,7 @@ from roblm.graph2nl import CONTEXT_MODES, graph2nl
 from roblm.plan import Plan
 from roblm.scene import ContainmentCheck, SceneBuilder
 
+EVIDENCE = "evidence.json"
 CONTEXT_COLUMNS = tuple(f"context_{m}_{f}" for m in CONTEXT_MODES if m != "none" for f in ("words", "symbols"))
 SCHEMA = pa.schema([
     ("split", pa.string()), ("trial_id", pa.string()), ("task", pa.string()), ("annotation", pa.int32()),
@@ -45,6 +46,19 @@ class PrepareOptions:
 def default_object_types(layouts: str) -> str:
     """`ai2thor_object_types.csv` beside the layouts folder, unless ROBLM_OBJECT_TYPES says otherwise."""
     return os.environ.get("ROBLM_OBJECT_TYPES") or str(Path(layouts).parent / "ai2thor_object_types.csv")
+
+
+def evaluation_builder(layouts: str, object_types: str, trajectories, data: str | os.PathLike | None = None
+                       ) -> SceneBuilder:
+    """Scenes for evaluation: with the evidence `roblm prepare` saved in `data` (the scenes its contexts describe),
+    else with the evidence of the given trajectories."""
+    types = object_types or default_object_types(layouts)
+    evidence = Path(data) / EVIDENCE if data else None
+    if evidence is not None and evidence.is_file():
+        builder = SceneBuilder(layouts, types)
+        builder.load_evidence(evidence)
+        return builder
+    return SceneBuilder(layouts, types, trajectories)
 
 
 def context_texts(builder: SceneBuilder, traj: Trajectory) -> dict[str, str]:
@@ -87,6 +101,8 @@ def prepare(opts: PrepareOptions) -> dict:
         tmp = out / f".{split}.parquet.tmp"
         pq.write_table(table, tmp)
         tmp.replace(out / f"{split}.parquet")
+    # The scenes' evidence, so that evaluation builds exactly the scenes whose contexts are in these rows.
+    builder.save_evidence(out / EVIDENCE)
     summary = {
         "rows": {s: len(rows.get(s, [])) for s in opts.splits},
         "trajectories": dict(report.loaded),

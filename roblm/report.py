@@ -1,7 +1,6 @@
 """`roblm report`: Markdown tables in the paper's layout and PNG plots from one or more result runs."""
 from __future__ import annotations
 
-import json
 from collections import defaultdict
 from pathlib import Path
 

@@ -6,7 +6,7 @@ import json
 import math
 import os
 from collections import defaultdict
-from dataclasses import dataclass, field
+from dataclasses import asdict, astuple, dataclass, field
 from pathlib import Path
 from typing import Iterable
 
@@ -203,6 +203,27 @@ class SceneBuilder:
                 rid = _fix_sink_id(object_id(*s.source_receptacle), known)
                 if rid not in known and s.source_receptacle[0] not in MOVABLE_RECEPTACLES:
                     self.extra_receptacles[traj.floor_plan].setdefault(rid, loc)
+
+    def save_evidence(self, path: str | os.PathLike) -> None:
+        """Write the evidence and extra receptacles of every floor plan (so later runs build the same scenes)."""
+        plans = sorted(set(self.evidence) | set(self.extra_receptacles))
+        doc = {fp: {"evidence": [astuple(e) for e in self.evidence.get(fp, [])],
+                    "extra_receptacles": {r: asdict(p) if p else None
+                                          for r, p in self.extra_receptacles.get(fp, {}).items()}} for fp in plans}
+        tmp = Path(f"{path}.tmp")
+        tmp.write_text(json.dumps(doc))
+        tmp.replace(path)
+
+    def load_evidence(self, path: str | os.PathLike) -> None:
+        """Add the evidence that `save_evidence` wrote (for instance `<prepared data>/evidence.json`)."""
+        try:
+            doc = json.loads(Path(path).read_text())
+            for fp, d in doc.items():
+                self.evidence[fp] += [Evidence(t, o, ty, tuple(pos), r, bool(pk)) for t, o, ty, pos, r, pk in d["evidence"]]
+                for rid, p in d["extra_receptacles"].items():
+                    self.extra_receptacles[fp].setdefault(rid, Pose(**p) if p else None)
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise DataError(str(path), "evidence", f"unreadable scene evidence: {type(e).__name__}: {e}") from e
 
     def _layout(self, floor_plan: str) -> Layout:
         return load_layout(self.layouts, floor_plan)

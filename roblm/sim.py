@@ -133,11 +133,16 @@ class Simulator(ABC):
         """The outermost thing holding `oid` (itself when it lies in nothing movable)."""
 
     @abstractmethod
-    def located_at(self) -> frozenset[str]:
-        return self.state.at
-
     def counters(self) -> tuple[int, float]:
         """Low-level actions taken and metres walked since reset."""
+
+    def _check(self, oid: str) -> ActionResult | None:
+        """The failure of acting on `oid` (gone, or out of reach), or None."""
+        if not self.present(oid):
+            return fail("no_such_object")
+        if not self.reachable(oid):
+            return fail("not_reachable")
+        return None
 
 
 class SymbolicSimulator(Simulator):
@@ -284,13 +289,6 @@ class SymbolicSimulator(Simulator):
         self.state = replace(self.state, pose=pose, at=frozenset(at), low_actions=self.state.low_actions + len(route.actions),
                              path_m=self.state.path_m + route.length_m)
         return ActionResult(True, "", route.actions, route.length_m)
-
-    def _check(self, oid: str) -> ActionResult | None:
-        if not self.present(oid):
-            return fail("no_such_object")
-        if not self.reachable(oid):
-            return fail("not_reachable")
-        return None
 
     def _count(self, **changes) -> ActionResult:
         self.state = replace(self.state, low_actions=self.state.low_actions + 1, **changes)

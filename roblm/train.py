@@ -44,6 +44,7 @@ class TrainOptions:
     max_steps: int | None = None       # stop (and checkpoint) once this many steps are done in all
     eval_samples: int = 400            # valid_seen samples for the evaluation loss
     threads: int | None = None
+    device: str | None = None          # default: cuda where available, else cpu
     progress: bool = True
 
 
@@ -65,7 +66,7 @@ def _batches(lengths: list[int], batch_size: int, rng: random.Random) -> list[li
     return out
 
 
-def collate(samples: list[tuple[list[int], int]], pad_id: int, loss: str) -> dict[str, torch.Tensor]:
+def collate(samples: list[tuple[list[int], int]], pad_id: int, loss: str, device=None) -> dict[str, torch.Tensor]:
     n = max(len(ids) for ids, _ in samples)
     input_ids = torch.full((len(samples), n), pad_id, dtype=torch.long)
     labels = torch.full((len(samples), n), -100, dtype=torch.long)
@@ -76,7 +77,8 @@ def collate(samples: list[tuple[list[int], int]], pad_id: int, loss: str) -> dic
         mask[r, :len(ids)] = 1
         start = n_prompt if loss == "plan" else 1
         labels[r, start:len(ids)] = t[start:]
-    return {"input_ids": input_ids, "attention_mask": mask, "labels": labels}
+    return {k: v.to(device) if device is not None else v
+            for k, v in {"input_ids": input_ids, "attention_mask": mask, "labels": labels}.items()}
 
 
 @torch.no_grad()
@@ -85,7 +87,7 @@ def evaluation_loss(m: LoadedModel, samples: list[tuple[list[int], int]], batch_
     m.model.eval()
     total, count = 0.0, 0
     for k in range(0, len(samples), batch_size):
-        b = collate(samples[k:k + batch_size], m.tokenizer.pad_token_id, loss)
+        b = collate(samples[k:k + batch_size], m.tokenizer.pad_token_id, loss, m.model.device)
         n = int((b["labels"][:, 1:] != -100).sum())
         total += float(m.model(**b).loss) * n
         count += n
@@ -132,10 +134,10 @@ def train(opts: TrainOptions) -> dict:
     dropped = len(train_texts) - len(train_s)
     valid_s = [s for s in enc(valid_texts) if len(s[0]) <= opts.max_length]
 
-    rng = random.Random(opts.seed)
     per_epoch = math.ceil(len(train_s) / opts.batch_size)
     total_steps = max(1, int(per_epoch * epochs))
     model = m.model
+    model.to(opts.device or ("cuda" if torch.cuda.is_available() else "cpu"))
     model.train()
     no_decay = [p for n, p in model.named_parameters() if p.ndim < 2]
     decay = [p for n, p in model.named_parameters() if p.ndim >= 2]
@@ -161,7 +163,7 @@ def train(opts: TrainOptions) -> dict:
                 continue   # resumed: these were done
             if step >= total_steps:
                 break
-            b = collate([train_s[i] for i in batch], tok.pad_token_id, opts.loss)
+            b = collate([train_s[i] for i in batch], tok.pad_token_id, opts.loss, model.device)
             loss = model(**b).loss
             loss.backward()
             torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
@@ -195,7 +197,7 @@ def _save_resume(m: LoadedModel, optim, sched, step: int, history: list, folder:
     for pid, st in optim.state_dict()["state"].items():
         for k, v in st.items():
             if torch.is_tensor(v):
-                tensors[f"{pid}.{k}"] = v.contiguous()
+                tensors[f"{pid}.{k}"] = v.detach().cpu().contiguous()
             else:
                 meta["keys"][f"{pid}.{k}"] = v
     # Written beside, then renamed: a run killed mid-write leaves the previous resume point intact.
@@ -237,13 +239,15 @@ def register_cli(sub, common, locations) -> None:
     p.add_argument("--max-train-samples", type=int, default=None, help="subsample the training split")
     p.add_argument("--max-minutes", type=float, default=None, help="stop and checkpoint after this long")
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    p.add_argument("--device", default=None, help="cpu or cuda (default: cuda where available)")
     p.add_argument("--no-progress", action="store_true")
 
     def run(args) -> int:
         r = train(TrainOptions(args.data, args.out, args.context, args.symbols, args.model, args.model_config,
                                args.symbol_tokens, args.vocab_size, args.epochs, args.lr, args.batch_size,
                                args.max_length, args.loss, seed=args.seed, max_train_samples=args.max_train_samples,
-                               max_minutes=args.max_minutes, threads=args.threads, progress=not args.no_progress))
+                               max_minutes=args.max_minutes, threads=args.threads, device=args.device,
+                               progress=not args.no_progress))
         print(json.dumps({k: r[k] for k in ("train_samples", "steps_done", "history", "seconds")}, indent=2))
         return 0
     p.set_defaults(func=run)

@@ -77,8 +77,15 @@ def _free_port() -> int:
 def ray_head(tmp_path_factory):
     if shutil.which("ray") is None:
         pytest.skip("the ray command is not installed")
+    import secrets
     port, dash = _free_port(), _free_port()
     tmp = tmp_path_factory.mktemp("ray")
+    # Ray >= 2.61 starts clusters with token authentication: this cluster's own token, for every client here.
+    token = tmp / "auth_token"
+    token.write_text(secrets.token_hex(32))
+    token.chmod(0o600)
+    saved = os.environ.get("RAY_AUTH_TOKEN_PATH")
+    os.environ["RAY_AUTH_TOKEN_PATH"] = str(token)   # for ray.init in this process
     env = {**os.environ, "RAY_TMPDIR": str(tmp)}
     subprocess.run(["ray", "start", "--head", f"--port={port}", "--dashboard-host=127.0.0.1", f"--dashboard-port={dash}",
                     "--num-cpus=2", "--include-dashboard=true", "--disable-usage-stats", f"--temp-dir={tmp}"],
@@ -87,6 +94,10 @@ def ray_head(tmp_path_factory):
         yield {"gcs": f"127.0.0.1:{port}", "dashboard": f"http://127.0.0.1:{dash}", "env": env}
     finally:
         subprocess.run(["ray", "stop", "--force"], capture_output=True, env=env)
+        if saved is None:
+            os.environ.pop("RAY_AUTH_TOKEN_PATH", None)
+        else:
+            os.environ["RAY_AUTH_TOKEN_PATH"] = saved
 
 
 def _eval_args(prepared, checkpoint, out, run_id, extra=()):

@@ -90,3 +90,22 @@ def test_grammar_states(checkpoint):
     assert set(g.allowed(st, args)) == {g.space, g.eos}
     bad = m.tokenizer.encode("(", add_special_tokens=False)[0]
     assert bad not in g.allowed(g.start(), args)
+
+
+def test_generate_cli_goals_and_constraints(checkpoint, tmp_path):
+    import json
+    from roblm.cli import main
+    checkpoint = checkpoint[0]
+    out = tmp_path / "plans.jsonl"
+    assert main(["generate", "--checkpoint", str(checkpoint), "--goal", "Put a clean apple in the fridge.",
+                 "--goal", "Look at the book under the lamp.", "--constrained", "--objects",
+                 "apple,fridge,sinkbasin,countertop,book,desklamp", "--out", str(out)]) == 0
+    lines = [json.loads(x) for x in out.read_text().splitlines()]
+    assert [x["goal"] for x in lines] == ["Put a clean apple in the fridge.", "Look at the book under the lamp."]
+    for x in lines:
+        p = parse_plan(x["plans"][0])
+        assert p.ok and p.plan.steps
+        assert {a for s in p.plan.steps for a in s.args} <= {"apple", "fridge", "sinkbasin", "countertop", "book",
+                                                             "desklamp"}
+    with pytest.raises(SystemExit, match="needs --objects"):
+        main(["generate", "--checkpoint", str(checkpoint), "--goal", "x", "--constrained"])

@@ -38,3 +38,19 @@ def test_simulate_cli(tmp_path):
     assert len(df) == 14 and df.success.all() and (df.goal_fraction == 1.0).all()
     assert {"steps", "low_actions", "candidates_tried", "failure_reason", "seconds"} <= set(df.columns)
     assert df.steps.iloc[0][0]["action"] == "GotoLocation"
+
+
+def test_evaluation_builds_the_scenes_of_the_prepared_contexts(prepared_sample, trajectories, builder):
+    """evidence.json carries all splits' evidence: valid scenes built from it equal prepare's, context for context."""
+    import pandas as pd
+    from roblm.prepare import EVIDENCE, context_texts, evaluation_builder
+    from tests.conftest import LAYOUTS, TYPES
+    assert (prepared_sample / EVIDENCE).is_file()
+    valid = [t for t in trajectories if t.split != "train"]
+    loaded = evaluation_builder(str(LAYOUTS), str(TYPES), valid, prepared_sample)
+    rows = pd.read_parquet(prepared_sample / "valid_seen.parquet").drop_duplicates("trial_id").set_index("trial_id")
+    for t in valid:
+        assert loaded.build(t).containment == builder.build(t).containment
+        if t.split == "valid_seen":
+            ctx = context_texts(loaded, t)
+            assert ctx["context_scene_graph_words"] == rows.loc[t.trial_id, "context_scene_graph_words"]

@@ -1,4 +1,3 @@
-import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from roblm.grounding import Executor, StepIds

@@ -1,0 +1,42 @@
+"""Fast Downward baseline on valid_seen + valid_unseen: problems solved per second on this machine, next to the
+paper's 2.9/s (an RTX-equipped desktop), with the mean and 95th percentile per problem."""
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from benchmarks.common import ALFRED, save  # noqa: E402
+from roblm.baseline import BaselineOptions, baseline  # noqa: E402
+
+PAPER_PROBLEMS_PER_S = 2.9
+
+
+def main() -> None:
+    workers = int(os.environ.get("FD_WORKERS", os.cpu_count() or 1))
+    out = os.environ.get("FD_OUT") or tempfile.mkdtemp(prefix="fd-bench-")
+    s = baseline(BaselineOptions(str(ALFRED), str(ALFRED / "layouts"), out, workers=workers, time_limit=30.0,
+                                 progress=False))
+    solved = s["status"].get("solved", 0)
+    result = {
+        "splits": ["valid_seen", "valid_unseen"], "problems": s["problems"], "workers": workers,
+        "time_limit_s": 30.0, "search": s["search"], "status": s["status"], "solved_rate": s["solved_rate"],
+        "solved_reach_goal": s["solved_reach_goal"], "validator_simulator_agreement": s["validator_simulator_agreement"],
+        "seconds_per_problem_mean": s["seconds_mean"], "seconds_per_problem_p95": s["seconds_p95"],
+        # end to end: FD, plan conversion, the validator and the simulator, over `workers` processes
+        "problems_per_s_pipeline": s["problems_per_s"],
+        "solved_per_s_pipeline": round(solved / s["solve_seconds"], 3) if s["solve_seconds"] else None,
+        # FD alone (translate + search), as the paper times it
+        "problems_per_s_fd_only": round(workers / s["seconds_mean"], 3) if s["seconds_mean"] else None,
+        "paper_problems_per_s": PAPER_PROBLEMS_PER_S,
+        "ratio_fd_only_to_paper": round(workers / s["seconds_mean"] / PAPER_PROBLEMS_PER_S, 2) if s["seconds_mean"] else None,
+        "by_task_type": s["by_task_type"], "not_solved": s["not_solved"], "sim_failures": s["sim_failures"],
+        "disagreements": s["disagreements"], "results": out,
+    }
+    save("fd", result)
+
+
+if __name__ == "__main__":
+    main()
