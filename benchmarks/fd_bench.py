@@ -17,12 +17,14 @@ PAPER_PROBLEMS_PER_S = 2.9
 def main() -> None:
     workers = int(os.environ.get("FD_WORKERS", os.cpu_count() or 1))
     out = os.environ.get("FD_OUT") or tempfile.mkdtemp(prefix="fd-bench-")
+    per_type = int(os.environ.get("FD_VALIDATE_PER_TYPE", 10))   # the validator takes seconds a problem
     s = baseline(BaselineOptions(str(ALFRED), str(ALFRED / "layouts"), out, workers=workers, time_limit=30.0,
-                                 progress=False))
+                                 validate_per_type=per_type or None, progress=True))
     solved = s["status"].get("solved", 0)
     result = {
         "splits": ["valid_seen", "valid_unseen"], "problems": s["problems"], "workers": workers,
-        "time_limit_s": 30.0, "search": s["search"], "status": s["status"], "solved_rate": s["solved_rate"],
+        "time_limit_s": 30.0, "search": s["search"], "validated_per_task_type": per_type or "all",
+        "validator_checked": s["validator_checked"], "validator_no_verdict": s["validator_no_verdict"], "status": s["status"], "solved_rate": s["solved_rate"],
         "solved_reach_goal": s["solved_reach_goal"], "validator_simulator_agreement": s["validator_simulator_agreement"],
         "seconds_per_problem_mean": s["seconds_mean"], "seconds_per_problem_p95": s["seconds_p95"],
         # end to end: FD, plan conversion, the validator and the simulator, over `workers` processes

@@ -26,8 +26,21 @@ from roblm.scene import Scene, SceneBuilder
 from roblm.sim import SymbolicSimulator
 
 
-def validate_plan(domain_text: str, problem_text: str, fd_plan: list[str]) -> tuple[bool | None, str]:
+VALIDATOR_SECONDS = 30.0
+
+
+def validate_plan(domain_text: str, problem_text: str, fd_plan: list[str],
+                  time_limit: float = VALIDATOR_SECONDS) -> tuple[bool | None, str]:
     """unified-planning's sequential plan validator on the same PDDL: (valid, message); None if it could not run."""
+    import signal
+    import threading
+
+    def expired(signum, frame):
+        raise TimeoutError(f"validator_timeout: still running after {time_limit:.0f}s")
+    alarm = time_limit and threading.current_thread() is threading.main_thread()
+    if alarm:   # unified-planning grounds existential goals in Python: some problems take minutes
+        old = signal.signal(signal.SIGALRM, expired)
+        signal.setitimer(signal.ITIMER_REAL, time_limit)
     try:
         from unified_planning.io import PDDLReader
         from unified_planning.shortcuts import PlanValidator, get_environment
@@ -43,8 +56,12 @@ def validate_plan(domain_text: str, problem_text: str, fd_plan: list[str]) -> tu
             with PlanValidator(problem_kind=prob.kind, plan_kind=plan.kind) as v:
                 res = v.validate(prob, plan)
             return res.status.name == "VALID", res.status.name
-    except Exception as e:  # the validator's own failure is reported, not raised
+    except Exception as e:  # the validator's own failure (or time-out) is reported, not raised
         return None, f"{type(e).__name__}: {e}"
+    finally:
+        if alarm:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, old)
 
 
 def baseline_row(scene: Scene, traj: Trajectory, types: ObjectTypes, domain: str, time_limit: float,
@@ -61,7 +78,8 @@ def baseline_row(scene: Scene, traj: Trajectory, types: ObjectTypes, domain: str
         return row
     plan = parse_plan(res.plan_text).plan
     acc = plan_accuracy(plan, truth)
-    ex = Executor(SymbolicSimulator(scene)).run(plan, None, traj.task_type, traj.pddl_params)
+    # with the instances FD chose (its words alone are ambiguous where a scene has several of a type)
+    ex = Executor(SymbolicSimulator(scene)).run(plan, res.step_ids or None, traj.task_type, traj.pddl_params)
     row |= {"action_acc": acc.action, "argument_acc": acc.argument, "full_acc": acc.full, "success": ex.success,
             "goal_fraction": ex.goal.fraction if ex.goal else 0.0, "failure_reason": ex.failure_reason}
     if validate:
@@ -78,9 +96,22 @@ def _init(types, domain, time_limit, search, validate):
 
 
 def _work(item):
-    scene, traj = item
+    scene, traj, validate = item
     w = _WORKER
-    return baseline_row(scene, traj, w["types"], w["domain"], w["time_limit"], w["search"], w["validate"])
+    return baseline_row(scene, traj, w["types"], w["domain"], w["time_limit"], w["search"], w["validate"] and validate)
+
+
+def validation_subset(trajs: list[Trajectory], per_type: int | None) -> list[bool]:
+    """Which trajectories the (slow) independent validator checks: all, or the first `per_type` of each task
+    type in load order (deterministic, every type covered)."""
+    if per_type is None:
+        return [True] * len(trajs)
+    seen: Counter = Counter()
+    out = []
+    for t in trajs:
+        seen[t.task_type] += 1
+        out.append(seen[t.task_type] <= per_type)
+    return out
 
 
 @dataclass
@@ -95,6 +126,7 @@ class BaselineOptions:
     domain: str | None = None
     workers: int = 2
     validate: bool = True
+    validate_per_type: int | None = None   # validate only this many problems per task type (None: all)
     max_trajectories: int | None = None
     summary_json: str | None = None
     progress: bool = True
@@ -107,7 +139,9 @@ def baseline(opts: BaselineOptions) -> dict:
     trajs = list(iter_trajectories(opts.alfred, opts.splits, report))[: opts.max_trajectories]
     builder = SceneBuilder(opts.layouts, opts.object_types or default_object_types(opts.layouts), trajs)
     domain = opts.domain or find_domain(opts.alfred)
-    items = [(builder.build(t), t) for t in trajs]
+    # unified-planning evaluates ALFRED's existential goals object by object: seconds per problem, so large
+    # runs may validate a per-task-type subset
+    items = [(builder.build(t), t, v) for t, v in zip(trajs, validation_subset(trajs, opts.validate_per_type))]
     args = (builder.types, domain, opts.time_limit, opts.search, opts.validate)
     t_solve = time.perf_counter()
     if opts.workers > 1:
@@ -154,6 +188,8 @@ def summarize(rows: list[dict]) -> dict:
         "solved_rate": round(len(solved) / len(rows), 4) if rows else None,
         "solved_reach_goal": round(sum(bool(r["success"]) for r in solved) / len(solved), 4) if solved else None,
         "validator_checked": len(checked), "validator_valid": sum(bool(r["validator_valid"]) for r in checked),
+        "validator_no_verdict": [{"trial_id": r["trial_id"], "task_type": r["task_type"], "message": r["validator_message"]}
+                                 for r in solved if r.get("validator_message") and r.get("agree") is None],
         "validator_simulator_agreement": round(sum(bool(r["agree"]) for r in checked) / len(checked), 4) if checked else None,
         "seconds_mean": round(float(secs.mean()), 3), "seconds_p95": round(float(np.percentile(secs, 95)), 3),
         "by_task_type": {t: {"n": len(rs), "action_acc": mean(rs, "action_acc"), "argument_acc": mean(rs, "argument_acc"),
@@ -177,6 +213,8 @@ def register_cli(sub, common, locations) -> None:
     p.add_argument("--domain", default=None, help="ALFRED PDDL domain (default: <alfred>/pddl or beside it)")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes")
     p.add_argument("--no-validate", action="store_true", help="skip the unified-planning validator")
+    p.add_argument("--validate-per-type", type=int, default=None,
+                   help="validate only the first N problems of each task type (the validator takes seconds each)")
     p.add_argument("--max-trajectories", type=int, default=None)
     p.add_argument("--out", required=True)
 
@@ -185,7 +223,7 @@ def register_cli(sub, common, locations) -> None:
         splits = tuple((args.splits or "valid_seen,valid_unseen").split(","))
         s = baseline(BaselineOptions(alfred, layouts, args.out, args.object_types, splits, args.time_limit,
                                      args.search, args.domain, args.workers, not args.no_validate,
-                                     args.max_trajectories, args.summary_json, not args.no_progress))
+                                     args.validate_per_type, args.max_trajectories, args.summary_json, not args.no_progress))
         print(json.dumps({k: s[k] for k in ("problems", "status", "solved_rate", "solved_reach_goal",
                                             "validator_simulator_agreement", "seconds_mean", "seconds_p95",
                                             "problems_per_s")}, indent=2))

@@ -111,10 +111,13 @@ class SimulationWorker:
             self.scenes[key] = self.builder.build(self.trajs[key])
         return self.scenes[key]
 
-    def score(self, rows: list[dict], texts: list[list[str]], gen_seconds: list[float]) -> list[dict]:
-        """One result row per (annotation, generated plan); failures become rows with `error` set."""
+    def score(self, rows: list[dict], texts: list[list[str]], gen_seconds: list[float],
+              step_ids: list | None = None) -> list[dict]:
+        """One result row per (annotation, generated plan); failures become rows with `error` set.
+        `step_ids`: per row, the instances its planner chose (Fast Downward), else words are grounded."""
         out = []
-        for r, gens, secs in zip(rows, texts, gen_seconds):
+        for n, (r, gens, secs) in enumerate(zip(rows, texts, gen_seconds)):
+            ids = step_ids[n] if step_ids else None
             for k, text in enumerate(gens):
                 row = base_row(r, k, self.cfg) | {"gen_seconds": secs}
                 try:
@@ -123,7 +126,7 @@ class SimulationWorker:
                     if key not in self.trajs:
                         raise LookupError(f"trajectory {r['split']}/{r['trial_id']} not found under {self.cfg.alfred}")
                     row |= simulate_sample(self.scene(key), self.trajs[key], text, r["plan"], self.cfg.candidate_cap,
-                                           self.backend)
+                                           self.backend, ids)
                 except Exception as e:  # a sample that fails is an error row, never a lost sample
                     row |= {"error": f"{type(e).__name__}: {e}", "error_kind": type(e).__name__,
                             "traceback": traceback.format_exc(limit=3)}
@@ -145,7 +148,8 @@ class SimulationWorker:
             res = cache[key]
             texts.append([res.plan_text if res else ""])
             secs.append(res.seconds if res else 0.0)
-            extra.append({"fd_status": res.status if res else "missing", "fd_message": res.message if res else ""})
+            extra.append({"fd_status": res.status if res else "missing", "fd_message": res.message if res else "",
+                          "step_ids": res.step_ids if res else None})
         return texts, secs, extra
 
 
@@ -168,7 +172,8 @@ def process_shard(rows: list[dict], cfg: EvalConfig, gen, sim, domain: frozenset
         texts, secs = [[r["plan"]] for r in rows], [0.0] * len(rows)
     else:
         texts, secs, extra = call(sim.fd_plans, rows)
-    out = call(sim.score, rows, texts, secs)
+    ids = [e.pop("step_ids", None) for e in extra] if cfg.planner == "fd" else None
+    out = call(sim.score, rows, texts, secs, ids)
     by_key = {}
     for r, e in zip(rows, extra):
         by_key[(r["split"], r["trial_id"], int(r["annotation"]))] = e

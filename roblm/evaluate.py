@@ -46,14 +46,15 @@ def symbolic_backend(scene: Scene, traj: Trajectory) -> SymbolicSimulator:
 
 
 def simulate_sample(scene: Scene, traj: Trajectory, text: str, truth_text: str,
-                    candidate_cap: int = DEFAULT_CANDIDATE_CAP, backend=symbolic_backend) -> dict:
+                    candidate_cap: int = DEFAULT_CANDIDATE_CAP, backend=symbolic_backend, ids=None) -> dict:
     """Execute a generated plan (words only, multi-candidate grounding) from the trajectory's initial scene.
 
-    `backend(scene, traj)` returns a Simulator reset to that state (symbolic, or roblm.thor.ThorBackend).
+    `backend(scene, traj)` returns a Simulator reset to that state (symbolic, or roblm.thor.ThorBackend);
+    `ids` (StepIds per step) execute a planner's own instance choices, as for Fast Downward's plans.
     """
     plan, truth = parse_plan(text).plan, parse_plan(truth_text).plan
-    ex = Executor(backend(scene, traj), candidate_cap).run(plan, None, traj.task_type, traj.pddl_params)
-    sub = subtask_success(backend(scene, traj), ex, plan, truth)
+    ex = Executor(backend(scene, traj), candidate_cap).run(plan, ids, traj.task_type, traj.pddl_params)
+    sub = subtask_success(backend(scene, traj), ex, plan, truth, ids)
     return {"success": ex.success, "goal_fraction": ex.goal.fraction if ex.goal else 0.0,
             "sim_steps": [asdict(s) | {"args": list(s.args)} for s in ex.steps],
             "subtask": [{"action": gt.action, "ok": ok} for gt, ok in zip(truth.steps, sub)],

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from roblm.data import Trajectory
+from roblm.grounding import StepIds
 from roblm.objects import ObjectTypes
 from roblm.pddl import Problem, fd_domain, problem
 from roblm.plan import Plan, PlanStep
@@ -43,6 +44,7 @@ class PlanResult:
     plan_text: str = ""
     message: str = ""
     problem: str = ""
+    step_ids: list = field(default_factory=list)   # StepIds per high-level step: the instances FD chose
 
     @property
     def solved(self) -> bool:
@@ -78,43 +80,50 @@ def solve(domain_text: str, problem_text: str, time_limit: float = 30.0, memory_
 def to_high_level(fd_plan: list[str], prob: Problem) -> Plan:
     """FD's primitive plan as ALFRED's discrete steps: open/close dropped (folded into the steps around them),
     each GotoLocation named after what the next action uses there."""
+    return Plan(tuple(step for step, _ in _convert(fd_plan, prob)))
+
+
+def step_ids(fd_plan: list[str], prob: Problem) -> list[StepIds]:
+    """The instances and locations FD chose, per high-level step: FD's plan executes with them, as the
+    expert's does with ALFRED's ids (its words alone are ambiguous where a scene has several of a type)."""
+    return [ids for _, ids in _convert(fd_plan, prob)]
+
+
+def _convert(fd_plan: list[str], prob: Problem) -> list[tuple[PlanStep, StepIds]]:
     acts = [l.strip("()").split() for l in fd_plan]
     w = lambda n: prob.words.get(n, n)
-    steps: list[PlanStep] = []
-    pending_goto = False
+    oid = lambda n: prob.names.get(n) if isinstance(prob.names.get(n), str) else None
+    steps: list[tuple[PlanStep, StepIds]] = []
+    goto: str | None = None
     for a in acts:
         name, args = a[0], a[1:]
         if name == "gotolocation":
-            pending_goto = True
+            goto = args[2]
             continue
         if name in ("openobject", "closeobject"):
-            target = args[2]
-            step = None
+            target, step = args[2], None
         elif name == "pickupobjectinreceptacle1":
-            target, step = args[3], PlanStep("PickupObject", (w(args[2]),))
+            target, step, ids = args[3], PlanStep("PickupObject", (w(args[2]),)), StepIds(oid(args[2]), oid(args[3]))
         elif name == "pickupobjectnoreceptacle":
-            target, step = args[2], PlanStep("PickupObject", (w(args[2]),))
-        elif name == "putobjectinreceptacle1":
-            target, step = args[4], PlanStep("PutObject", (w(args[3]), w(args[4])))
-        elif name == "putobjectinreceptacleobject1":
-            target, step = args[4], PlanStep("PutObject", (w(args[3]), w(args[4])))
-        elif name == "putreceptacleobjectinreceptacle1":
-            target, step = args[4], PlanStep("PutObject", (w(args[3]), w(args[4])))
+            target, step, ids = args[2], PlanStep("PickupObject", (w(args[2]),)), StepIds(oid(args[2]))
+        elif name in ("putobjectinreceptacle1", "putobjectinreceptacleobject1", "putreceptacleobjectinreceptacle1"):
+            target, step, ids = args[4], PlanStep("PutObject", (w(args[3]), w(args[4]))), StepIds(oid(args[3]), oid(args[4]))
         elif name in ("cleanobject", "heatobject", "coolobject"):
             action = {"cleanobject": "CleanObject", "heatobject": "HeatObject", "coolobject": "CoolObject"}[name]
-            target, step = args[2], PlanStep(action, (w(args[3]),))
+            # the appliance is the step's instance, as in ALFRED's planner_action
+            target, step, ids = args[2], PlanStep(action, (w(args[3]),)), StepIds(oid(args[2]))
         elif name == "toggleobject":
-            target, step = args[2], PlanStep("ToggleObject", (w(args[2]),))
+            target, step, ids = args[2], PlanStep("ToggleObject", (w(args[2]),)), StepIds(oid(args[2]))
         elif name == "sliceobject":
-            target, step = args[2], PlanStep("SliceObject", (w(args[2]),))
+            target, step, ids = args[2], PlanStep("SliceObject", (w(args[2]),)), StepIds(oid(args[2]))
         else:
             raise ValueError(f"unknown FD action {name!r}")
-        if pending_goto:
-            steps.append(PlanStep("GotoLocation", (w(target),)))
-            pending_goto = False
+        if goto is not None:
+            steps.append((PlanStep("GotoLocation", (w(target),)), StepIds(location=prob.locations.get(goto))))
+            goto = None
         if step is not None:
-            steps.append(step)
-    return Plan(tuple(steps))
+            steps.append((step, ids))
+    return steps
 
 
 def find_domain(alfred: str | os.PathLike) -> str:
@@ -140,6 +149,7 @@ def solve_trajectory(scene: Scene, traj: Trajectory, types: ObjectTypes, domain_
     if res.solved:
         try:
             res.plan_text = to_high_level(res.fd_plan, prob).text()
+            res.step_ids = step_ids(res.fd_plan, prob)
         except ValueError as e:
             res.status, res.message = "conversion_error", str(e)
     return res

@@ -176,6 +176,9 @@ def candidates(sim: Simulator, step: PlanStep, ids: StepIds | None, fresh: bool 
             return [] if ids.location is None else [f"loc|{ids.location.grid[0]}|{ids.location.grid[1]}|"
                                                     f"{ids.location.rotation // 90}|{ids.location.horizon}"]
         inst = {"PutObject": ids.receptacle_id}.get(step.action, ids.object_id)
+        if inst and not sim.present(inst) and sim.is_("sliced", inst):
+            # a planner that names the whole object after slicing it (FD: one PDDL object) means a slice of it
+            return [o for o in sim.object_ids() if o.startswith(inst + "|")][:1]
         return [inst] if inst and sim.present(inst) else []
     if step.action in APPLIANCE:
         return appliances(sim, step.action)
@@ -352,14 +355,16 @@ class Executor:
         return Execution(out, goal, low, path, time.perf_counter() - t0)
 
 
-def subtask_success(sim: Simulator, execution: Execution, plan: Plan, truth: Plan) -> list[bool]:
+def subtask_success(sim: Simulator, execution: Execution, plan: Plan, truth: Plan,
+                    ids: list[StepIds] | None = None) -> list[bool]:
     """Per ground-truth step i: predicted step i succeeded, executed from the state reached so far, and the
-    state then meets ground-truth step i's post-condition. `sim` must be freshly reset to the same scene."""
+    state then meets ground-truth step i's post-condition. `sim` must be freshly reset to the same scene;
+    `ids` are the instances the execution used, if it used any."""
     out = []
+    replay = Executor(sim)
     for k, gt in enumerate(truth.steps):
         o = execution.steps[k] if k < len(execution.steps) else None
         if o is not None and o.ok:
-            for prim in primitives(sim, plan.steps[k], o.instance):
-                prim()
+            replay._apply(plan.steps[k], o.instance, ids[k] if ids and k < len(ids) else None)
         out.append(o is not None and o.ok and post_condition(sim, gt))
     return out

@@ -144,3 +144,16 @@ def test_live_thor_runs_an_expert_plan(plate_traj, builder):
     backend = ThorBackend(ThorOptions(api=os.environ.get("ROBLM_THOR_API", "5")))
     ex = run(backend, builder, plate_traj)
     assert ex.steps and all(s.reason != "" or s.ok for s in ex.steps)
+
+
+def test_eval_job_stops_with_the_cause_when_thor_cannot_start(prepared_sample, tmp_path, monkeypatch):
+    import importlib.util
+    from pathlib import Path
+    monkeypatch.setitem(sys.modules, "ai2thor", None)   # as on a machine without the package
+    spec = importlib.util.spec_from_file_location("eval_job", Path(__file__).resolve().parents[1] / "jobs" / "eval.py")
+    job = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, "eval_job", job)   # dataclasses look their module up there
+    spec.loader.exec_module(job)
+    with pytest.raises(SystemExit, match="ai2thor package is not installed"):
+        job.main(["--local", "--planner", "expert", "--simulator", "thor", "--data", str(prepared_sample),
+                  "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--out", str(tmp_path), "--max-samples", "2"])

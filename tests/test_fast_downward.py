@@ -1,0 +1,87 @@
+"""PDDL problems, the FD-accepted domain, Fast Downward from the wheel, plan conversion and the baseline."""
+import re
+
+import pytest
+
+from roblm.baseline import BaselineOptions, baseline, validate_plan, validation_subset
+from roblm.fast_downward import find_domain, solve, solve_trajectory, step_ids, to_high_level
+from roblm.grounding import Executor
+from roblm.pddl import fd_domain, problem
+from roblm.plan import parse_plan
+from roblm.sim import SymbolicSimulator
+from tests.conftest import LAYOUTS, SAMPLE
+
+DOMAIN = find_domain(SAMPLE)
+
+
+def test_domain_transform_keeps_actions_and_drops_costs():
+    original = open(DOMAIN).read()
+    text = fd_domain(DOMAIN)
+    assert "totalCost" not in text and "(:functions" not in text
+    assert ":equality" in text and "(:constants" in text and "SinkBasinType" in text
+    actions = lambda t: sorted(re.findall(r"\(:action\s+(\S+)", t))
+    assert actions(text) == actions(original) and len(actions(text)) >= 10
+
+
+def test_problem_of_the_plate_trajectory(builder, plate_traj):
+    prob = problem(builder.build(plate_traj), plate_traj, builder.types)
+    assert "(:goal" in prob.text and "PlateType" in prob.text and "FridgeType" in prob.text
+    assert "(atLocation agent1 " in prob.text and "(isCool " in prob.text.split("(:goal")[1]
+    assert all(isinstance(v, str) for v in prob.names.values()) and prob.locations
+
+
+def test_solve_convert_and_execute_with_fd_instances(builder, plate_traj):
+    scene = builder.build(plate_traj)
+    res = solve_trajectory(scene, plate_traj, builder.types, DOMAIN, time_limit=30)
+    assert res.status == "solved" and res.fd_plan
+    plan = parse_plan(res.plan_text).plan
+    assert [s.action for s in plan.steps][-2:] == ["GotoLocation", "PutObject"]
+    assert "CoolObject" in plan.actions and len(res.step_ids) == len(plan.steps)
+    ex = Executor(SymbolicSimulator(scene)).run(plan, res.step_ids, plate_traj.task_type, plate_traj.pddl_params)
+    assert ex.success, ex.failure_reason
+    prob = problem(scene, plate_traj, builder.types)
+    assert to_high_level(res.fd_plan, prob) == plan and step_ids(res.fd_plan, prob) == res.step_ids
+    ok, msg = validate_plan(fd_domain(DOMAIN), res.problem, res.fd_plan)
+    assert ok is True and msg == "VALID"
+    bad, _ = validate_plan(fd_domain(DOMAIN), res.problem, res.fd_plan[:-1])   # the last put left out
+    assert bad is False
+
+
+def test_failures_are_results_not_exceptions(builder, plate_traj):
+    prob = problem(builder.build(plate_traj), plate_traj, builder.types)
+    dom = fd_domain(DOMAIN)
+    goal = prob.text.index("(:goal")
+    impossible = prob.text[:goal] + "(:goal (and (holds agent1 agent1)))\n)"
+    assert solve(dom, impossible, time_limit=20).status in ("unsolvable", "translator_error")
+    assert solve(dom, "(define (problem broken", time_limit=20).status == "translator_error"
+    assert solve("(define (domain nope))", prob.text, time_limit=20).status == "translator_error"
+
+
+def test_validation_subset_is_per_task_type(trajectories):
+    flags = validation_subset(trajectories, 1)
+    picked = [t.task_type for t, f in zip(trajectories, flags) if f]
+    assert sorted(picked) == sorted({t.task_type for t in trajectories})
+    assert all(validation_subset(trajectories, None))
+
+
+def test_baseline_on_the_sample(tmp_path):
+    s = baseline(BaselineOptions(str(SAMPLE), str(LAYOUTS), str(tmp_path), splits=("valid_seen",), workers=2,
+                                 progress=False))
+    assert s["problems"] == 14 and s["status"] == {"solved": 14}
+    assert s["solved_reach_goal"] == 1.0 and s["validator_simulator_agreement"] == 1.0
+    import pandas as pd
+    df = pd.read_parquet(tmp_path / "valid_seen.parquet")
+    assert len(df) == 14 and df["success"].all() and df["agree"].all()
+    assert set(df["status"]) == {"solved"} and (df["seconds"] > 0).all()
+
+
+def test_distributed_fd_rows_simulate_with_fd_instances(prepared_sample, tmp_path):
+    import pandas as pd
+    from roblm.distributed import EvalConfig, run_local
+    cfg = EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="fd",
+                     splits=("valid_seen",), shard_size=16)
+    info = run_local(cfg, tmp_path, "fd")
+    df = pd.concat([pd.read_parquet(f) for f in sorted((info.out / "samples").glob("*.parquet"))])
+    n = len(pd.read_parquet(prepared_sample / "valid_seen.parquet"))
+    assert len(df) == n and df["error"].isna().all() and (df["fd_status"] == "solved").all()
+    assert df["success"].all() and all(len(s) == len(p.split()) for s, p in zip(df["subtask"], df["target_plan"]))
