@@ -168,11 +168,12 @@ def test_resume_after_killed_driver(ray_head, prepared_sample, tiny_checkpoint, 
     os.killpg(p.pid, signal.SIGKILL)
     p.wait()
     before = {f.name: f.stat().st_mtime_ns for f in samples.glob("*.parquet")}
-    assert 3 <= len(before) < 21, f"driver was not killed mid-run ({len(before)} shards done)"
+    total = len(plan_shards(cfg_for(prepared_sample, tiny_checkpoint, shard_size=4)))   # shards per split round up
+    assert 3 <= len(before) < total, f"driver was not killed mid-run ({len(before)} of {total} shards done)"
     r = subprocess.run(args + ["--resume"], env=env, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout[-3000:]
     summary = json.loads(r.stdout[r.stdout.index("{"):])
-    assert summary["shards_run"] == 21 - len(before)          # only the missing shards ran
+    assert summary["shards_run"] == total - len(before)       # only the missing shards ran
     after = {f.name: f.stat().st_mtime_ns for f in samples.glob("*.parquet")}
     assert all(after[k] == v for k, v in before.items())     # finished shards untouched
     df = rows_of(tmp_path / "kill")
