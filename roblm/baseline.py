@@ -3,8 +3,10 @@ each plan checked by an independent validator (unified-planning) against the sim
 from __future__ import annotations
 
 import json
+import signal
 import os
 import tempfile
+import threading
 import time
 from collections import Counter, defaultdict
 from concurrent.futures import ProcessPoolExecutor
@@ -32,9 +34,6 @@ VALIDATOR_SECONDS = 30.0
 def validate_plan(domain_text: str, problem_text: str, fd_plan: list[str],
                   time_limit: float = VALIDATOR_SECONDS) -> tuple[bool | None, str]:
     """unified-planning's sequential plan validator on the same PDDL: (valid, message); None if it could not run."""
-    import signal
-    import threading
-
     def expired(signum, frame):
         raise TimeoutError(f"validator_timeout: still running after {time_limit:.0f}s")
     alarm = time_limit and threading.current_thread() is threading.main_thread()

@@ -27,6 +27,11 @@ def scene_words(row: dict) -> frozenset[str]:
     return frozenset(w.strip() for w in text.split("=", 1)[1].rstrip("]").split(",") if w.strip())
 
 
+def domain_words(rows: list[dict]) -> frozenset[str]:
+    """The object words of every scene in `rows`: what a no-context model may name when constrained."""
+    return frozenset().union(*(scene_words(r) for r in rows)) if rows else frozenset()
+
+
 def score_sample(row: dict, text: str) -> dict:
     """Parse a generation and score it against the row's ground-truth plan (never raises)."""
     truth = parse_plan(row["plan"]).plan
@@ -103,7 +108,7 @@ def evaluate(opts: EvaluateOptions) -> dict:
     col = context_column(context, symbols)
     df = load_samples(opts.data, opts.splits, opts.max_samples)
     rows = df.to_dict("records")
-    domain = frozenset().union(*(scene_words(r) for r in rows)) if rows else frozenset()
+    domain = domain_words(rows)
     texts, gen_seconds = generate_for(m, rows, col, opts.generation, domain)
     builder, trajs = None, {}
     if opts.simulate:

@@ -148,8 +148,9 @@ def solve_trajectory(scene: Scene, traj: Trajectory, types: ObjectTypes, domain_
     res.problem = prob.text
     if res.solved:
         try:
-            res.plan_text = to_high_level(res.fd_plan, prob).text()
-            res.step_ids = step_ids(res.fd_plan, prob)
+            steps = _convert(res.fd_plan, prob)
+            res.plan_text = Plan(tuple(step for step, _ in steps)).text()
+            res.step_ids = [ids for _, ids in steps]
         except ValueError as e:
             res.status, res.message = "conversion_error", str(e)
     return res

@@ -233,32 +233,30 @@ def register_cli(sub, common, locations) -> None:
         from roblm.lm import load_checkpoint
         m, training = load_checkpoint(args.checkpoint)
         cfg = decoding_config(args)
-        if args.data:
-            from roblm.evaluate import load_samples, scene_words
+        if args.data:   # the prepared rows, exactly as `roblm evaluate` prompts them
+            from roblm.evaluate import domain_words, generate_for, load_samples
             from roblm.prepare import context_column
             col = context_column(training.get("context", "none"), training.get("symbols", False))
             rows = load_samples(args.data, tuple(args.splits.split(",")), args.max_samples).to_dict("records")
-            prompts = [(r["goal"], r[col] if col else "") for r in rows]
-            domain = frozenset().union(*(scene_words(r) for r in rows)) if rows else frozenset()
-            words = [scene_words(r) if col else domain for r in rows]
+            texts, seconds = generate_for(m, rows, col, cfg, domain_words(rows))
             keys = [{"split": r["split"], "trial_id": r["trial_id"], "annotation": int(r["annotation"])} for r in rows]
         elif args.goal:
-            prompts = [(g, args.context) for g in args.goal]
             allowed = frozenset(w.strip().lower() for w in args.objects.split(",") if w.strip())
             if args.constrained and not allowed:
                 sys.exit("roblm generate: --constrained with --goal needs --objects")
-            words = [allowed] * len(prompts)
-            keys = [{"goal": g} for g in args.goal]
+            g = generate(m, [(goal, args.context) for goal in args.goal], cfg,
+                         [allowed] * len(args.goal) if cfg.constrained else None)
+            texts, seconds = g.texts, g.seconds
+            keys = [{"goal": goal} for goal in args.goal]
         else:
             sys.exit("roblm generate: give --goal TEXT or --data DIR")
-        g = generate(m, prompts, cfg, words if cfg.constrained else None)
-        lines = [json.dumps(k | {"plans": t}) for k, t in zip(keys, g.texts)]
+        lines = [json.dumps(k | {"plans": t}) for k, t in zip(keys, texts)]
         if args.out:
             Path(args.out).write_text("\n".join(lines) + "\n")
         else:
             print("\n".join(lines))
-        print(json.dumps({"plans": sum(len(t) for t in g.texts), "seconds": round(g.seconds, 3),
-                          "plans_per_s": round(sum(len(t) for t in g.texts) / g.seconds, 1) if g.seconds else None}),
+        n = sum(len(t) for t in texts)
+        print(json.dumps({"plans": n, "seconds": round(seconds, 3), "plans_per_s": round(n / seconds, 1) if seconds else None}),
               file=sys.stderr)
         return 0
     p.set_defaults(func=run)

@@ -136,25 +136,28 @@ class ThorSimulator(Simulator):
         a = s.agent
         self._raw("TeleportFull", x=a.x, y=a.y, z=a.z, rotation={"x": 0, "y": a.rotation, "z": 0},
                   horizon=a.horizon, standing=True)
-        self._index()
+        self._index(match=True)
 
-    def _index(self) -> None:
-        """Map THOR objectIds to the scene's ids (equal for the same build; else the nearest of the same type)."""
+    def _index(self, match: bool = False) -> None:
+        """Map THOR objectIds to the scene's ids: matched once per reset (equal ids for the same build, else the
+        nearest object of the same type), later only new objects (slices follow their parent's mapping)."""
         self.by_thor = {o["objectId"]: o for o in self.meta["objects"]}
-        self.to_scene: dict[str, str] = {}
-        free = {oid: o for oid, o in self.scene.objects.items()}
-        for tid, o in self.by_thor.items():
-            base = tid if tid in free else None
-            if base is None and "Sliced" not in tid:
-                same = [(math.dist(self._xyz(o), so.position), oid) for oid, so in free.items() if so.type == o["objectType"]]
-                base = min(same)[1] if same and min(same)[0] < 0.3 else None
-            self.to_scene[tid] = base or tid
-        for tid in self.by_thor:   # slices: `<parent id>|AppleSliced_3` follows its parent's mapping
+        if match:
+            self.to_scene: dict[str, str] = {}
+            for tid, o in self.by_thor.items():
+                base = tid if tid in self.scene.objects else None
+                if base is None and "Sliced" not in tid:
+                    same = [(math.dist(self._xyz(o), so.position), oid) for oid, so in self.scene.objects.items()
+                            if so.type == o["objectType"]]
+                    base = min(same)[1] if same and min(same)[0] < 0.3 else None
+                self.to_scene[tid] = base or tid
+        new = [t for t in self.by_thor if t not in self.to_scene]
+        for tid in new:
             head, _, tail = tid.rpartition("|")
-            if "Sliced" in tail and head in self.to_scene:
-                self.to_scene[tid] = f"{self.to_scene[head]}|{tail}"
-        self.to_thor = {v: k for k, v in self.to_scene.items()}
-        self.unmatched = sorted(oid for oid in self.scene.objects if oid not in self.to_thor)
+            self.to_scene[tid] = f"{self.to_scene[head]}|{tail}" if "Sliced" in tail and head in self.to_scene else tid
+        if match or new:
+            self.to_thor = {v: k for k, v in self.to_scene.items()}
+            self.unmatched = sorted(oid for oid in self.scene.objects if oid not in self.to_thor)
 
     @staticmethod
     def _xyz(o: dict) -> tuple[float, float, float]:

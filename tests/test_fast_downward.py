@@ -1,8 +1,6 @@
 """PDDL problems, the FD-accepted domain, Fast Downward from the wheel, plan conversion and the baseline."""
 import re
 
-import pytest
-
 from roblm.baseline import BaselineOptions, baseline, validate_plan, validation_subset
 from roblm.fast_downward import find_domain, solve, solve_trajectory, step_ids, to_high_level
 from roblm.grounding import Executor
@@ -52,7 +50,7 @@ def test_failures_are_results_not_exceptions(builder, plate_traj):
     dom = fd_domain(DOMAIN)
     goal = prob.text.index("(:goal")
     impossible = prob.text[:goal] + "(:goal (and (holds agent1 agent1)))\n)"
-    assert solve(dom, impossible, time_limit=20).status in ("unsolvable", "translator_error")
+    assert solve(dom, impossible, time_limit=20).status == "unsolvable"
     assert solve(dom, "(define (problem broken", time_limit=20).status == "translator_error"
     assert solve("(define (domain nope))", prob.text, time_limit=20).status == "translator_error"
 

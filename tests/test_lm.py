@@ -109,3 +109,20 @@ def test_generate_cli_goals_and_constraints(checkpoint, tmp_path):
                                                              "desklamp"}
     with pytest.raises(SystemExit, match="needs --objects"):
         main(["generate", "--checkpoint", str(checkpoint), "--goal", "x", "--constrained"])
+
+
+def test_generate_cli_on_prepared_rows_matches_generate(prepared, checkpoint, tmp_path):
+    import json
+    from roblm.cli import main
+    out = tmp_path / "rows.jsonl"
+    assert main(["generate", "--checkpoint", str(checkpoint[0]), "--data", str(prepared), "--max-samples", "3",
+                 "--constrained", "--out", str(out)]) == 0
+    lines = [json.loads(x) for x in out.read_text().splitlines()]
+    rows = pd.read_parquet(prepared / "valid_unseen.parquet").head(3)
+    assert [(x["trial_id"], x["annotation"]) for x in lines] == list(zip(rows.trial_id, rows.annotation))
+    m, _ = load_checkpoint(checkpoint[0])
+    col = "context_scene_graph_symbols"
+    from roblm.evaluate import scene_words
+    direct = generate(m, list(zip(rows.goal, rows[col])), GenerationConfig(constrained=True),
+                      [scene_words(r) for r in rows.to_dict("records")])
+    assert [x["plans"] for x in lines] == direct.texts

@@ -143,7 +143,7 @@ def test_eval_job_runs_on_the_thor_backend(prepared_sample, tmp_path):
 def test_live_thor_runs_an_expert_plan(plate_traj, builder):
     backend = ThorBackend(ThorOptions(api=os.environ.get("ROBLM_THOR_API", "5")))
     ex = run(backend, builder, plate_traj)
-    assert ex.steps and all(s.reason != "" or s.ok for s in ex.steps)
+    assert ex.success, ex.failure_reason
 
 
 def test_eval_job_stops_with_the_cause_when_thor_cannot_start(prepared_sample, tmp_path, monkeypatch):
