@@ -99,18 +99,22 @@ def main(argv=None) -> int:
         else:
             import ray
             address = os.environ.get("RAY_ADDRESS")
+            t_init = time.perf_counter()
             ray.init(address=address, include_dashboard=False, log_to_driver=False,
                      num_cpus=None if address or not o.ray_num_cpus else o.ray_num_cpus)
             plan = RayPlan(o.generation_actors, o.simulator_actors, o.gpus_per_actor, thor_gpus=o.thor_gpus,
                            thor_memory_gb=o.thor_memory_gb)
+            ray_init_s = time.perf_counter() - t_init
             info = run_ray(cfg, o.out, o.run_id or None, o.resume, plan, commit=o.git_commit or None)
+            info.timings = {"ray_init_s": round(ray_init_s, 2), **info.timings}
     except (RuntimeError, ValueError) as e:   # ThorUnavailable, a config clash: the cause, not a traceback
         sys.exit(f"jobs/eval.py: {e}")
     m = aggregate(info.out)
     seconds = time.perf_counter() - t0
     n = int(m["n"].sum()) if len(m) else 0
     summary = {"run_id": info.run_id, "run_dir": str(info.out), "rows": n, "seconds": round(seconds, 1),
-               "rows_per_s": round(n / seconds, 2) if seconds else None, "shards_run": len(info.shards)}
+               "rows_per_s": round(n / seconds, 2) if seconds else None, "shards_run": len(info.shards),
+               "timings": info.timings}
     if len(m):
         for split, g in m.groupby("split"):
             summary[split] = {k: round(float(g[k].mean()), 4) for k in ("action_acc", "argument_acc", "full_acc",

@@ -1,11 +1,12 @@
 """ALFRED trajectories: typed records loaded from a json_2.1.0 folder or its .tar.xz archive."""
 from __future__ import annotations
 
+import gzip
 import json
 import os
 import tarfile
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -219,6 +220,45 @@ def load_trajectory(path: str | os.PathLike, split: str | None = None) -> Trajec
     except json.JSONDecodeError as e:
         raise DataError(str(path), "<json>", f"invalid JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
     return parse_trajectory(raw, split, str(path))
+
+
+def trajectory_from_record(rec: dict[str, Any]) -> Trajectory:
+    """The Trajectory that `asdict` (as JSON) turned into `rec`: tuples and nested records restored."""
+    xyz = lambda v: tuple(float(c) for c in v)
+    steps = tuple(Step(s["action"], tuple(s["args"]), s["object_id"], s["receptacle_id"],
+                       Pose(**s["location"]) if s["location"] else None,
+                       (s["source_receptacle"][0], xyz(s["source_receptacle"][1])) if s["source_receptacle"] else None)
+                  for s in rec["steps"])
+    return Trajectory(
+        rec["trial_id"], rec["split"], rec["task"], rec["task_type"], rec["floor_plan"], rec["pddl_params"], steps,
+        rec["low_action_count"], Pose(**rec["agent_pose"]),
+        tuple(ObjectPose(o["name"], o["type"], xyz(o["position"]), xyz(o["rotation"])) for o in rec["object_poses"]),
+        tuple(rec["object_toggles"]), rec["dirty_and_empty"],
+        tuple(Annotation(a["goal"], tuple(a["step_descriptions"]), a["index"]) for a in rec["annotations"]),
+        rec["source"])
+
+
+def save_trajectories(path: str | os.PathLike, trajs: Iterator[Trajectory] | list[Trajectory]) -> None:
+    """Parsed trajectories as gzipped JSON lines, written atomically (for `roblm prepare`'s output)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    with gzip.open(tmp, "wt", encoding="utf-8") as f:
+        for t in trajs:
+            f.write(json.dumps(asdict(t), separators=(",", ":")) + "\n")
+    tmp.replace(path)
+
+
+def load_trajectories(path: str | os.PathLike) -> list[Trajectory]:
+    """The trajectories `save_trajectories` wrote; DataError names the file and line of a broken record."""
+    out = []
+    with gzip.open(path, "rt", encoding="utf-8") as f:
+        for n, line in enumerate(f, 1):
+            try:
+                out.append(trajectory_from_record(json.loads(line)))
+            except (json.JSONDecodeError, KeyError, TypeError, IndexError) as e:
+                raise DataError(f"{path}:{n}", "<record>", f"{type(e).__name__}: {e}") from None
+    return out
 
 
 @dataclass

@@ -15,7 +15,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from roblm.evaluate import generate_for, scene_words, score_sample, simulate_sample, symbolic_backend
+from roblm.scoring import scene_words, score_sample, simulate_sample, symbolic_backend
 from roblm.grounding import DEFAULT_CANDIDATE_CAP
 from roblm.prepare import context_column
 
@@ -68,8 +68,11 @@ class GenerationWorker:
 
     def __init__(self, cfg: EvalConfig, threads: int | None = None, device: str | None = None):
         import torch
-        from roblm.generate import GenerationConfig
+        # torch and transformers load here, in generation actors only: simulator actors and shard tasks,
+        # which import this module too, start without them (seconds of CPU each).
+        from roblm.generate import GenerationConfig, generate_for
         from roblm.lm import load_checkpoint
+        self._generate_for = generate_for
         if threads:
             torch.set_num_threads(threads)
         self.m, _ = load_checkpoint(cfg.checkpoint)
@@ -79,19 +82,23 @@ class GenerationWorker:
         self.col = context_column(cfg.context, cfg.symbols)
         self.gen = GenerationConfig(cfg.decoding, cfg.num_samples, constrained=cfg.constrained, seed=cfg.seed)
 
+    def ready(self) -> bool:
+        """Returns once the actor is constructed (its model loaded)."""
+        return True
+
     def generate(self, rows: list[dict], domain: frozenset[str]) -> tuple[list[list[str]], float]:
-        return generate_for(self.m, rows, self.col, self.gen, domain)
+        return self._generate_for(self.m, rows, self.col, self.gen, domain)
 
 
 class SimulationWorker:
     """Keeps trajectories and scenes of the splits cached; scores and executes plans (a Ray actor's class)."""
 
     def __init__(self, cfg: EvalConfig):
-        from roblm.data import SkipReport, iter_trajectories
-        from roblm.prepare import evaluation_builder
+        from roblm.data import SkipReport
+        from roblm.prepare import evaluation_builder, evaluation_trajectories
         self.cfg = cfg
         self.report = SkipReport()
-        found = list(iter_trajectories(cfg.alfred, cfg.splits, self.report))
+        found = evaluation_trajectories(cfg.alfred, cfg.data, cfg.splits, self.report)
         self.trajs = {(t.split, t.trial_id): t for t in found}
         self.builder = evaluation_builder(cfg.layouts, cfg.object_types, found, cfg.data)
         self.scenes: dict = {}
@@ -190,6 +197,7 @@ class RunInfo:
     commit: str
     config_hash: str
     shards: list[tuple[str, list[dict]]] = field(default_factory=list)
+    timings: dict[str, float] = field(default_factory=dict)   # seconds per phase: actors_s, shards_s
 
 
 def plan_shards(cfg: EvalConfig) -> list[tuple[str, list[dict]]]:
@@ -308,6 +316,7 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
     plan = plan or RayPlan()
     info = prepare_run(cfg, out, run_id, resume, commit)
     domain = _domain(cfg)
+    t0 = time.perf_counter()
     gpus = plan.gpus_per_generation_actor if ray.cluster_resources().get("GPU", 0) > 0 else 0
     opts = dict(max_restarts=plan.retries, max_task_retries=plan.retries)
     gens = []
@@ -325,8 +334,10 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
             for i in range(plan.simulator_actors)]
     try:   # an actor that cannot start (THOR without a display, say) stops the job with its cause, not error rows
         ray.get([s.ready.remote() for s in sims])
+        ray.get([g.ready.remote() for g in gens])
     except ray.exceptions.RayActorError as e:
-        raise RuntimeError(f"simulator actors could not start: {e}") from e
+        raise RuntimeError(f"actors could not start: {e}") from e
+    t1 = time.perf_counter()
     # Shard tasks only orchestrate (they wait on actors), so they hold no CPU.
     task = ray.remote(_ray_shard).options(num_cpus=0, max_retries=plan.retries, retry_exceptions=False)
     limit = plan.max_in_flight or 2 * max(len(gens), len(sims))
@@ -351,5 +362,6 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
             write_shard(info.out / "samples" / f"{name}.parquet", result, info, cfg)
             bar.update(1)
     bar.close()
+    info.timings = {"actors_s": round(t1 - t0, 2), "shards_s": round(time.perf_counter() - t1, 2)}
     aggregate(info.out)
     return info

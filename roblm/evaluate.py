@@ -10,61 +10,11 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from roblm.data import Trajectory, iter_trajectories
-from roblm.generate import GenerationConfig, add_decoding_args, decoding_config, generate
-from roblm.grounding import DEFAULT_CANDIDATE_CAP, Executor, subtask_success
-from roblm.lm import LoadedModel, load_checkpoint
-from roblm.metrics import plan_accuracy
-from roblm.plan import parse_plan
+from roblm.generate import GenerationConfig, add_decoding_args, decoding_config, generate_for
+from roblm.grounding import DEFAULT_CANDIDATE_CAP
+from roblm.lm import load_checkpoint
 from roblm.prepare import context_column
-from roblm.scene import Scene
-from roblm.sim import SymbolicSimulator
-
-
-def scene_words(row: dict) -> frozenset[str]:
-    """The object words of a sample's scene, read from its scene-knowledge context."""
-    text = row["context_scene_knowledge_words"]
-    return frozenset(w.strip() for w in text.split("=", 1)[1].rstrip("]").split(",") if w.strip())
-
-
-def domain_words(rows: list[dict]) -> frozenset[str]:
-    """The object words of every scene in `rows`: what a no-context model may name when constrained."""
-    return frozenset().union(*(scene_words(r) for r in rows)) if rows else frozenset()
-
-
-def score_sample(row: dict, text: str) -> dict:
-    """Parse a generation and score it against the row's ground-truth plan (never raises)."""
-    truth = parse_plan(row["plan"]).plan
-    parsed = parse_plan(text)
-    acc = plan_accuracy(parsed.plan, truth)
-    words = scene_words(row) if row.get("context_scene_knowledge_words") else None
-    in_scene = all(a in words for s in parsed.plan.steps for a in s.args) if words is not None else None
-    return {"generated": text, "parsed_plan": parsed.plan.text(), "parsed": parsed.ok, "args_in_scene": in_scene,
-            "parse_errors": list(parsed.errors), "n_steps_pred": len(parsed.plan.steps), "n_steps_true": len(truth.steps),
-            "action_acc": acc.action, "argument_acc": acc.argument, "full_acc": acc.full,
-            "step_acc": [{"action": a, "ok": ok} for a, ok in acc.step_action]}
-
-
-def symbolic_backend(scene: Scene, traj: Trajectory) -> SymbolicSimulator:
-    """The embedded backend: a fresh symbolic simulator at the trajectory's initial state."""
-    return SymbolicSimulator(scene)
-
-
-def simulate_sample(scene: Scene, traj: Trajectory, text: str, truth_text: str,
-                    candidate_cap: int = DEFAULT_CANDIDATE_CAP, backend=symbolic_backend, ids=None) -> dict:
-    """Execute a generated plan (words only, multi-candidate grounding) from the trajectory's initial scene.
-
-    `backend(scene, traj)` returns a Simulator reset to that state (symbolic, or roblm.thor.ThorBackend);
-    `ids` (StepIds per step) execute a planner's own instance choices, as for Fast Downward's plans.
-    """
-    plan, truth = parse_plan(text).plan, parse_plan(truth_text).plan
-    ex = Executor(backend(scene, traj), candidate_cap).run(plan, ids, traj.task_type, traj.pddl_params)
-    sub = subtask_success(backend(scene, traj), ex, plan, truth, ids)
-    return {"success": ex.success, "goal_fraction": ex.goal.fraction if ex.goal else 0.0,
-            "sim_steps": [asdict(s) | {"args": list(s.args)} for s in ex.steps],
-            "subtask": [{"action": gt.action, "ok": ok} for gt, ok in zip(truth.steps, sub)],
-            "failure_reason": ex.failure_reason, "low_actions": ex.low_actions, "candidates_tried": ex.candidates_tried,
-            "sim_seconds": ex.seconds}
+from roblm.scoring import domain_words, score_sample, simulate_sample
 
 
 @dataclass
@@ -91,15 +41,6 @@ def load_samples(data: str, splits: tuple[str, ...], max_samples: int | None = N
     return df.head(max_samples) if max_samples else df
 
 
-def generate_for(m: LoadedModel, rows: list[dict], col: str | None, cfg: GenerationConfig,
-                 domain: frozenset[str]) -> tuple[list[list[str]], float]:
-    """Generations for rows: constrained arguments are the scene's words with context, the domain's without."""
-    prompts = [(r["goal"], r[col] if col else "") for r in rows]
-    words = [scene_words(r) if col else domain for r in rows] if cfg.constrained else None
-    g = generate(m, prompts, cfg, words)
-    return g.texts, g.seconds
-
-
 def evaluate(opts: EvaluateOptions) -> dict:
     """Rows per (annotation, generated sample) in `<out>/<split>.parquet` and a summary per split and task type."""
     m, training = load_checkpoint(opts.checkpoint)
@@ -114,8 +55,8 @@ def evaluate(opts: EvaluateOptions) -> dict:
     if opts.simulate:
         if not opts.alfred or not opts.layouts:
             raise ValueError("--simulate needs --alfred and --layouts")
-        from roblm.prepare import evaluation_builder
-        found = list(iter_trajectories(opts.alfred, opts.splits))
+        from roblm.prepare import evaluation_builder, evaluation_trajectories
+        found = evaluation_trajectories(opts.alfred, opts.data, opts.splits)
         trajs = {(t.split, t.trial_id): t for t in found}
         builder = evaluation_builder(opts.layouts, opts.object_types, found, opts.data)
     per_plan = gen_seconds / max(1, sum(len(t) for t in texts))

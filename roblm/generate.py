@@ -13,6 +13,7 @@ from transformers import LogitsProcessor, LogitsProcessorList
 from roblm.data import HIGH_ACTIONS
 from roblm.lm import LoadedModel, encode_sample
 from roblm.plan import ARITY
+from roblm.scoring import domain_words, scene_words
 
 DECODINGS = ("greedy", "sample", "beam")
 MAX_STEPS = 20             # ALFRED plans have at most 17 steps (NoOp dropped)
@@ -197,6 +198,15 @@ def generate(m: LoadedModel, prompts: list[tuple[str, str]], cfg: GenerationConf
     return Generation(out, time.perf_counter() - t0, new_tokens, [len(e) for e in enc])
 
 
+def generate_for(m: LoadedModel, rows: list[dict], col: str | None, cfg: GenerationConfig,
+                 domain: frozenset[str]) -> tuple[list[list[str]], float]:
+    """Generations for prepared rows: constrained arguments are the scene's words with context, the domain's without."""
+    prompts = [(r["goal"], r[col] if col else "") for r in rows]
+    words = [scene_words(r) if col else domain for r in rows] if cfg.constrained else None
+    g = generate(m, prompts, cfg, words)
+    return g.texts, g.seconds
+
+
 def add_decoding_args(p) -> None:
     """The decoding options `roblm generate` and `roblm evaluate` share."""
     p.add_argument("--decoding", default="greedy", choices=list(DECODINGS))
@@ -234,7 +244,7 @@ def register_cli(sub, common, locations) -> None:
         m, training = load_checkpoint(args.checkpoint)
         cfg = decoding_config(args)
         if args.data:   # the prepared rows, exactly as `roblm evaluate` prompts them
-            from roblm.evaluate import domain_words, generate_for, load_samples
+            from roblm.evaluate import load_samples
             from roblm.prepare import context_column
             col = context_column(training.get("context", "none"), training.get("symbols", False))
             rows = load_samples(args.data, tuple(args.splits.split(",")), args.max_samples).to_dict("records")

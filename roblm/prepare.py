@@ -12,12 +12,13 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 from tqdm import tqdm
 
-from roblm.data import SkipReport, Trajectory, iter_trajectories
+from roblm.data import SkipReport, Trajectory, iter_trajectories, load_trajectories, save_trajectories
 from roblm.graph2nl import CONTEXT_MODES, graph2nl
 from roblm.plan import Plan
 from roblm.scene import ContainmentCheck, SceneBuilder
 
 EVIDENCE = "evidence.json"
+TRAJECTORIES = "trajectories"    # <out>/trajectories/<split>.jsonl.gz: the parsed trajectories
 CONTEXT_COLUMNS = tuple(f"context_{m}_{f}" for m in CONTEXT_MODES if m != "none" for f in ("words", "symbols"))
 SCHEMA = pa.schema([
     ("split", pa.string()), ("trial_id", pa.string()), ("task", pa.string()), ("annotation", pa.int32()),
@@ -59,6 +60,21 @@ def evaluation_builder(layouts: str, object_types: str, trajectories, data: str 
         builder.load_evidence(evidence)
         return builder
     return SceneBuilder(layouts, types, trajectories)
+
+
+def evaluation_trajectories(alfred: str | os.PathLike | None, data: str | os.PathLike | None, splits,
+                            report: SkipReport | None = None) -> list[Trajectory]:
+    """The splits' trajectories: from `roblm prepare`'s copy in `data` where it has every split (a second, not the
+    archive streamed again by every simulator actor), else read from `alfred`."""
+    files = [Path(data) / TRAJECTORIES / f"{s}.jsonl.gz" for s in splits] if data else []
+    if files and all(f.is_file() for f in files):
+        found = [t for f in files for t in load_trajectories(f)]
+        if report is not None:
+            report.loaded.update(t.split for t in found)
+        return found
+    if alfred is None:
+        raise FileNotFoundError(f"no prepared trajectories for {','.join(splits)} under {data} and no ALFRED folder")
+    return list(iter_trajectories(alfred, splits, report))
 
 
 def context_texts(builder: SceneBuilder, traj: Trajectory) -> dict[str, str]:
@@ -103,6 +119,8 @@ def prepare(opts: PrepareOptions) -> dict:
         tmp.replace(out / f"{split}.parquet")
     # The scenes' evidence, so that evaluation builds exactly the scenes whose contexts are in these rows.
     builder.save_evidence(out / EVIDENCE)
+    for split in opts.splits:
+        save_trajectories(out / TRAJECTORIES / f"{split}.jsonl.gz", (t for t in trajs if t.split == split))
     summary = {
         "rows": {s: len(rows.get(s, [])) for s in opts.splits},
         "trajectories": dict(report.loaded),

@@ -90,3 +90,28 @@ def test_tar_stream_equals_folder(tmp_path):
     assert [t.trial_id for t in from_tar] == [t.trial_id for t in from_dir]
     assert [t.steps for t in from_tar] == [t.steps for t in from_dir]
     assert len(rep.errors) == 1 and "broken" in rep.errors[0].source
+
+
+def test_saved_trajectories_load_back_equal(tmp_path, trajectories):
+    from roblm.data import load_trajectories, save_trajectories
+    path = tmp_path / "t.jsonl.gz"
+    save_trajectories(path, trajectories)
+    back = load_trajectories(path)
+    assert back == trajectories and len(back) == 49
+    plate = next(t for t in back if t.trial_id == "trial_T20190907_231206_512424")
+    assert isinstance(plate.steps[0].args, tuple) and isinstance(plate.object_poses[0].position, tuple)
+
+
+def test_broken_saved_record_names_file_and_line(tmp_path, trajectories):
+    import gzip
+    from roblm.data import save_trajectories, load_trajectories
+    path = tmp_path / "t.jsonl.gz"
+    save_trajectories(path, trajectories[:2])
+    lines = gzip.open(path, "rt").read().splitlines()
+    rec = json.loads(lines[1])
+    del rec["steps"]
+    with gzip.open(path, "wt") as f:
+        f.write(lines[0] + "\n" + json.dumps(rec) + "\n")
+    with pytest.raises(DataError, match="steps") as e:
+        load_trajectories(path)
+    assert e.value.source == f"{path}:2"

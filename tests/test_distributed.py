@@ -48,6 +48,17 @@ def test_workers_on_one_batch_without_ray(prepared_sample, tiny_checkpoint):
     assert all(r["success"] and r["full_acc"] for r in expert)
 
 
+def test_simulator_side_starts_without_torch_or_the_archive(prepared_sample, tmp_path):
+    """Simulator actors and shard tasks import no torch, and read prepare's trajectories, not ALFRED's files."""
+    code = ("import sys; from roblm.distributed import SimulationWorker, EvalConfig; "
+            f"w = SimulationWorker(EvalConfig(data={str(prepared_sample)!r}, alfred={str(tmp_path / 'absent')!r}, "
+            f"layouts={str(LAYOUTS)!r})); "
+            "print(len(w.trajs), 'torch' in sys.modules, 'transformers' in sys.modules)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.split() == ["28", "False", "False"]
+
+
 def test_local_run_rows_metrics_and_resume_noop(prepared_sample, tiny_checkpoint, tmp_path):
     cfg = cfg_for(prepared_sample, tiny_checkpoint)
     info = run_local(cfg, tmp_path, "r1")

@@ -122,7 +122,7 @@ def test_generate_cli_on_prepared_rows_matches_generate(prepared, checkpoint, tm
     assert [(x["trial_id"], x["annotation"]) for x in lines] == list(zip(rows.trial_id, rows.annotation))
     m, _ = load_checkpoint(checkpoint[0])
     col = "context_scene_graph_symbols"
-    from roblm.evaluate import scene_words
+    from roblm.scoring import scene_words
     direct = generate(m, list(zip(rows.goal, rows[col])), GenerationConfig(constrained=True),
                       [scene_words(r) for r in rows.to_dict("records")])
     assert [x["plans"] for x in lines] == direct.texts

@@ -1,6 +1,7 @@
 import json
 
 import pandas as pd
+import pytest
 
 from roblm.cli import main
 from roblm.prepare import CONTEXT_COLUMNS
@@ -54,3 +55,19 @@ def test_evaluation_builds_the_scenes_of_the_prepared_contexts(prepared_sample, 
         if t.split == "valid_seen":
             ctx = context_texts(loaded, t)
             assert ctx["context_scene_graph_words"] == rows.loc[t.trial_id, "context_scene_graph_words"]
+
+
+def test_prepare_keeps_the_trajectories_for_evaluation(prepared_sample, trajectories, tmp_path):
+    """Evaluation reads prepare's copy of the parsed trajectories; without it, the ALFRED folder."""
+    from roblm.data import SkipReport
+    from roblm.prepare import TRAJECTORIES, evaluation_trajectories
+    splits = ("valid_seen", "valid_unseen")
+    valid = [t for t in trajectories if t.split in splits]
+    assert sorted((prepared_sample / TRAJECTORIES).iterdir()) == [
+        prepared_sample / TRAJECTORIES / f"{s}.jsonl.gz" for s in ("train", "valid_seen", "valid_unseen")]
+    rep = SkipReport()
+    assert evaluation_trajectories(None, prepared_sample, splits, rep) == valid
+    assert dict(rep.loaded) == {"valid_seen": 14, "valid_unseen": 14}
+    assert evaluation_trajectories(SAMPLE, tmp_path, splits) == valid     # nothing prepared there: read ALFRED
+    with pytest.raises(FileNotFoundError, match="no prepared trajectories"):
+        evaluation_trajectories(None, tmp_path, splits)

@@ -1,0 +1,57 @@
+"""Scoring and execution of one sample: a generated plan against its ground truth, and in simulation."""
+from __future__ import annotations
+
+from dataclasses import asdict
+
+from roblm.data import Trajectory
+from roblm.grounding import DEFAULT_CANDIDATE_CAP, Executor, subtask_success
+from roblm.metrics import plan_accuracy
+from roblm.plan import parse_plan
+from roblm.scene import Scene
+from roblm.sim import SymbolicSimulator
+
+
+def scene_words(row: dict) -> frozenset[str]:
+    """The object words of a sample's scene, read from its scene-knowledge context."""
+    text = row["context_scene_knowledge_words"]
+    return frozenset(w.strip() for w in text.split("=", 1)[1].rstrip("]").split(",") if w.strip())
+
+
+def domain_words(rows: list[dict]) -> frozenset[str]:
+    """The object words of every scene in `rows`: what a no-context model may name when constrained."""
+    return frozenset().union(*(scene_words(r) for r in rows)) if rows else frozenset()
+
+
+def score_sample(row: dict, text: str) -> dict:
+    """Parse a generation and score it against the row's ground-truth plan (never raises)."""
+    truth = parse_plan(row["plan"]).plan
+    parsed = parse_plan(text)
+    acc = plan_accuracy(parsed.plan, truth)
+    words = scene_words(row) if row.get("context_scene_knowledge_words") else None
+    in_scene = all(a in words for s in parsed.plan.steps for a in s.args) if words is not None else None
+    return {"generated": text, "parsed_plan": parsed.plan.text(), "parsed": parsed.ok, "args_in_scene": in_scene,
+            "parse_errors": list(parsed.errors), "n_steps_pred": len(parsed.plan.steps), "n_steps_true": len(truth.steps),
+            "action_acc": acc.action, "argument_acc": acc.argument, "full_acc": acc.full,
+            "step_acc": [{"action": a, "ok": ok} for a, ok in acc.step_action]}
+
+
+def symbolic_backend(scene: Scene, traj: Trajectory) -> SymbolicSimulator:
+    """The embedded backend: a fresh symbolic simulator at the trajectory's initial state."""
+    return SymbolicSimulator(scene)
+
+
+def simulate_sample(scene: Scene, traj: Trajectory, text: str, truth_text: str,
+                    candidate_cap: int = DEFAULT_CANDIDATE_CAP, backend=symbolic_backend, ids=None) -> dict:
+    """Execute a generated plan (words only, multi-candidate grounding) from the trajectory's initial scene.
+
+    `backend(scene, traj)` returns a Simulator reset to that state (symbolic, or roblm.thor.ThorBackend);
+    `ids` (StepIds per step) execute a planner's own instance choices, as for Fast Downward's plans.
+    """
+    plan, truth = parse_plan(text).plan, parse_plan(truth_text).plan
+    ex = Executor(backend(scene, traj), candidate_cap).run(plan, ids, traj.task_type, traj.pddl_params)
+    sub = subtask_success(backend(scene, traj), ex, plan, truth, ids)
+    return {"success": ex.success, "goal_fraction": ex.goal.fraction if ex.goal else 0.0,
+            "sim_steps": [asdict(s) | {"args": list(s.args)} for s in ex.steps],
+            "subtask": [{"action": gt.action, "ok": ok} for gt, ok in zip(truth.steps, sub)],
+            "failure_reason": ex.failure_reason, "low_actions": ex.low_actions, "candidates_tried": ex.candidates_tried,
+            "sim_seconds": ex.seconds}
