@@ -19,6 +19,10 @@ def machine() -> dict:
     except (OSError, StopIteration):
         pass
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+    # Uncommitted changes to the code (not to results or docs) make the commit a lie: say so.
+    dirty = subprocess.run(["git", "status", "--porcelain", "--", "roblm", "jobs", "benchmarks/*.py"], cwd=ROOT,
+                           capture_output=True, text=True).stdout.strip()
+    commit += "-dirty" if dirty else ""
     return {"cpu": cpu or platform.processor(), "cores": os.cpu_count(), "python": platform.python_version(),
             "commit": commit}
 
