@@ -82,7 +82,7 @@ def thor_options(o: EvalOptions) -> dict:
 
 
 def main(argv=None) -> int:
-    from roblm.distributed import EvalConfig, RayPlan, aggregate, run_local, run_ray
+    from roblm.distributed import EvalConfig, RayPlan, run_local, run_ray
     o = parse(argv)
     cfg = EvalConfig(data=o.data, alfred=o.alfred, layouts=o.layouts or os.path.join(o.alfred, "layouts"),
                      planner=o.planner, checkpoint=o.checkpoint or None, splits=tuple(o.splits.split(",")),
@@ -102,14 +102,14 @@ def main(argv=None) -> int:
             t_init = time.perf_counter()
             ray.init(address=address, include_dashboard=False, log_to_driver=False,
                      num_cpus=None if address or not o.ray_num_cpus else o.ray_num_cpus)
+            ray_init_s = time.perf_counter() - t_init
             plan = RayPlan(o.generation_actors, o.simulator_actors, o.gpus_per_actor, thor_gpus=o.thor_gpus,
                            thor_memory_gb=o.thor_memory_gb)
-            ray_init_s = time.perf_counter() - t_init
             info = run_ray(cfg, o.out, o.run_id or None, o.resume, plan, commit=o.git_commit or None)
             info.timings = {"ray_init_s": round(ray_init_s, 2), **info.timings}
     except (RuntimeError, ValueError) as e:   # ThorUnavailable, a config clash: the cause, not a traceback
         sys.exit(f"jobs/eval.py: {e}")
-    m = aggregate(info.out)
+    m = info.metrics
     seconds = time.perf_counter() - t0
     n = int(m["n"].sum()) if len(m) else 0
     summary = {"run_id": info.run_id, "run_dir": str(info.out), "rows": n, "seconds": round(seconds, 1),

@@ -15,7 +15,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from roblm.scoring import scene_words, score_sample, simulate_sample, symbolic_backend
+from roblm.scoring import domain_words, score_sample, simulate_sample, symbolic_backend
 from roblm.grounding import DEFAULT_CANDIDATE_CAP
 from roblm.prepare import context_column
 
@@ -198,6 +198,7 @@ class RunInfo:
     config_hash: str
     shards: list[tuple[str, list[dict]]] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)   # seconds per phase: actors_s, shards_s
+    metrics: pd.DataFrame | None = None                       # what `aggregate` wrote to metrics.parquet
 
 
 def plan_shards(cfg: EvalConfig) -> list[tuple[str, list[dict]]]:
@@ -278,16 +279,15 @@ def run_local(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resum
     for name, rows in info.shards:
         write_shard(info.out / "samples" / f"{name}.parquet",
                     process_shard(rows, cfg, gen, sim, domain, lambda f, *a: f(*a)), info, cfg)
-    aggregate(info.out)
+    info.metrics = aggregate(info.out)
     return info
 
 
 def _domain(cfg: EvalConfig) -> frozenset[str]:
-    words: set[str] = set()
-    for split in cfg.splits:
-        for t in pd.read_parquet(Path(cfg.data) / f"{split}.parquet", columns=["context_scene_knowledge_words"]).iloc[:, 0]:
-            words |= scene_words({"context_scene_knowledge_words": t})
-    return frozenset(words)
+    """The object words of every scene of the splits (what a constrained no-context model may name)."""
+    col = ["context_scene_knowledge_words"]
+    return domain_words([r for s in cfg.splits
+                         for r in pd.read_parquet(Path(cfg.data) / f"{s}.parquet", columns=col).to_dict("records")])
 
 
 def _ray_shard(rows: list[dict], cfg: EvalConfig, gen, sim, domain: frozenset[str]) -> list[dict]:
@@ -363,5 +363,5 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
             bar.update(1)
     bar.close()
     info.timings = {"actors_s": round(t1 - t0, 2), "shards_s": round(time.perf_counter() - t1, 2)}
-    aggregate(info.out)
+    info.metrics = aggregate(info.out)
     return info

@@ -51,7 +51,7 @@ def evaluate(opts: EvaluateOptions) -> dict:
     rows = df.to_dict("records")
     domain = domain_words(rows)
     texts, gen_seconds = generate_for(m, rows, col, opts.generation, domain)
-    builder, trajs = None, {}
+    builder, trajs, scenes = None, {}, {}
     if opts.simulate:
         if not opts.alfred or not opts.layouts:
             raise ValueError("--simulate needs --alfred and --layouts")
@@ -73,7 +73,10 @@ def evaluate(opts: EvaluateOptions) -> dict:
                     row["error"] = f"trajectory {r['split']}/{r['trial_id']} not found under {opts.alfred}"
                 else:
                     try:
-                        row |= simulate_sample(builder.build(traj), traj, text, r["plan"], opts.candidate_cap)
+                        key = (r["split"], r["trial_id"])
+                        if key not in scenes:   # one scene per trajectory, shared by its annotations and samples
+                            scenes[key] = builder.build(traj)
+                        row |= simulate_sample(scenes[key], traj, text, r["plan"], opts.candidate_cap)
                     except Exception as e:   # a sample that fails is an error row, never a lost sample
                         row["error"] = f"{type(e).__name__}: {e}"
             out_rows.append(row)

@@ -83,13 +83,9 @@ def to_high_level(fd_plan: list[str], prob: Problem) -> Plan:
     return Plan(tuple(step for step, _ in _convert(fd_plan, prob)))
 
 
-def step_ids(fd_plan: list[str], prob: Problem) -> list[StepIds]:
-    """The instances and locations FD chose, per high-level step: FD's plan executes with them, as the
-    expert's does with ALFRED's ids (its words alone are ambiguous where a scene has several of a type)."""
-    return [ids for _, ids in _convert(fd_plan, prob)]
-
-
 def _convert(fd_plan: list[str], prob: Problem) -> list[tuple[PlanStep, StepIds]]:
+    """Each high-level step with the instances and locations FD chose for it: FD's plan executes with them, as
+    the expert's does with ALFRED's ids (its words alone are ambiguous where a scene has several of a type)."""
     acts = [l.strip("()").split() for l in fd_plan]
     w = lambda n: prob.words.get(n, n)
     oid = lambda n: prob.names.get(n) if isinstance(prob.names.get(n), str) else None

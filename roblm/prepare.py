@@ -64,8 +64,8 @@ def evaluation_builder(layouts: str, object_types: str, trajectories, data: str 
 
 def evaluation_trajectories(alfred: str | os.PathLike | None, data: str | os.PathLike | None, splits,
                             report: SkipReport | None = None) -> list[Trajectory]:
-    """The splits' trajectories: from `roblm prepare`'s copy in `data` where it has every split (a second, not the
-    archive streamed again by every simulator actor), else read from `alfred`."""
+    """The splits' trajectories: from `roblm prepare`'s copy in `data` where it has every split (a fraction of a
+    second, where streaming the archive takes seconds in every simulator actor), else read from `alfred`."""
     files = [Path(data) / TRAJECTORIES / f"{s}.jsonl.gz" for s in splits] if data else []
     if files and all(f.is_file() for f in files):
         found = [t for f in files for t in load_trajectories(f)]

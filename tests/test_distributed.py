@@ -69,6 +69,7 @@ def test_local_run_rows_metrics_and_resume_noop(prepared_sample, tiny_checkpoint
                                "goal_fraction", "gen_seconds", "error_kind"}
     m = pd.read_parquet(info.out / "metrics.parquet")
     assert m.n.sum() == 84 and set(m.split) == {"valid_seen", "valid_unseen"} and len(m) == 14
+    pd.testing.assert_frame_equal(info.metrics, m)   # what the run returns is what it wrote
     mtimes = {p.name: p.stat().st_mtime_ns for p in (info.out / "samples").glob("*.parquet")}
     again = run_local(cfg, tmp_path, "r1", resume=True)
     assert again.shards == [] and mtimes == {p.name: p.stat().st_mtime_ns for p in (info.out / "samples").glob("*.parquet")}

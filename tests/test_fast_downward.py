@@ -2,7 +2,7 @@
 import re
 
 from roblm.baseline import BaselineOptions, baseline, validate_plan, validation_subset
-from roblm.fast_downward import find_domain, solve, solve_trajectory, step_ids, to_high_level
+from roblm.fast_downward import find_domain, solve, solve_trajectory, to_high_level
 from roblm.grounding import Executor
 from roblm.pddl import fd_domain, problem
 from roblm.plan import parse_plan
@@ -38,7 +38,14 @@ def test_solve_convert_and_execute_with_fd_instances(builder, plate_traj):
     ex = Executor(SymbolicSimulator(scene)).run(plan, res.step_ids, plate_traj.task_type, plate_traj.pddl_params)
     assert ex.success, ex.failure_reason
     prob = problem(scene, plate_traj, builder.types)
-    assert to_high_level(res.fd_plan, prob) == plan and step_ids(res.fd_plan, prob) == res.step_ids
+    assert to_high_level(res.fd_plan, prob) == plan
+    # FD's own instances: the plate it picks from the dining table is the one it puts in the cabinet
+    ids = {s.action: i for s, i in zip(plan.steps, res.step_ids)}
+    pick, cool, put = ids["PickupObject"], ids["CoolObject"], ids["PutObject"]
+    assert pick.object_id == put.object_id and pick.object_id.startswith("Plate|")
+    assert pick.receptacle_id.startswith("DiningTable|") and put.receptacle_id.startswith("Cabinet|")
+    assert cool.object_id.startswith("Fridge|")
+    assert all(i.location for s, i in zip(plan.steps, res.step_ids) if s.action == "GotoLocation")
     ok, msg = validate_plan(fd_domain(DOMAIN), res.problem, res.fd_plan)
     assert ok is True and msg == "VALID"
     bad, _ = validate_plan(fd_domain(DOMAIN), res.problem, res.fd_plan[:-1])   # the last put left out

@@ -43,7 +43,6 @@ def test_simulate_cli(tmp_path):
 
 def test_evaluation_builds_the_scenes_of_the_prepared_contexts(prepared_sample, trajectories, builder):
     """evidence.json carries all splits' evidence: valid scenes built from it equal prepare's, context for context."""
-    import pandas as pd
     from roblm.prepare import EVIDENCE, context_texts, evaluation_builder
     from tests.conftest import LAYOUTS, TYPES
     assert (prepared_sample / EVIDENCE).is_file()
