@@ -22,16 +22,22 @@ class EvalOptions:
     alfred: str = opt(os.environ.get("ROBLM_ALFRED", "../shared/alfred"), "ALFRED json folder or archive")
     layouts: str = opt(os.environ.get("ROBLM_LAYOUTS", ""), "layouts folder (default: <alfred>/layouts)")
     splits: str = opt("valid_seen,valid_unseen", "comma-separated splits")
-    planner: str = opt("roblm", "roblm (needs --checkpoint), fd (Fast Downward) or expert (ground truth)")
+    planner: str = opt("roblm", "roblm (needs --checkpoint), fd (Fast Downward) or expert (ground truth)",
+                       choices=("roblm", "fd", "expert"))
     checkpoint: str = opt("", "RobLM checkpoint folder")
-    context: str = opt("none", "context mode: none, scene_knowledge, scene_graph, full")
+    context: str = opt("none", "context mode: none, scene_knowledge, scene_graph, full",
+                       choices=("none", "scene_knowledge", "scene_graph", "full"))
     symbols: bool = opt(False, "context as 3-letter relation symbols")
-    decoding: str = opt("greedy", "greedy, sample or beam")
+    decoding: str = opt("greedy", "greedy, sample or beam", choices=("greedy", "sample", "beam"))
     num_samples: int = opt(1, "sample: plans per goal")
     constrained: bool = opt(False, "grammar- and scene-constrained decoding")
     candidate_cap: int = opt(32, "most grounding candidates tried per step")
     fd_time_limit: float = opt(30.0, "Fast Downward: seconds per problem")
-    simulator: str = opt("symbolic", "simulator backend: symbolic (embedded) or thor (AI2-THOR, needs ai2thor)")
+    simulator: str = opt("symbolic", "simulator backend: symbolic (embedded) or thor (AI2-THOR, needs ai2thor)",
+                         choices=("symbolic", "thor"))
+    reach: str = opt("visible", "what the simulated agent can act on: visible (in the camera's view within 1.5 m, "
+                     "as in AI2-THOR) or location (ALFRED's PDDL: what it went to and what lies there)",
+                     choices=("visible", "location"))
     thor_platform: str = opt("auto", "thor: auto (CloudRendering with a GPU, else Linux64 on $DISPLAY), "
                              "CloudRendering or Linux64")
     thor_x_display: str = opt("", "thor: X display for Linux64, e.g. :0")
@@ -66,7 +72,8 @@ def parse(argv=None) -> EvalOptions:
         else:
             typ = {"int": int, "float": float}.get(str(f.type), str)
             h = f.metadata["help"]
-            ap.add_argument(name, type=typ, default=f.default, help=h if "default" in h else f"{h} (default: {f.default})")
+            ap.add_argument(name, type=typ, default=f.default, choices=f.metadata.get("choices"),
+                            help=h if "default" in h else f"{h} (default: {f.default})")
     return EvalOptions(**vars(ap.parse_args(argv)))
 
 
@@ -89,7 +96,7 @@ def main(argv=None) -> int:
                      context=o.context, symbols=o.symbols, decoding=o.decoding, num_samples=o.num_samples,
                      constrained=o.constrained, candidate_cap=o.candidate_cap, fd_time_limit=o.fd_time_limit,
                      seed=o.seed, shard_size=o.shard_size, max_samples=o.max_samples or None,
-                     simulator=o.simulator, thor=thor_options(o) if o.simulator == "thor" else {})
+                     simulator=o.simulator, reach=o.reach, thor=thor_options(o) if o.simulator == "thor" else {})
     if cfg.planner == "roblm" and not cfg.checkpoint:
         sys.exit("jobs/eval.py: --planner roblm needs --checkpoint")
     t0 = time.perf_counter()

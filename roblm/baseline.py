@@ -17,14 +17,15 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 from tqdm import tqdm
 
-from roblm.data import SkipReport, Trajectory, iter_trajectories
+from roblm.data import SkipReport, Trajectory
 from roblm.fast_downward import DEFAULT_SEARCH, find_domain, solve_trajectory
-from roblm.grounding import Executor
+from roblm.grounding import Executor, for_reach
 from roblm.metrics import plan_accuracy
 from roblm.objects import ObjectTypes
 from roblm.pddl import fd_domain
 from roblm.plan import Plan, parse_plan
-from roblm.scene import Scene, SceneBuilder
+from roblm.scene import Scene
+from roblm.reach import REACH_MODES, check_mode
 from roblm.sim import SymbolicSimulator
 
 
@@ -64,12 +65,12 @@ def validate_plan(domain_text: str, problem_text: str, fd_plan: list[str],
 
 
 def baseline_row(scene: Scene, traj: Trajectory, types: ObjectTypes, domain: str, time_limit: float,
-                 search: str = DEFAULT_SEARCH, validate: bool = True) -> dict:
+                 search: str = DEFAULT_SEARCH, validate: bool = True, reach: str = "visible") -> dict:
     """Solve, convert, score, simulate and validate one trajectory; every outcome is a row."""
     res = solve_trajectory(scene, traj, types, domain, time_limit, search=search)
     truth = Plan.of(traj)
     row = {"split": traj.split, "trial_id": traj.trial_id, "task": traj.task, "task_type": traj.task_type,
-           "floor_plan": traj.floor_plan, "planner": "fd", "status": res.status, "seconds": res.seconds,
+           "floor_plan": traj.floor_plan, "planner": "fd", "reach": reach, "status": res.status, "seconds": res.seconds,
            "fd_plan": res.fd_plan, "plan": res.plan_text, "target_plan": truth.text(), "message": res.message,
            "action_acc": False, "argument_acc": False, "full_acc": False, "success": False, "goal_fraction": 0.0,
            "failure_reason": res.status, "validator_valid": None, "validator_message": "", "agree": None}
@@ -78,7 +79,8 @@ def baseline_row(scene: Scene, traj: Trajectory, types: ObjectTypes, domain: str
     plan = parse_plan(res.plan_text).plan
     acc = plan_accuracy(plan, truth)
     # with the instances FD chose (its words alone are ambiguous where a scene has several of a type)
-    ex = Executor(SymbolicSimulator(scene)).run(plan, res.step_ids or None, traj.task_type, traj.pddl_params)
+    ex = Executor(SymbolicSimulator(scene, reach)).run(plan, for_reach(res.step_ids, reach), traj.task_type,
+                                                       traj.pddl_params)
     row |= {"action_acc": acc.action, "argument_acc": acc.argument, "full_acc": acc.full, "success": ex.success,
             "goal_fraction": ex.goal.fraction if ex.goal else 0.0, "failure_reason": ex.failure_reason}
     if validate:
@@ -90,14 +92,15 @@ def baseline_row(scene: Scene, traj: Trajectory, types: ObjectTypes, domain: str
 _WORKER: dict = {}
 
 
-def _init(types, domain, time_limit, search, validate):
-    _WORKER.update(types=types, domain=domain, time_limit=time_limit, search=search, validate=validate)
+def _init(types, domain, time_limit, search, validate, reach):
+    _WORKER.update(types=types, domain=domain, time_limit=time_limit, search=search, validate=validate, reach=reach)
 
 
 def _work(item):
     scene, traj, validate = item
     w = _WORKER
-    return baseline_row(scene, traj, w["types"], w["domain"], w["time_limit"], w["search"], w["validate"] and validate)
+    return baseline_row(scene, traj, w["types"], w["domain"], w["time_limit"], w["search"], w["validate"] and validate,
+                        w["reach"])
 
 
 def validation_subset(trajs: list[Trajectory], per_type: int | None) -> list[bool]:
@@ -129,19 +132,24 @@ class BaselineOptions:
     max_trajectories: int | None = None
     summary_json: str | None = None
     progress: bool = True
+    reach: str = "visible"
+    data: str | None = None     # prepared data: its trajectories and scene evidence (the scenes evaluation uses)
+
+    def __post_init__(self):
+        check_mode(self.reach)
 
 
 def baseline(opts: BaselineOptions) -> dict:
-    from roblm.prepare import default_object_types
+    from roblm.prepare import evaluation_builder, evaluation_trajectories
     t0 = time.perf_counter()
     report = SkipReport()
-    trajs = list(iter_trajectories(opts.alfred, opts.splits, report))[: opts.max_trajectories]
-    builder = SceneBuilder(opts.layouts, opts.object_types or default_object_types(opts.layouts), trajs)
+    trajs = evaluation_trajectories(opts.alfred, opts.data, opts.splits, report)[: opts.max_trajectories]
+    builder = evaluation_builder(opts.layouts, opts.object_types, trajs, opts.data)
     domain = opts.domain or find_domain(opts.alfred)
     # unified-planning evaluates ALFRED's existential goals object by object: seconds per problem, so large
     # runs may validate a per-task-type subset
     items = [(builder.build(t), t, v) for t, v in zip(trajs, validation_subset(trajs, opts.validate_per_type))]
-    args = (builder.types, domain, opts.time_limit, opts.search, opts.validate)
+    args = (builder.types, domain, opts.time_limit, opts.search, opts.validate, opts.reach)
     t_solve = time.perf_counter()
     if opts.workers > 1:
         with ProcessPoolExecutor(opts.workers, initializer=_init, initargs=args) as pool:
@@ -166,7 +174,7 @@ def baseline(opts: BaselineOptions) -> dict:
     summary = summarize(rows) | {"wall_seconds": round(wall, 1), "workers": opts.workers,
                                  "solve_seconds": round(solve_wall, 1),
                                  "problems_per_s": round(len(items) / solve_wall, 3) if items else None,
-                                 "time_limit": opts.time_limit,
+                                 "time_limit": opts.time_limit, "reach": opts.reach,
                                  "search": opts.search}
     if opts.summary_json:
         Path(opts.summary_json).write_text(json.dumps(summary, indent=2))
@@ -215,6 +223,10 @@ def register_cli(sub, common, locations) -> None:
     p.add_argument("--validate-per-type", type=int, default=None,
                    help="validate only the first N problems of each task type (the validator takes seconds each)")
     p.add_argument("--max-trajectories", type=int, default=None)
+    p.add_argument("--reach", default="visible", choices=REACH_MODES,
+                   help="simulating FD's plans: visible (THOR's camera view within 1.5 m) or location (ALFRED's PDDL)")
+    p.add_argument("--data", default=None, help="prepared data folder: its trajectories and scene evidence "
+                                                "(default: read --alfred, scenes from these splits)")
     p.add_argument("--out", required=True)
 
     def run(args) -> int:
@@ -222,7 +234,8 @@ def register_cli(sub, common, locations) -> None:
         splits = tuple((args.splits or "valid_seen,valid_unseen").split(","))
         s = baseline(BaselineOptions(alfred, layouts, args.out, args.object_types, splits, args.time_limit,
                                      args.search, args.domain, args.workers, not args.no_validate,
-                                     args.validate_per_type, args.max_trajectories, args.summary_json, not args.no_progress))
+                                     args.validate_per_type, args.max_trajectories, args.summary_json, not args.no_progress,
+                                     args.reach, args.data))
         print(json.dumps({k: s[k] for k in ("problems", "status", "solved_rate", "solved_reach_goal",
                                             "validator_simulator_agreement", "seconds_mean", "seconds_p95",
                                             "problems_per_s")}, indent=2))

@@ -72,8 +72,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def _extra_commands():
     """Subcommands registered by the modules that own them."""
-    from roblm import baseline, evaluate, generate, report, simulate, train
-    return [simulate.register_cli, baseline.register_cli, train.register_cli, generate.register_cli,
+    from roblm import baseline, check_simulator, evaluate, generate, report, simulate, train
+    return [simulate.register_cli, check_simulator.register_cli, baseline.register_cli, train.register_cli, generate.register_cli,
             evaluate.register_cli, report.register_cli]
 
 

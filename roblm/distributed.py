@@ -15,8 +15,8 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from roblm.scoring import domain_words, score_sample, simulate_sample, symbolic_backend
-from roblm.grounding import DEFAULT_CANDIDATE_CAP
+from roblm.scoring import SymbolicBackend, domain_words, score_sample, simulate_sample
+from roblm.grounding import DEFAULT_CANDIDATE_CAP, for_reach
 from roblm.prepare import context_column
 
 PLANNERS = ("roblm", "expert", "fd")
@@ -41,6 +41,7 @@ class EvalConfig:
     fd_time_limit: float = 30.0
     seed: int = 0
     simulator: str = "symbolic"           # symbolic | thor
+    reach: str = "visible"                # roblm.reach.REACH_MODES: what the simulated agent can act on
     thor: dict = field(default_factory=dict)   # roblm.thor.ThorOptions fields, for --simulator thor
     shard_size: int = 64
     max_samples: int | None = None
@@ -102,10 +103,10 @@ class SimulationWorker:
         self.trajs = {(t.split, t.trial_id): t for t in found}
         self.builder = evaluation_builder(cfg.layouts, cfg.object_types, found, cfg.data)
         self.scenes: dict = {}
-        self.backend = symbolic_backend
+        self.backend = SymbolicBackend(cfg.reach)
         if cfg.simulator == "thor":   # starts THOR once per actor; ThorUnavailable names the cause if it cannot
             from roblm.thor import ThorBackend, ThorOptions
-            self.backend = ThorBackend(ThorOptions(**cfg.thor))
+            self.backend = ThorBackend(ThorOptions(**cfg.thor, reach=cfg.reach))
         elif cfg.simulator != "symbolic":
             raise ValueError(f"unknown simulator {cfg.simulator!r}: symbolic or thor")
 
@@ -124,7 +125,7 @@ class SimulationWorker:
         `step_ids`: per row, the instances its planner chose (Fast Downward), else words are grounded."""
         out = []
         for n, (r, gens, secs) in enumerate(zip(rows, texts, gen_seconds)):
-            ids = step_ids[n] if step_ids else None
+            ids = for_reach(step_ids[n], self.cfg.reach) if step_ids else None
             for k, text in enumerate(gens):
                 row = base_row(r, k, self.cfg) | {"gen_seconds": secs}
                 try:
@@ -163,7 +164,8 @@ class SimulationWorker:
 def base_row(r: dict, sample: int, cfg: EvalConfig) -> dict:
     return {"split": r["split"], "trial_id": r["trial_id"], "annotation": int(r["annotation"]), "sample": sample,
             "task_type": r["task_type"], "planner": cfg.planner, "context": cfg.context if cfg.planner == "roblm" else "",
-            "symbols": cfg.symbols, "decoding": cfg.decoding, "constrained": cfg.constrained, "goal": r["goal"],
+            "symbols": cfg.symbols, "decoding": cfg.decoding, "constrained": cfg.constrained, "reach": cfg.reach,
+            "goal": r["goal"],
             "target_plan": r["plan"], "error": None, "error_kind": None}
 
 

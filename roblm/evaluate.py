@@ -14,7 +14,8 @@ from roblm.generate import GenerationConfig, add_decoding_args, decoding_config,
 from roblm.grounding import DEFAULT_CANDIDATE_CAP
 from roblm.lm import load_checkpoint
 from roblm.prepare import context_column
-from roblm.scoring import domain_words, score_sample, simulate_sample
+from roblm.reach import REACH_MODES, check_mode
+from roblm.scoring import SymbolicBackend, domain_words, score_sample, simulate_sample
 
 
 @dataclass
@@ -34,6 +35,10 @@ class EvaluateOptions:
     max_samples: int | None = None
     summary_json: str | None = None
     progress: bool = True
+    reach: str = "visible"
+
+    def __post_init__(self):
+        check_mode(self.reach)
 
 
 def load_samples(data: str, splits: tuple[str, ...], max_samples: int | None = None) -> pd.DataFrame:
@@ -59,6 +64,7 @@ def evaluate(opts: EvaluateOptions) -> dict:
         found = evaluation_trajectories(opts.alfred, opts.data, opts.splits)
         trajs = {(t.split, t.trial_id): t for t in found}
         builder = evaluation_builder(opts.layouts, opts.object_types, found, opts.data)
+    backend = SymbolicBackend(opts.reach)
     per_plan = gen_seconds / max(1, sum(len(t) for t in texts))
     out_rows = []
     for r, gens in zip(rows, texts):
@@ -66,7 +72,7 @@ def evaluate(opts: EvaluateOptions) -> dict:
             row = {"split": r["split"], "trial_id": r["trial_id"], "annotation": int(r["annotation"]), "sample": k,
                    "task_type": r["task_type"], "goal": r["goal"], "context": context, "symbols": symbols,
                    "decoding": opts.generation.decoding, "constrained": opts.generation.constrained,
-                   "target_plan": r["plan"], **score_sample(r, text), "gen_seconds": per_plan, "error": None}
+                   "reach": opts.reach, "target_plan": r["plan"], **score_sample(r, text), "gen_seconds": per_plan, "error": None}
             if builder is not None:
                 traj = trajs.get((r["split"], r["trial_id"]))
                 if traj is None:
@@ -76,7 +82,7 @@ def evaluate(opts: EvaluateOptions) -> dict:
                         key = (r["split"], r["trial_id"])
                         if key not in scenes:   # one scene per trajectory, shared by its annotations and samples
                             scenes[key] = builder.build(traj)
-                        row |= simulate_sample(scenes[key], traj, text, r["plan"], opts.candidate_cap)
+                        row |= simulate_sample(scenes[key], traj, text, r["plan"], opts.candidate_cap, backend)
                     except Exception as e:   # a sample that fails is an error row, never a lost sample
                         row["error"] = f"{type(e).__name__}: {e}"
             out_rows.append(row)
@@ -138,6 +144,8 @@ def register_cli(sub, common, locations) -> None:
     p.add_argument("--layouts", default=None, help="with --simulate: layouts folder (env ROBLM_LAYOUTS)")
     p.add_argument("--object-types", default="")
     p.add_argument("--candidate-cap", type=int, default=DEFAULT_CANDIDATE_CAP)
+    p.add_argument("--reach", default="visible", choices=REACH_MODES,
+                   help="with --simulate: visible (THOR's camera view within 1.5 m) or location (ALFRED's PDDL)")
     p.add_argument("--max-samples", type=int, default=None, help="evaluate only the first N annotations")
     p.add_argument("--out", required=True)
     p.add_argument("--summary-json", default=None)
@@ -151,7 +159,7 @@ def register_cli(sub, common, locations) -> None:
         s = evaluate(EvaluateOptions(args.checkpoint, args.data, args.out, tuple(args.splits.split(",")),
                                      args.context, args.symbols, cfg, args.simulate, alfred, layouts,
                                      args.object_types, args.candidate_cap, args.max_samples, args.summary_json,
-                                     not args.no_progress))
+                                     not args.no_progress, args.reach))
         brief = {sp: v["mean_over_task_types"] for sp, v in s["by_split"].items()}
         print(json.dumps({"mean_over_task_types": brief, "plans_per_s": s["plans_per_s"]}, indent=2))
         return 0

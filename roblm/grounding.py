@@ -3,13 +3,15 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 from roblm.data import Pose, Trajectory
 from roblm.metrics import GoalResult, goal_conditions
 from roblm.plan import Plan, PlanStep
-from roblm.sim import OK, ActionResult, Simulator, fail
+from roblm.reach import VISIBILITY_M
+from roblm.scene import viewing_pose
+from roblm.sim import KNIVES, OK, ActionResult, Simulator, fail, holders
 
 APPLIANCE = {"HeatObject": "Microwave", "CoolObject": "Fridge", "CleanObject": "SinkBasin"}
 PROPERTY = {"HeatObject": "hot", "CoolObject": "cool", "CleanObject": "clean"}
@@ -23,6 +25,7 @@ class StepIds:
     object_id: str | None = None
     receptacle_id: str | None = None
     location: Pose | None = None
+    at: tuple[str, ...] = ()      # GotoLocation: what the steps up to the next GotoLocation act on there
 
     @classmethod
     def of(cls, traj: Trajectory) -> list["StepIds"]:
@@ -72,8 +75,77 @@ def word_matches(sim: Simulator, oid: str, word: str) -> bool:
 
 
 def interaction_pose(sim: Simulator, oid: str) -> Pose | None:
-    """Where to stand for `oid`: its own pose, or that of the fixed receptacle it now lies in."""
+    """Where to stand for `oid` (`<id>#view`: a pose facing the object itself; `<id>#k`: the k-th pose trajectories
+    acted on it from): its own pose, or that of the fixed receptacle it now lies in."""
+    oid, _, k = oid.partition("#")
+    if k == "view":
+        return viewing_pose(sim.scene.grid, sim.position(oid))
+    if k:
+        return sim.object(sim.top(oid)).poses[int(k)]
     return sim.object(sim.top(oid)).pose or sim.object(oid).pose
+
+
+def goto_target(inst: str) -> str:
+    return inst.partition("#")[0]
+
+
+def points_of(sim: Simulator, oid: str) -> tuple[tuple[float, float, float], ...]:
+    return (sim.position(oid),) + sim.object(oid).extent
+
+
+def could_see(pose: Pose, points) -> bool:
+    """In range and within the horizontal field of view at some camera horizon (cheap, for ranking poses)."""
+    for x, _, z in points:
+        dx, dz = x - pose.x, z - pose.z
+        if dx * dx + dz * dz <= VISIBILITY_M ** 2 and \
+                abs((math.degrees(math.atan2(dx, dz)) - pose.rotation + 180.0) % 360.0 - 180.0) <= 45.0:
+            return True
+    return False
+
+
+def step_targets(sim: Simulator, step: PlanStep) -> list[str]:
+    """The instances a step could act on (for choosing where to stand before it)."""
+    if step.action in APPLIANCE:
+        return [o for o in sim.object_ids() if sim.object(o).type == APPLIANCE[step.action]]
+    word = step.args[-1] if step.action == "PutObject" else (step.args[0] if step.args else "")
+    return sim.instances(word)
+
+
+def goto_candidates(sim: Simulator, insts: list[str], then: PlanStep | None) -> list[str]:
+    """Each instance at its interaction pose, and at a pose facing it (a movable object) or facing the next step's
+    objects that lie on it (`<id>#view`); poses from which the next step's object could be seen first, then in
+    the instances' order, the interaction pose first."""
+    nxt = step_targets(sim, then) if then is not None else []
+    if sim.reach == "location":
+        # ALFRED's PDDL locations of a receptacle: its interaction pose and every pose the floor plan's
+        # trajectories acted on it from (`<id>#k`); first those where the next step's object is
+        out, seen = [], set()
+        for rank, o in enumerate(insts):
+            for k, pose in enumerate((interaction_pose(sim, o), *sim.object(sim.top(o)).poses)):
+                at = frozenset({o, sim.top(o)} | sharing_pose(sim, pose))
+                if at in seen:
+                    continue   # what the agent can act on there is what an earlier candidate gave
+                seen.add(at)
+                there = any(t in at or sim.top(t) in at for t in nxt)
+                out.append((not there, k > 0, rank, k, o if k == 0 else f"{o}#{k - 1}"))
+        # where the next step's object is not, the next step cannot succeed: drop those (unless none is there)
+        if any(not c[0] for c in out):
+            out = [c for c in out if not c[0]]
+        else:
+            out = [c for c in out if not c[1]]
+        return [c for *_, c in sorted(out)]
+    targets = [points_of(sim, o) for o in nxt]
+    out = []
+    for rank, o in enumerate(insts):
+        top = sim.top(o)
+        poses = [(o, interaction_pose(sim, o))]
+        # where a robot would stand to look at a movable object, or at what it will act on next on this one
+        looks = [o] if sim.object(o).movable else [t for t in nxt if sim.object(t).movable and sim.top(t) == top]
+        poses += [(f"{t}#view", viewing_pose(sim.scene.grid, sim.position(t))) for t in looks]
+        for k, (c, pose) in enumerate(poses):
+            if pose is not None:
+                out.append((not any(could_see(pose, t) for t in targets), rank, k, c))
+    return list(dict.fromkeys(c for *_, c in sorted(out)))
 
 
 def ground_argument(sim: Simulator, word: str, role: str) -> list[str]:
@@ -106,37 +178,69 @@ def appliances(sim: Simulator, action: str) -> list[str]:
                                                                             sim.position(o)[2] - a.z), 6), o))
 
 
+def face(sim: Simulator, oid: str) -> ActionResult:
+    """Tilt the camera until `oid` is in view, as ALFRED's expert does (LookUp/LookDown, counted)."""
+    if sim.reach != "visible" or sim.reachable(oid):
+        return OK
+    horizons = sim.view_horizons(oid)
+    return sim.look(horizons[0]) if horizons else OK   # out of view at every horizon: the action will say so
+
+
 def primitives(sim: Simulator, step: PlanStep, inst: str) -> list[Callable[[], ActionResult]]:
     """Task grounding: the primitive actions of one high-level step on a chosen instance."""
     a = step.action
+
+    def on(act: Callable[[str], ActionResult], oid: str) -> Callable[[], ActionResult]:
+        def run() -> ActionResult:
+            looked = face(sim, oid)
+            return act(oid) if looked.ok else looked
+        return run
+
     if a == "GotoLocation":
-        pose = interaction_pose(sim, inst)
-        at = tuple(sorted({inst, sim.top(inst)}))
+        pose, inst = interaction_pose(sim, inst), goto_target(inst)
+        at = tuple(sorted({inst, sim.top(inst)} | sharing_pose(sim, pose)))
         return [lambda: sim.navigate(pose, at)]
     if a == "PickupObject":
-        c = sim.container(inst)
-        if c and sim.object(c).openable and not sim.is_("open", c):
-            return [lambda: sim.open(c), lambda: sim.pickup(inst), lambda: sim.close(c)]
-        return [lambda: sim.pickup(inst)]
+        if (c := closed_holder(sim, inst)):
+            return [on(sim.open, c), on(sim.pickup, inst), on(sim.close, c)]
+        return [on(sim.pickup, inst)]
     if a == "PutObject":
-        if sim.object(inst).openable and not sim.is_("open", inst):
-            return [lambda: sim.open(inst), lambda: sim.put(inst), lambda: sim.close(inst)]
-        return [lambda: sim.put(inst)]
+        # open what is closed: the receptacle itself, or the one a movable receptacle stands in
+        c = inst if sim.object(inst).openable and not sim.is_("open", inst) else closed_holder(sim, inst)
+        if c:
+            return [on(sim.open, c), on(sim.put, inst), on(sim.close, c)]
+        return [on(sim.put, inst)]
     held = sim.holding()
     if a == "HeatObject":
-        return [lambda: sim.open(inst), lambda: sim.put(inst), lambda: sim.close(inst), lambda: sim.toggle_on(inst),
-                lambda: sim.toggle_off(inst), lambda: sim.open(inst), lambda: sim.pickup(held), lambda: sim.close(inst)]
+        return [on(sim.open, inst), on(sim.put, inst), on(sim.close, inst), on(sim.toggle_on, inst),
+                on(sim.toggle_off, inst), on(sim.open, inst), on(sim.pickup, held), on(sim.close, inst)]
     if a == "CoolObject":
-        return [lambda: sim.open(inst), lambda: sim.put(inst), lambda: sim.close(inst), lambda: sim.open(inst),
-                lambda: sim.pickup(held), lambda: sim.close(inst)]
+        return [on(sim.open, inst), on(sim.put, inst), on(sim.close, inst), on(sim.open, inst),
+                on(sim.pickup, held), on(sim.close, inst)]
     if a == "CleanObject":
-        return [lambda: sim.put(inst), lambda: sim.toggle_on(inst), lambda: sim.toggle_off(inst),
-                lambda: sim.pickup(held)]
+        return [on(sim.put, inst), on(sim.toggle_on, inst), on(sim.toggle_off, inst), on(sim.pickup, held)]
     if a == "SliceObject":
-        return [lambda: sim.slice(inst)]
+        if (c := closed_holder(sim, inst)):
+            return [on(sim.open, c), on(sim.slice, inst), on(sim.close, c)]
+        return [on(sim.slice, inst)]
     if a == "ToggleObject":
-        return [lambda: sim.toggle_on(inst)]
+        return [on(sim.toggle_on, inst)]
     raise ValueError(f"unknown action {a!r}")
+
+
+def closed_holder(sim: Simulator, oid: str) -> str | None:
+    """The closed receptacle `oid` lies in (directly or through movable receptacles), to open around an action."""
+    return next((h for h in holders(sim, oid) if sim.object(h).openable and not sim.is_("open", h)), None)
+
+
+def sharing_pose(sim: Simulator, pose: Pose | None) -> set[str]:
+    """Fixed objects at `pose`: whose interaction pose it is, or that a trajectory of the floor plan acted on from
+    there (in ALFRED's PDDL these share one location)."""
+    if pose is None:
+        return set()
+    key = (pose.grid, pose.rotation)
+    return {o for o in sim.object_ids() if not (ob := sim.object(o)).movable
+            and any((p.grid, p.rotation) == key for p in (ob.pose, *ob.poses) if p is not None)}
 
 
 def precheck(sim: Simulator, step: PlanStep) -> str:
@@ -148,6 +252,8 @@ def precheck(sim: Simulator, step: PlanStep) -> str:
         return "holding_other_object"
     if step.action in APPLIANCE and held is None:
         return "not_holding"
+    if step.action == "SliceObject" and (held is None or sim.object(held).type not in KNIVES):
+        return "no_knife"
     return ""
 
 
@@ -155,7 +261,8 @@ def post_condition(sim: Simulator, step: PlanStep) -> bool:
     """Whether the state satisfies what `step` is for (used for lookahead and sub-task success)."""
     a, w = step.action, step.args[0] if step.args else ""
     if a == "GotoLocation":
-        return any(sim.reachable(o) for o in sim.instances(w))
+        # there when an instance, or what it is shut in (to be opened next), can be acted on from here
+        return any(sim.reachable(x) or sim.view_horizons(x) for o in sim.instances(w) for x in (o, *holders(sim, o)))
     if a == "PickupObject":
         return sim.holding() is not None and word_matches(sim, sim.holding(), w)
     if a == "PutObject":
@@ -169,8 +276,10 @@ def post_condition(sim: Simulator, step: PlanStep) -> bool:
     return False
 
 
-def candidates(sim: Simulator, step: PlanStep, ids: StepIds | None, fresh: bool = False) -> list[str]:
-    """Instances to try for a step; `fresh` leaves out objects the plan already moved."""
+def candidates(sim: Simulator, step: PlanStep, ids: StepIds | None, fresh: bool = False,
+               then: PlanStep | None = None) -> list[str]:
+    """Instances to try for a step; `fresh` leaves out objects the plan already moved; `then` is the step after
+    a GotoLocation (where to stand depends on what comes next)."""
     if ids is not None:
         if step.action == "GotoLocation":
             return [] if ids.location is None else [f"loc|{ids.location.grid[0]}|{ids.location.grid[1]}|"
@@ -190,6 +299,8 @@ def candidates(sim: Simulator, step: PlanStep, ids: StepIds | None, fresh: bool 
         out = [o for o in out if sim.object(o).type.endswith("Sliced")]   # once sliced, `apple` means a slice
     if fresh and step.action == "PickupObject":
         out = [o for o in out if not sim.moved(o)]
+    if step.action == "GotoLocation":
+        out = goto_candidates(sim, out, then)
     return out
 
 
@@ -215,11 +326,11 @@ class Executor:
     fresh: bool = False        # during lookahead: first try plans that leave moved objects alone
 
     def _apply(self, step: PlanStep, inst: str, ids: StepIds | None) -> ActionResult:
-        if ids is not None and step.action == "GotoLocation":
+        if ids is not None and step.action == "GotoLocation" and ids.location is not None:
             # Standing at a recorded interaction pose puts the agent "at" the receptacles that use it.
             cell = ids.location.grid
             at = tuple(o for o in self.sim.object_ids()
-                       if self.sim.object(o).pose is not None and self.sim.object(o).pose.grid == cell)
+                       if self.sim.object(o).pose is not None and self.sim.object(o).pose.grid == cell) + ids.at
             return self.sim.navigate(ids.location, at)
         for prim in primitives(self.sim, step, inst):
             r = prim()
@@ -270,7 +381,7 @@ class Executor:
         tried = 0
         for fresh in ((True, False) if sid is None else (False,)):
             self.fresh = fresh
-            for inst in candidates(sim, step, sid)[: self.candidate_cap]:
+            for inst in candidates(sim, step, sid, then=seg[0][1] if seg else None)[: self.candidate_cap]:
                 if budget[0] <= 0:
                     self.fresh = False
                     return None
@@ -295,7 +406,7 @@ class Executor:
         tried, best = 0, None
         for fresh in ((True, False) if sid is None else (False,)):
             self.fresh = fresh
-            cands = candidates(sim, step, sid)[: self.candidate_cap]
+            cands = candidates(sim, step, sid, then=seg[0][1] if seg else None)[: self.candidate_cap]
             for inst in cands:
                 tried += 1
                 start = sim.counters()[0]
@@ -331,12 +442,16 @@ class Executor:
         """Execute every step (a failed step has no effect and the rest still run); then check the goal."""
         t0 = time.perf_counter()
         steps = list(plan.steps)
-        sids = list(ids) if ids else [None] * len(steps)
+        sids = located(steps, ids)
         segs, i = [], 0
         while i < len(steps):   # a segment: a step (usually GotoLocation) and the steps up to the next one
             j = i + 1
             while j < len(steps) and steps[j].action != "GotoLocation":
                 j += 1
+            if sids[i] is not None and steps[i].action == "GotoLocation":
+                # the planner went there for what it then acts on (ALFRED's PDDL: objects at that location)
+                acted = (x for k in range(i + 1, j) if sids[k] for x in (sids[k].object_id, sids[k].receptacle_id))
+                sids[i] = replace(sids[i], at=tuple(dict.fromkeys(x for x in acted if x)))
             segs.append((i, steps[i], sids[i], [(k, steps[k], sids[k]) for k in range(i + 1, j)]))
             i = j
         snap = self.sim.save()
@@ -355,6 +470,23 @@ class Executor:
         return Execution(out, goal, low, path, time.perf_counter() - t0)
 
 
+def located(steps, ids: list[StepIds] | None) -> list[StepIds | None]:
+    """Per step, the planner's instances, or None where the grounding chooses (a GotoLocation without a pose)."""
+    if not ids:
+        return [None] * len(steps)
+    return [None if s is not None and st.action == "GotoLocation" and s.location is None else s
+            for st, s in zip(steps, ids)]
+
+
+def for_reach(ids: list[StepIds] | None, reach: str) -> list[StepIds] | None:
+    """A PDDL planner's instances for execution: under `visible` its GotoLocation poses are dropped, as a PDDL
+    location is a receptacle's one interaction pose, from which the object may be out of view; the grounding then
+    finds where to stand. Under `location` they are kept."""
+    if not ids or reach == "location":
+        return ids
+    return [replace(s, location=None) if s.location is not None and s.object_id is None else s for s in ids]
+
+
 def subtask_success(sim: Simulator, execution: Execution, plan: Plan, truth: Plan,
                     ids: list[StepIds] | None = None) -> list[bool]:
     """Per ground-truth step i: predicted step i succeeded, executed from the state reached so far, and the
@@ -362,9 +494,10 @@ def subtask_success(sim: Simulator, execution: Execution, plan: Plan, truth: Pla
     `ids` are the instances the execution used, if it used any."""
     out = []
     replay = Executor(sim)
+    ids = located(plan.steps, ids)
     for k, gt in enumerate(truth.steps):
         o = execution.steps[k] if k < len(execution.steps) else None
         if o is not None and o.ok:
-            replay._apply(plan.steps[k], o.instance, ids[k] if ids and k < len(ids) else None)
+            replay._apply(plan.steps[k], o.instance, ids[k] if k < len(ids) else None)
         out.append(o is not None and o.ok and post_condition(sim, gt))
     return out

@@ -6,7 +6,7 @@ import json
 import math
 import os
 from collections import defaultdict
-from dataclasses import asdict, astuple, dataclass, field
+from dataclasses import asdict, astuple, dataclass, field, replace
 from pathlib import Path
 from typing import Iterable
 
@@ -14,6 +14,7 @@ import numpy as np
 
 from roblm.data import DataError, Pose, Trajectory, object_id, parse_object_id
 from roblm.objects import MOVABLE_RECEPTACLES, ObjectTypes, load_object_types
+from roblm.reach import CAMERA_HEIGHT_M
 
 GRID = 0.25
 
@@ -44,6 +45,30 @@ class Layout:
         return Pose(best[0] * GRID, best[1] * GRID, rot, max(-30, min(60, horizon)))
 
 
+@functools.lru_cache(maxsize=65536)
+def viewing_pose(grid: frozenset[tuple[int, int]], position: tuple[float, float, float],
+                 agent_height: float = 0.9) -> Pose | None:
+    """A grid pose from which the camera sees `position` near the centre of its view, 0.5-1.25 m away."""
+    x, y, z = position
+    best = None
+    for gx, gz in grid:
+        dx, dz = x - gx * GRID, z - gz * GRID
+        d = math.hypot(dx, dz)
+        if not 0.5 <= d <= 1.25:
+            continue
+        bearing = math.degrees(math.atan2(dx, dz)) % 360.0
+        rot = int(round(bearing / 90.0)) % 4 * 90
+        off = abs((bearing - rot + 180.0) % 360.0 - 180.0)
+        cost = (off / 45.0 + abs(d - 0.8), gx, gz)
+        if best is None or cost < best[0]:
+            best = (cost, gx, gz, rot, d)
+    if best is None:
+        return None
+    _, gx, gz, rot, d = best
+    horizon = int(round(math.degrees(math.atan2(agent_height + CAMERA_HEIGHT_M - y, d)) / 15.0)) * 15
+    return Pose(gx * GRID, gz * GRID, rot, max(-30, min(60, horizon)))
+
+
 @functools.lru_cache(maxsize=256)
 def load_layout(layouts: str, floor_plan: str) -> Layout:
     """Read `<floor_plan>-layout.npy`, `-openable.json` and `-objects.json` from the layouts folder."""
@@ -71,6 +96,8 @@ class SceneObject:
     sliceable: bool = False
     pose: Pose | None = None       # where the agent stands to interact with it
     from_plans: bool = False       # known only from plans (fixed receptacles the layouts omit): not for context
+    extent: tuple[tuple[float, float, float], ...] = ()   # surface points besides the centre (fixed receptacles)
+    poses: tuple[Pose, ...] = ()   # every pose the floor plan's trajectories acted on it from (ALFRED's locations)
 
     @property
     def word(self) -> str:
@@ -134,13 +161,15 @@ def own_evidence(traj: Trajectory) -> list[Evidence]:
     moved: set[str] = set()
     out = []
     for s in traj.steps:
-        if s.action == "PickupObject" and s.object_id and s.object_id not in moved:
-            o = poses.get(s.object_id)
+        # a slice lies where its whole object was: picking a slice tells where the unmoved whole object started
+        oid = "|".join(s.object_id.split("|")[:4]) if s.object_id and "Sliced" in s.object_id else s.object_id
+        if s.action == "PickupObject" and oid and oid not in moved:
+            o = poses.get(oid)
             if o is not None and s.source_receptacle is not None:
                 rtype, rpos = s.source_receptacle
-                out.append(Evidence(traj.trial_id, s.object_id, o.type, o.position, object_id(rtype, rpos)))
-        if s.action in ("PickupObject", "PutObject") and s.object_id:
-            moved.add(s.object_id)
+                out.append(Evidence(traj.trial_id, oid, o.type, o.position, object_id(rtype, rpos)))
+        if s.action in ("PickupObject", "PutObject") and oid:
+            moved.add(oid)
     out += _already_in_mrecep(traj, poses, out)
     return out
 
@@ -152,8 +181,9 @@ def _already_in_mrecep(traj: Trajectory, poses: dict, found: list[Evidence]) -> 
         return []
     target, mrecep = p.get("object_target", ""), p.get("mrecep_target", "")
     picked = [s.object_id for s in traj.steps if s.action == "PickupObject" and s.object_id]
-    if any(parse_object_id(i)[0] == target for i in picked):
-        return []
+    base = target.removesuffix("Sliced")
+    if any(parse_object_id(i)[0].removesuffix("Sliced") == base for i in picked):
+        return []   # the plan picks the target (or a slice of it): it did not start in the movable receptacle
     holder = next((poses[i] for i in picked if i in poses and poses[i].type == mrecep), None)
     if holder is None:
         return []
@@ -182,6 +212,8 @@ class SceneBuilder:
         self.evidence: dict[str, list[Evidence]] = defaultdict(list)
         # Fixed receptacles that layouts do not list (StoveBurner, CoffeeMachine, ...), seen in plans: id -> pose
         self.extra_receptacles: dict[str, dict[str, Pose]] = defaultdict(dict)
+        # Poses the floor plan's trajectories stood at to act on each fixed object: id -> poses
+        self.view_poses: dict[str, dict[str, set[Pose]]] = defaultdict(lambda: defaultdict(set))
         for t in trajectories:
             self.add(t)
 
@@ -196,6 +228,11 @@ class SceneBuilder:
             if s.action == "GotoLocation":
                 loc = s.location
                 continue
+            source = object_id(*s.source_receptacle) if s.action == "PickupObject" and s.source_receptacle else None
+            for rid in (s.receptacle_id, s.object_id, source):
+                if loc is not None and rid and "Sliced" not in rid and \
+                        self._fixed_type(parse_object_id(rid)[0]):
+                    self.view_poses[traj.floor_plan][_fix_sink_id(rid, known)].add(loc)
             for rid in (s.receptacle_id, s.object_id if s.action in ("HeatObject", "CoolObject", "CleanObject") else None):
                 if rid and rid not in known and parse_object_id(rid)[0] not in MOVABLE_RECEPTACLES:
                     self.extra_receptacles[traj.floor_plan].setdefault(rid, loc)
@@ -204,12 +241,18 @@ class SceneBuilder:
                 if rid not in known and s.source_receptacle[0] not in MOVABLE_RECEPTACLES:
                     self.extra_receptacles[traj.floor_plan].setdefault(rid, loc)
 
+    def _fixed_type(self, type_: str) -> bool:
+        info = self.types.get(type_)
+        return type_ not in MOVABLE_RECEPTACLES and not (info is not None and info.has("Pickupable"))
+
     def save_evidence(self, path: str | os.PathLike) -> None:
         """Write the evidence and extra receptacles of every floor plan (so later runs build the same scenes)."""
-        plans = sorted(set(self.evidence) | set(self.extra_receptacles))
+        plans = sorted(set(self.evidence) | set(self.extra_receptacles) | set(self.view_poses))
         doc = {fp: {"evidence": [astuple(e) for e in self.evidence.get(fp, [])],
                     "extra_receptacles": {r: asdict(p) if p else None
-                                          for r, p in self.extra_receptacles.get(fp, {}).items()}} for fp in plans}
+                                          for r, p in self.extra_receptacles.get(fp, {}).items()},
+                    "view_poses": {r: sorted(astuple(p) for p in ps)
+                                   for r, ps in sorted(self.view_poses.get(fp, {}).items())}} for fp in plans}
         tmp = Path(f"{path}.tmp")
         tmp.write_text(json.dumps(doc))
         tmp.replace(path)
@@ -222,6 +265,8 @@ class SceneBuilder:
                 self.evidence[fp] += [Evidence(t, o, ty, tuple(pos), r, bool(pk)) for t, o, ty, pos, r, pk in d["evidence"]]
                 for rid, p in d["extra_receptacles"].items():
                     self.extra_receptacles[fp].setdefault(rid, Pose(**p) if p else None)
+                for rid, ps in d.get("view_poses", {}).items():
+                    self.view_poses[fp][rid].update(Pose(*p) for p in ps)
         except (OSError, ValueError, KeyError, TypeError) as e:
             raise DataError(str(path), "evidence", f"unreadable scene evidence: {type(e).__name__}: {e}") from e
 
@@ -248,10 +293,37 @@ class SceneBuilder:
                 if oid and oid not in objects and "Sliced" not in oid:
                     objects[oid] = self._object(oid, False, layout.approach_pose(parse_object_id(oid)[1]), plans=True)
         containment, source = self.infer_containment(traj, objects, own)
+        objects = self._with_extents(traj, objects, containment)
         on = frozenset(oid for oid, o in objects.items()
                        if o.toggleable and any(t.get("objectType") == o.type and t.get("isOn") for t in traj.object_toggles))
         return Scene(traj.trial_id, traj.floor_plan, room_type(traj.floor_plan), traj.agent_pose, objects,
                      containment, source, layout.grid, layout.object_types, on, traj.dirty_and_empty)
+
+    def _with_extents(self, traj: Trajectory, objects: dict[str, SceneObject], containment: dict[str, str]
+                      ) -> dict[str, SceneObject]:
+        """Fixed objects' extent (where objects were recorded on them: this scene, the floor plan's pickups) and the
+        poses the floor plan's trajectories stood at to act on them.
+
+        THOR sees a large receptacle (counter top, cabinet, sink) where any part of it is in view, and its centre
+        can lie metres from the part the agent faces; the recorded objects mark where its surface is."""
+        floor_plan = traj.floor_plan
+        points: dict[str, set] = defaultdict(set)
+        for oid, rid in containment.items():
+            points[rid].add(objects[oid].position)
+        for e in self.evidence.get(floor_plan, []):
+            if e.picked:
+                points[e.receptacle_id].add(tuple(e.position))
+        # And where the camera looked when the agent stood to act on it (its interaction pose, and every pose
+        # the floor plan's trajectories used for it): THOR saw part of it there.
+        views = self.view_poses.get(floor_plan, {})
+        out = dict(objects)
+        for rid, o in objects.items():
+            if o.movable:
+                continue
+            used = views.get(rid, set())
+            out[rid] = replace(o, extent=tuple(sorted(p for p in points[rid] if p != o.position)),
+                               poses=tuple(sorted(used, key=astuple)))
+        return out
 
     def _object(self, oid: str, movable: bool, pose: Pose | None, type_: str | None = None,
                 position: tuple[float, float, float] | None = None, plans: bool = False) -> SceneObject:

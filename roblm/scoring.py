@@ -1,7 +1,7 @@
 """Scoring and execution of one sample: a generated plan against its ground truth, and in simulation."""
 from __future__ import annotations
 
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 
 from roblm.data import Trajectory
 from roblm.grounding import DEFAULT_CANDIDATE_CAP, Executor, subtask_success
@@ -35,18 +35,25 @@ def score_sample(row: dict, text: str) -> dict:
             "step_acc": [{"action": a, "ok": ok} for a, ok in acc.step_action]}
 
 
-def symbolic_backend(scene: Scene, traj: Trajectory) -> SymbolicSimulator:
+@dataclass(frozen=True)
+class SymbolicBackend:
     """The embedded backend: a fresh symbolic simulator at the trajectory's initial state."""
-    return SymbolicSimulator(scene)
+
+    reach: str = "visible"
+
+    def __call__(self, scene: Scene, traj: Trajectory) -> SymbolicSimulator:
+        return SymbolicSimulator(scene, self.reach)
 
 
 def simulate_sample(scene: Scene, traj: Trajectory, text: str, truth_text: str,
-                    candidate_cap: int = DEFAULT_CANDIDATE_CAP, backend=symbolic_backend, ids=None) -> dict:
+                    candidate_cap: int = DEFAULT_CANDIDATE_CAP, backend=None, ids=None) -> dict:
     """Execute a generated plan (words only, multi-candidate grounding) from the trajectory's initial scene.
 
-    `backend(scene, traj)` returns a Simulator reset to that state (symbolic, or roblm.thor.ThorBackend);
-    `ids` (StepIds per step) execute a planner's own instance choices, as for Fast Downward's plans.
+    `backend(scene, traj)` returns a Simulator reset to that state (SymbolicBackend(reach) by default, or
+    roblm.thor.ThorBackend); `ids` (StepIds per step) execute a planner's own instance choices, as for Fast
+    Downward's plans.
     """
+    backend = backend or SymbolicBackend()
     plan, truth = parse_plan(text).plan, parse_plan(truth_text).plan
     ex = Executor(backend(scene, traj), candidate_cap).run(plan, ids, traj.task_type, traj.pddl_params)
     sub = subtask_success(backend(scene, traj), ex, plan, truth, ids)

@@ -1,18 +1,24 @@
 """Simulators: the backend interface and the embedded symbolic ALFRED simulator with exact save/restore."""
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, replace
 from typing import Any
 
+from roblm import reach as view
 from roblm.data import Pose
 from roblm.navigation import navigator
 from roblm.scene import Scene, SceneObject
 
-REACH_M = 1.5          # AI2-THOR's interaction (visibility) distance, to an object's centre
-REACH_FURNITURE_M = 3.5  # fixed receptacles are large (counters up to 3.3 m from the expert's pose): centre
-                         # distance up to this, in the agent's front half, stands in for distance to the surface
+def holders(sim: "Simulator", oid: str) -> list[str]:
+    """What `oid` lies in, innermost first."""
+    out, p = [], sim.container(oid)
+    while p and len(out) < 8:
+        out.append(p)
+        p = sim.container(p)
+    return out
+
+
 SLICES = 10            # slice objects made by SliceObject (ALFRED plans use up to BreadSliced_8)
 KNIVES = ("Knife", "ButterKnife")
 
@@ -40,6 +46,7 @@ class SymbolicState:
     at: frozenset[str]                  # objects whose interaction pose the agent stands at
     held: str | None
     parent: dict[str, str | None]       # movable object -> what it is in or on (None: held or nowhere)
+    spot: dict[str, tuple[float, float, float]]   # where a put object lies on a fixed receptacle
     opened: frozenset[str]
     on: frozenset[str]
     clean: frozenset[str]
@@ -53,6 +60,8 @@ class SymbolicState:
 
 class Simulator(ABC):
     """What every backend offers: reset, primitive actions, save/restore, queries."""
+
+    reach: str = "visible"   # roblm.reach.REACH_MODES: what the agent can act on
 
     @abstractmethod
     def reset(self, scene: Scene) -> None: ...
@@ -80,6 +89,10 @@ class Simulator(ABC):
 
     @abstractmethod
     def slice(self, oid: str) -> ActionResult: ...
+
+    @abstractmethod
+    def look(self, horizon: int) -> ActionResult:
+        """Tilt the camera to `horizon` degrees (LookUp / LookDown in 15-degree steps)."""
 
     @abstractmethod
     def save(self) -> Any: ...
@@ -115,7 +128,13 @@ class Simulator(ABC):
     def agent_pose(self) -> Pose: ...
 
     @abstractmethod
-    def reachable(self, oid: str) -> bool: ...
+    def reachable(self, oid: str, horizon: int | None = None) -> bool:
+        """Whether the agent can act on `oid` now (with the camera at `horizon`, if given)."""
+
+    def view_horizons(self, oid: str) -> list[int]:
+        """Camera horizons, nearest first, from which `oid` could be acted on without moving."""
+        return [h for h in sorted(view.HORIZONS, key=lambda h: (abs(h - self.agent_pose().horizon), h))
+                if self.reachable(oid, h)]
 
     @abstractmethod
     def located_at(self) -> frozenset[str]:
@@ -148,7 +167,8 @@ class Simulator(ABC):
 class SymbolicSimulator(Simulator):
     """ALFRED's PDDL semantics over a Scene, with navigation on the layout grid."""
 
-    def __init__(self, scene: Scene | None = None):
+    def __init__(self, scene: Scene | None = None, reach: str = "visible"):
+        self.reach = view.check_mode(reach)
         self.scene: Scene | None = None
         self.state: SymbolicState | None = None
         if scene is not None:
@@ -163,6 +183,9 @@ class SymbolicSimulator(Simulator):
                 for k in range(1, SLICES + 1):
                     sid = f"{o.object_id}|{o.type}Sliced_{k}"
                     objs[sid] = SceneObject(sid, o.type + "Sliced", o.position, True, False, pose=o.pose)
+        # What the camera can see of each object: its centre, and for fixed receptacles their extent.
+        self.points = {oid: (o.position,) + o.extent for oid, o in objs.items()}
+        self.seen_from = {oid: view.seen_from((o.pose, *o.poses)) for oid, o in objs.items() if not o.movable}
         self.objects = objs
         self.slices_of = {o.object_id: [f"{o.object_id}|{o.type}Sliced_{k}" for k in range(1, SLICES + 1)]
                           for o in scene.objects.values() if o.sliceable and o.movable}
@@ -179,7 +202,7 @@ class SymbolicSimulator(Simulator):
             if o.type.endswith("Sliced"):
                 self.by_word.setdefault(o.word.removesuffix("sliced"), []).append(oid)
         self.nav = navigator(scene.floor_plan, scene.grid)
-        self.state = SymbolicState(scene.agent, frozenset(), None, parent, frozenset(), frozenset(scene.toggled_on),
+        self.state = SymbolicState(scene.agent, frozenset(), None, parent, {}, frozenset(), frozenset(scene.toggled_on),
                                    frozenset(), frozenset(), frozenset(), frozenset())
 
     # --- save / restore ----------------------------------------------------------------------------------------
@@ -190,10 +213,10 @@ class SymbolicSimulator(Simulator):
         return self.state.low_actions, self.state.path_m
 
     def save(self) -> SymbolicState:
-        return replace(self.state, parent=dict(self.state.parent))
+        return replace(self.state, parent=dict(self.state.parent), spot=dict(self.state.spot))
 
     def restore(self, snapshot: SymbolicState) -> None:
-        self.state = replace(snapshot, parent=dict(snapshot.parent))
+        self.state = replace(snapshot, parent=dict(snapshot.parent), spot=dict(snapshot.spot))
 
     # --- queries -----------------------------------------------------------------------------------------------
     def holding(self) -> str | None:
@@ -240,11 +263,13 @@ class SymbolicSimulator(Simulator):
         return p != home or (p is not None and self.moved(p, depth + 1))
 
     def position(self, oid: str) -> tuple[float, float, float]:
-        """Where an object is now: where it started, in the agent's hand, or where what holds it is."""
+        """Where an object is now: where it started, in the agent's hand, where it was put, or where what holds it is."""
         s = self.state
         for _ in range(8):
             if oid == s.held:
                 return (s.pose.x, s.pose.y, s.pose.z)
+            if oid in s.spot:
+                return s.spot[oid]
             p = s.parent.get(oid)
             if oid in self.origin_of and not self.moved(oid):
                 oid = self.origin_of[oid]   # a slice lies where its whole object was when it was cut
@@ -261,19 +286,30 @@ class SymbolicSimulator(Simulator):
             oid, seen = s.parent[oid], seen + 1
         return oid
 
-    def reachable(self, oid: str) -> bool:
-        s = self.state
-        if oid in s.at or self.top(oid) in s.at or oid == s.held:
-            return True
-        x, _, z = self.position(oid)
-        d = math.hypot(x - s.pose.x, z - s.pose.z)
-        if d <= REACH_M:
-            return True
+    def view_points(self, oid: str) -> tuple[tuple[float, float, float], ...]:
+        """Where the camera may see `oid`: where it is now, or for a fixed receptacle anywhere on its extent."""
         o = self.objects[oid]
-        if o.movable or d > REACH_FURNITURE_M:
-            return False
-        bearing = math.degrees(math.atan2(x - s.pose.x, z - s.pose.z))
-        return abs((bearing - s.pose.rotation + 180.0) % 360.0 - 180.0) <= 90.0
+        return self.points[oid] if not o.movable else (self.position(oid),)
+
+    def enclosed(self, oid: str) -> bool:
+        """Inside a closed receptacle (directly, or through movable receptacles)."""
+        s, seen = self.state, 0
+        while (p := s.parent.get(oid)) and seen < 8:
+            if self.objects[p].openable and p not in s.opened:
+                return True
+            oid, seen = p, seen + 1
+        return False
+
+    def reachable(self, oid: str, horizon: int | None = None) -> bool:
+        s = self.state
+        if oid == s.held:
+            return True
+        if self.reach == "location":
+            # ALFRED's PDDL: what the agent went to (and what holds that, to open it), and what lies in or on it
+            return oid in s.at or self.top(oid) in s.at
+        o = self.objects[oid]
+        return not self.enclosed(oid) and view.sees(s.pose, self.view_points(oid), horizon, o.movable,
+                                                     self.seen_from.get(oid, frozenset()))
 
     def _closed_around(self, oid: str) -> str | None:
         p = self.state.parent.get(oid)
@@ -286,9 +322,18 @@ class SymbolicSimulator(Simulator):
         route = self.nav.route(self.state.pose, pose)
         if not route.ok:
             return fail(route.reason)
-        self.state = replace(self.state, pose=pose, at=frozenset(at), low_actions=self.state.low_actions + len(route.actions),
+        at = frozenset(at).union(*(holders(self, a) for a in at))
+        self.state = replace(self.state, pose=pose, at=at, low_actions=self.state.low_actions + len(route.actions),
                              path_m=self.state.path_m + route.length_m)
         return ActionResult(True, "", route.actions, route.length_m)
+
+    def look(self, horizon: int) -> ActionResult:
+        if horizon not in view.HORIZONS:
+            return fail("bad_horizon")
+        acts = view.look_actions(self.state.pose.horizon, horizon)
+        self.state = replace(self.state, pose=replace(self.state.pose, horizon=horizon),
+                             low_actions=self.state.low_actions + len(acts))
+        return ActionResult(True, "", acts)
 
     def _count(self, **changes) -> ActionResult:
         self.state = replace(self.state, low_actions=self.state.low_actions + 1, **changes)
@@ -321,15 +366,16 @@ class SymbolicSimulator(Simulator):
         s = self.state
         if s.held is not None:
             return fail("hand_full")
+        if self.present(oid) and self._closed_around(oid):
+            return fail("receptacle_closed")
         if (bad := self._check(oid)):
             return bad
         if not self.objects[oid].movable:
             return fail("not_pickupable")
-        if self._closed_around(oid):
-            return fail("receptacle_closed")
-        parent = dict(s.parent)
+        parent, spot = dict(s.parent), dict(s.spot)
         parent[oid] = None
-        self.state = replace(s, held=oid, parent=parent, low_actions=s.low_actions + 1)
+        spot.pop(oid, None)
+        self.state = replace(s, held=oid, parent=parent, spot=spot, low_actions=s.low_actions + 1)
         return OK
 
     def put(self, receptacle: str) -> ActionResult:
@@ -345,9 +391,12 @@ class SymbolicSimulator(Simulator):
             return fail("receptacle_held")
         if r.openable and receptacle not in s.opened:
             return fail("receptacle_closed")
-        parent = dict(s.parent)
+        parent, spot = dict(s.parent), dict(s.spot)
         parent[s.held] = receptacle
-        self.state = replace(s, held=None, parent=parent, low_actions=s.low_actions + 1)
+        if not r.movable:
+            # THOR drops the object where the agent sees the receptacle, nearest the camera
+            spot[s.held] = view.nearest_in_view(s.pose, self.points[receptacle]) or r.position
+        self.state = replace(s, held=None, parent=parent, spot=spot, low_actions=s.low_actions + 1)
         return OK
 
     def _inside(self, rid: str) -> set[str]:

@@ -10,7 +10,9 @@ from typing import Any
 from roblm.data import Pose, Trajectory
 from roblm.navigation import navigator
 from roblm.scene import Scene, SceneObject
-from roblm.sim import KNIVES, OK, ActionResult, Simulator, fail
+from roblm import reach as view
+from roblm.reach import check_mode
+from roblm.sim import KNIVES, OK, ActionResult, Simulator, fail, holders
 
 # Actions that change nothing but the agent's pose: undoing them is one TeleportFull.
 POSE_ACTIONS = frozenset({"TeleportFull", "MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown"})
@@ -38,6 +40,10 @@ class ThorOptions:
     gpu_device: int | None = None
     server_timeout: float = 100.0
     controller: str = "ai2thor"          # ai2thor: a real Controller; standin: roblm.thor_standin (tests, dry runs)
+    reach: str = "visible"               # visible: THOR judges (no forceAction); location: ALFRED's PDDL, forced
+
+    def __post_init__(self):
+        check_mode(self.reach)
 
 
 def choose_platform(opts: ThorOptions) -> str:
@@ -103,6 +109,7 @@ class ThorSimulator(Simulator):
     def __init__(self, controller, options: ThorOptions | None = None):
         self.c = controller
         self.opts = options or ThorOptions()
+        self.reach = self.opts.reach
         self.replays = 0          # restores that needed a reset and replay (not just a teleport)
 
     # --- setup -------------------------------------------------------------------------------------------------
@@ -289,9 +296,20 @@ class ThorSimulator(Simulator):
             oid, seen = p, seen + 1
         return oid
 
-    def reachable(self, oid: str) -> bool:
-        """THOR's own test: the object is visible (in view and within visibilityDistance), or the agent is at it."""
-        return oid in self.at or self.top(oid) in self.at or oid == self.holding() or bool(self._obj(oid).get("visible"))
+    def reachable(self, oid: str, horizon: int | None = None) -> bool:
+        """`visible`: THOR's own flag (in view, within visibilityDistance); for another camera horizon, predicted
+        with roblm.reach's rule. `location`: what the agent went to, what lies in or on it, and what it holds."""
+        if oid == self.holding():
+            return True
+        if self.reach == "location":
+            return oid in self.at or self.top(oid) in self.at
+        here = self.agent_pose()
+        if horizon is None or horizon == here.horizon:
+            return bool(self._obj(oid).get("visible"))
+        o = self.object(oid)
+        points = (self.position(oid),) + (o.extent if not o.movable else ())
+        enclosed = any(self.object(h).openable and not self.is_("open", h) for h in holders(self, oid))
+        return not enclosed and view.sees(here, points, horizon, o.movable, view.seen_from((o.pose, *o.poses)))
 
     # --- actions -----------------------------------------------------------------------------------------------
     def navigate(self, pose: Pose, at: tuple[str, ...] = ()) -> ActionResult:
@@ -320,12 +338,25 @@ class ThorSimulator(Simulator):
                              horizon=pose.horizon, standing=True)
                 if not r.ok:
                     return r
-        self.at, self.path_m = frozenset(at), self.path_m + route.length_m
+        self.at = frozenset(at).union(*(holders(self, a) for a in at))
+        self.path_m += route.length_m
         return ActionResult(True, "", route.actions, route.length_m)
 
+    def look(self, horizon: int) -> ActionResult:
+        here = self.agent_pose().horizon
+        acts = view.look_actions(here, horizon)
+        for a in acts:
+            if not (r := self._do(a, degrees=LOOK_DEGREES)).ok:
+                return r
+        return ActionResult(True, "", acts)
+
+    @property
+    def _force(self) -> bool:
+        # `location`: ALFRED's env forces interactions once the agent stands at the object; `visible`: THOR judges
+        return self.reach == "location"
+
     def _interact(self, action: str, oid: str) -> ActionResult:
-        # ALFRED's env forces interactions once the agent stands at the object (its masks pick the instance).
-        return self._check(oid) or self._do(action, objectId=self._tid(oid), forceAction=True)
+        return self._check(oid) or self._do(action, objectId=self._tid(oid), forceAction=self._force)
 
     def open(self, oid: str) -> ActionResult:
         if self.is_("open", oid):
@@ -356,7 +387,7 @@ class ThorSimulator(Simulator):
             args = dict(objectId=self._tid(held), receptacleObjectId=rid)
         else:
             args = dict(objectId=rid)
-        return self._do("PutObject", forceAction=True, placeStationary=True, **args)
+        return self._do("PutObject", forceAction=self._force, placeStationary=True, **args)
 
     def _inside(self, oid: str) -> frozenset[str]:
         return frozenset(self.to_scene.get(t, t) for t in (self._obj(oid).get("receptacleObjectIds") or []))
@@ -378,7 +409,7 @@ class ThorSimulator(Simulator):
                 return fail("no_faucet")
             if self.by_thor[tap].get("isToggled"):
                 return fail("already_on")
-            r = self._do("ToggleObjectOn", objectId=tap, forceAction=True)
+            r = self._do("ToggleObjectOn", objectId=tap, forceAction=True)   # the basin was checked; its tap is not a scene object
             if r.ok:
                 self.clean |= self._inside(oid)
             return r

@@ -13,9 +13,10 @@ import copy
 import math
 from dataclasses import dataclass
 
-from roblm.data import object_id
+from roblm.data import Pose, object_id
+from roblm.reach import nearest_in_view, seen_from, sees
 from roblm.scene import Scene
-from roblm.sim import REACH_FURNITURE_M, SLICES
+from roblm.sim import SLICES
 
 OBJECT_KEYS = ("objectId", "objectType", "name", "position", "rotation", "visible", "isInteractable", "receptacle",
                "toggleable", "isToggled", "breakable", "isBroken", "canFillWithLiquid", "isFilledWithLiquid",
@@ -104,8 +105,10 @@ class StandInController:
         self._take_out(oid)
         o = self.objects[oid]
         o["parentReceptacles"] = self._parents(rid)
-        if move:   # where PutObject lands an object: the stand-in uses the receptacle's centre
-            o["position"] = dict(self.objects[rid]["position"])
+        if move:   # where PutObject lands an object: the receptacle's point in view nearest the camera
+            r = self.objects[rid]
+            spot = nearest_in_view(self._pose(), self._points(r)) if not r["pickupable"] else None
+            o["position"] = dict(zip("xyz", spot)) if spot else dict(r["position"])
         self.objects[rid]["receptacleObjectIds"] = (self.objects[rid]["receptacleObjectIds"] or []) + [oid]
         for k in self._contents(oid):
             self.objects[k]["parentReceptacles"] = [oid] + o["parentReceptacles"]
@@ -121,21 +124,28 @@ class StandInController:
     def _contents(self, rid: str) -> list[str]:
         return list(self.objects[rid]["receptacleObjectIds"] or [])
 
+    def _pose(self) -> Pose:
+        a = self.agent
+        return Pose(a["position"]["x"], a["position"]["z"], int(round(a["rotation"]["y"])) % 360,
+                    int(round(a["cameraHorizon"])), a["position"]["y"])
+
+    def _points(self, o: dict) -> tuple:
+        """The object's position, and for a fixed receptacle its extent (the same points the symbolic backend uses)."""
+        so = self.staged.objects.get(o["objectId"])
+        pos = tuple(o["position"][k] for k in "xyz")
+        return (pos,) + (so.extent if so is not None and not so.movable else ())
+
     def _visible(self, o: dict) -> bool:
-        a = self.agent["position"]
+        """roblm.reach's `visible` rule, as the symbolic backend applies it (THOR would render and raycast)."""
         if o["objectId"] == self.held:
             return True
         for p in o["parentReceptacles"] or []:
             if self.objects[p]["openable"] and not self.objects[p]["isOpen"]:
                 return False   # enclosed objects are out of view
-        d = math.hypot(o["position"]["x"] - a["x"], o["position"]["z"] - a["z"])
-        if d <= self.visibility:
-            return True
-        if o["pickupable"] or d > REACH_FURNITURE_M:
-            return False
-        # THOR measures to the nearest point of an object's bounds; a large fixed receptacle in front is in reach
-        bearing = math.degrees(math.atan2(o["position"]["x"] - a["x"], o["position"]["z"] - a["z"]))
-        return abs((bearing - self.agent["rotation"]["y"] + 180.0) % 360.0 - 180.0) <= 90.0
+        so = self.staged.objects.get(o["objectId"])
+        if so is not None and not so.movable:
+            return sees(self._pose(), self._points(o), None, False, seen_from((so.pose, *so.poses)))
+        return sees(self._pose(), self._points(o), None, True)
 
     def _event(self, action: str, ok: bool, error: str = "") -> Event:
         a = self.agent["position"]

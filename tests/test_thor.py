@@ -54,7 +54,7 @@ def test_reset_and_actions_speak_thor(plate_traj, builder):
     assert ex.success
     acts = [r for r in c.requests if r["action"] in ("OpenObject", "PutObject", "CloseObject")]
     fridge = next(r for r in acts if r["action"] == "OpenObject" and r["objectId"].startswith("Fridge"))
-    assert fridge["forceAction"] is True
+    assert fridge["forceAction"] is False   # under `visible` THOR itself judges what the agent sees
     put = next(r for r in acts if r["action"] == "PutObject")
     assert set(put) == {"action", "objectId", "forceAction", "placeStationary"}   # ai2thor 5: objectId = receptacle
     cooled = [o for o in sim.object_ids() if sim.is_("cool", o)]
@@ -62,6 +62,14 @@ def test_reset_and_actions_speak_thor(plate_traj, builder):
     Executor(sym).run(Plan.of(plate_traj), None, plate_traj.task_type, plate_traj.pddl_params)
     # ALFRED's rule: closing the fridge cools what is inside it (the plate and what the fridge held)
     assert "Plate" in {sim.object(o).type for o in cooled} and set(cooled) == {o for o in sym.state.cool if sym.present(o)}
+
+
+def test_location_reach_forces_interactions_as_alfreds_env(plate_traj, builder):
+    c = StandInController()
+    sim = ThorBackend(ThorOptions(reach="location"), controller=c)(builder.build(plate_traj), plate_traj)
+    assert Executor(sim).run(Plan.of(plate_traj), None, plate_traj.task_type, plate_traj.pddl_params).success
+    acts = [r for r in c.requests if r["action"] in ("OpenObject", "PickupObject", "PutObject", "CloseObject")]
+    assert acts and all(r["forceAction"] is True for r in acts)
 
 
 def test_alfred_thor_api_names_the_receptacle_separately(plate_traj, builder):
