@@ -1,6 +1,6 @@
 # roblm: the two quick-start commands are `make demo` and `make test`.
 PY ?= python3
-ALFRED ?= $(or $(ROBLM_ALFRED),../shared/alfred)
+ALFRED ?= $(abspath $(or $(ROBLM_ALFRED),../shared/alfred))
 LAYOUTS ?= $(or $(ROBLM_LAYOUTS),$(ALFRED)/layouts)
 RUN ?= demo
 OUT ?= results/$(RUN)

@@ -25,9 +25,11 @@ class EvalOptions:
     planner: str = opt("roblm", "roblm (needs --checkpoint), fd (Fast Downward) or expert (ground truth)",
                        choices=("roblm", "fd", "expert"))
     checkpoint: str = opt("", "RobLM checkpoint folder")
-    context: str = opt("none", "context mode: none, scene_knowledge, scene_graph, full",
-                       choices=("none", "scene_knowledge", "scene_graph", "full"))
-    symbols: bool = opt(False, "context as 3-letter relation symbols")
+    context: str = opt("", "context mode: none, scene_knowledge, scene_graph, full (default: the checkpoint's "
+                       "training setting; none for fd and expert)",
+                       choices=("", "none", "scene_knowledge", "scene_graph", "full"))
+    symbols: bool = opt(False, "context as 3-letter relation symbols (the checkpoint's training setting is used too)")
+    force_context: bool = opt(False, "allow --context/--symbols other than the checkpoint was trained with")
     decoding: str = opt("greedy", "greedy, sample or beam", choices=("greedy", "sample", "beam"))
     num_samples: int = opt(1, "sample: plans per goal")
     constrained: bool = opt(False, "grammar- and scene-constrained decoding")
@@ -61,6 +63,52 @@ class EvalOptions:
     local: bool = opt(False, "no Ray: the same per-shard work in this process")
     ray_num_cpus: int = opt(0, "CPUs of the Ray instance this job starts when RAY_ADDRESS is unset (0: all cores)")
     git_commit: str = opt("", "commit to record (default: ROBLM_GIT_COMMIT or git rev-parse HEAD)")
+    max_error_rate: float = opt(0.01, "exit non-zero when more than this share of rows are errors (after writing them)")
+
+    def __post_init__(self):
+        """Checks that need no Ray and no model: a bad option stops the job before any work starts."""
+        # a job submitted to Ray runs in a copy of the working dir: relative paths must be resolved here
+        self.data, self.alfred = _abs(self.data, "--data"), _abs(self.alfred, "--alfred")
+        self.layouts = _abs(self.layouts or os.path.join(self.alfred, "layouts"), "--layouts")
+        for split in self.splits.split(","):
+            if not (Path(self.data) / f"{split}.parquet").is_file():
+                raise OptionError(f"--data: {self.data}/{split}.parquet not found (run roblm prepare, or check --splits)")
+        if self.planner == "roblm":
+            if not self.checkpoint:
+                raise OptionError("--planner roblm needs --checkpoint")
+            self.checkpoint = _abs(self.checkpoint, "--checkpoint")
+            if not (Path(self.checkpoint) / "model.safetensors").is_file():
+                raise OptionError(f"--checkpoint: {self.checkpoint} holds no model.safetensors")
+            trained = _training(self.checkpoint)
+            want = (trained.get("context", "none"), bool(trained.get("symbols", False)))
+            got = (self.context, self.symbols) if self.context else want   # unset: as the checkpoint was trained
+            if got != want and not self.force_context:
+                raise OptionError(f"--context {got[0]} --symbols={got[1]}: the checkpoint was trained with context "
+                                  f"{want[0]}, symbols={want[1]} (pass --force-context to evaluate it so anyway)")
+            self.context, self.symbols = got
+        else:
+            self.context = self.context or "none"
+        if not 0 <= self.max_error_rate <= 1:
+            raise OptionError(f"--max-error-rate {self.max_error_rate}: a share between 0 and 1")
+        for name in ("shard_size", "generation_actors", "simulator_actors", "num_samples", "candidate_cap"):
+            if getattr(self, name) < 1:
+                raise OptionError(f"--{name.replace('_', '-')} {getattr(self, name)}: at least 1")
+
+
+class OptionError(ValueError):
+    """A bad option: the job exits 2 naming it, before Ray starts."""
+
+
+def _abs(path: str, option: str) -> str:
+    p = Path(path).expanduser().resolve()
+    if not p.exists():
+        raise OptionError(f"{option}: {path} not found (resolved to {p})")
+    return str(p)
+
+
+def _training(checkpoint: str) -> dict:
+    f = Path(checkpoint) / "roblm_training.json"
+    return json.loads(f.read_text()) if f.is_file() else {}
 
 
 def parse(argv=None) -> EvalOptions:
@@ -74,7 +122,11 @@ def parse(argv=None) -> EvalOptions:
             h = f.metadata["help"]
             ap.add_argument(name, type=typ, default=f.default, choices=f.metadata.get("choices"),
                             help=h if "default" in h else f"{h} (default: {f.default})")
-    return EvalOptions(**vars(ap.parse_args(argv)))
+    args = ap.parse_args(argv)
+    try:
+        return EvalOptions(**vars(args))
+    except OptionError as e:
+        ap.error(str(e))   # exit 2, before Ray starts
 
 
 def thor_options(o: EvalOptions) -> dict:
@@ -91,14 +143,12 @@ def thor_options(o: EvalOptions) -> dict:
 def main(argv=None) -> int:
     from roblm.distributed import EvalConfig, RayPlan, run_local, run_ray
     o = parse(argv)
-    cfg = EvalConfig(data=o.data, alfred=o.alfred, layouts=o.layouts or os.path.join(o.alfred, "layouts"),
+    cfg = EvalConfig(data=o.data, alfred=o.alfred, layouts=o.layouts,
                      planner=o.planner, checkpoint=o.checkpoint or None, splits=tuple(o.splits.split(",")),
                      context=o.context, symbols=o.symbols, decoding=o.decoding, num_samples=o.num_samples,
                      constrained=o.constrained, candidate_cap=o.candidate_cap, fd_time_limit=o.fd_time_limit,
                      seed=o.seed, shard_size=o.shard_size, max_samples=o.max_samples or None,
                      simulator=o.simulator, reach=o.reach, thor=thor_options(o) if o.simulator == "thor" else {})
-    if cfg.planner == "roblm" and not cfg.checkpoint:
-        sys.exit("jobs/eval.py: --planner roblm needs --checkpoint")
     t0 = time.perf_counter()
     try:
         if o.local:
@@ -126,8 +176,14 @@ def main(argv=None) -> int:
         for split, g in m.groupby("split"):
             summary[split] = {k: round(float(g[k].mean()), 4) for k in ("action_acc", "argument_acc", "full_acc",
                                                                        "success", "goal_fraction")}
+    errors = int(m["errors"].sum()) if len(m) else 0
+    summary["errors"] = errors
     (info.out / "summary.json").write_text(json.dumps(summary, indent=2))
     print(json.dumps(summary, indent=2))
+    if n and errors / n > o.max_error_rate:
+        print(f"jobs/eval.py: {errors} of {n} rows are errors (more than --max-error-rate {o.max_error_rate}); "
+              f"see the error column of {info.out}/samples", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -21,6 +21,28 @@ from roblm.prepare import context_column
 
 PLANNERS = ("roblm", "expert", "fd")
 
+_STEP = pa.struct([("index", pa.int32()), ("action", pa.string()), ("args", pa.list_(pa.string())),
+                   ("ok", pa.bool_()), ("reason", pa.string()), ("instance", pa.string()),
+                   ("candidates", pa.int32()), ("low_actions", pa.int32())])
+_ACTION_OK = pa.list_(pa.struct([("action", pa.string()), ("ok", pa.bool_())]))
+# Every sample row, whatever its kind (scored, unparseable, simulation error, planner failure, missing
+# trajectory), is written with every column: shards read as one table (results/README.md documents each).
+SAMPLE_SCHEMA = pa.schema([
+    ("split", pa.string()), ("trial_id", pa.string()), ("annotation", pa.int32()), ("sample", pa.int32()),
+    ("task_type", pa.string()), ("planner", pa.string()), ("context", pa.string()), ("symbols", pa.bool_()),
+    ("decoding", pa.string()), ("constrained", pa.bool_()), ("reach", pa.string()), ("goal", pa.string()),
+    ("target_plan", pa.string()), ("generated", pa.string()), ("parsed_plan", pa.string()), ("parsed", pa.bool_()),
+    ("args_in_scene", pa.bool_()), ("parse_errors", pa.list_(pa.string())), ("n_steps_pred", pa.int32()),
+    ("n_steps_true", pa.int32()), ("action_acc", pa.bool_()), ("argument_acc", pa.bool_()), ("full_acc", pa.bool_()),
+    ("step_acc", _ACTION_OK), ("success", pa.bool_()), ("goal_fraction", pa.float64()), ("sim_steps", pa.list_(_STEP)),
+    ("subtask", _ACTION_OK), ("failure_reason", pa.string()), ("low_actions", pa.int32()),
+    ("candidates_tried", pa.int32()), ("gen_seconds", pa.float64()), ("sim_seconds", pa.float64()),
+    ("shard_seconds", pa.float64()), ("fd_status", pa.string()), ("fd_message", pa.string()),
+    ("error", pa.string()), ("error_kind", pa.string()), ("traceback", pa.string()),
+    ("run_id", pa.string()), ("git_commit", pa.string()), ("config_hash", pa.string()), ("seed", pa.int64()),
+])
+METRIC_COLUMNS = ("parsed", "args_in_scene", "action_acc", "argument_acc", "full_acc", "success", "goal_fraction")
+
 
 @dataclass
 class EvalConfig:
@@ -48,7 +70,35 @@ class EvalConfig:
     object_types: str = ""
 
     def hash(self) -> str:
-        return hashlib.sha1(json.dumps(asdict(self), sort_keys=True, default=list).encode()).hexdigest()[:12]
+        """What decides the results, by content: the settings, the checkpoint's weights and the prepared data's
+        files (not their paths), so retraining into the same folder gives a new hash."""
+        d = asdict(self)
+        for k in ("data", "alfred", "layouts", "checkpoint", "object_types"):
+            d.pop(k)
+        d["checkpoint_digest"] = content_digest(self.checkpoint, ("*.safetensors", "tokenizer.json")) \
+            if self.checkpoint else None
+        d["data_digest"] = content_digest(self.data, [f"{s}.parquet" for s in self.splits] + ["evidence.json"])
+        return hashlib.sha1(json.dumps(d, sort_keys=True, default=list).encode()).hexdigest()[:12]
+
+
+_DIGESTS: dict = {}
+
+
+def content_digest(folder: str | os.PathLike, patterns) -> str:
+    """sha256 over the files of `folder` matching `patterns` (names and bytes), cached per file size and mtime."""
+    files = sorted({f for p in patterns for f in Path(folder).glob(p) if f.is_file()})
+    h = hashlib.sha256()
+    for f in files:
+        st = f.stat()
+        key = (str(f.resolve()), st.st_size, st.st_mtime_ns)
+        if key not in _DIGESTS:
+            d = hashlib.sha256()
+            with open(f, "rb") as fh:
+                for chunk in iter(lambda: fh.read(1 << 20), b""):
+                    d.update(chunk)
+            _DIGESTS[key] = d.hexdigest()
+        h.update(f.name.encode() + b"\0" + _DIGESTS[key].encode())
+    return h.hexdigest()[:16]
 
 
 def git_commit(root: str | Path | None = None) -> str:
@@ -221,27 +271,37 @@ def write_shard(path: Path, rows: list[dict], info: RunInfo, cfg: EvalConfig) ->
     for r in rows:
         r.update(run_id=info.run_id, git_commit=info.commit, config_hash=info.config_hash, seed=cfg.seed)
     tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.tmp")
-    pq.write_table(pa.Table.from_pylist(rows), tmp)
+    pq.write_table(sample_table(rows), tmp)
     tmp.replace(path)
 
 
+def sample_table(rows: list[dict]) -> pa.Table:
+    """Rows as SAMPLE_SCHEMA: every column, missing values null; a column the schema lacks is an error."""
+    extra = {k for r in rows for k in r} - set(SAMPLE_SCHEMA.names)
+    if extra:
+        raise ValueError(f"sample rows carry columns the schema lacks: {sorted(extra)}")
+    return pa.Table.from_pylist([{k: r.get(k) for k in SAMPLE_SCHEMA.names} for r in rows], schema=SAMPLE_SCHEMA)
+
+
 def aggregate(run_dir: Path) -> pd.DataFrame:
-    """metrics.parquet: per split x task type x planner, computed from the sample rows."""
+    """metrics.parquet: per split x task type x planner, computed from the sample rows. One rule: an error row
+    counts as a failure in every mean (accuracies, parsed, success, goal fraction all 0), and `errors` says
+    how many there were."""
     files = sorted((run_dir / "samples").glob("*.parquet"))
     df = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True) if files else pd.DataFrame()
     if df.empty:
         return df
-    for c in ("parsed", "args_in_scene", "action_acc", "argument_acc", "full_acc", "success", "goal_fraction"):
-        df[c] = df[c].astype("float64") if c in df else float("nan")
     df["is_error"] = df["error"].notna()
+    for c in METRIC_COLUMNS:
+        df[c] = df[c].astype("float64").where(~df["is_error"], 0.0) if c in df else float("nan")
     g = df.groupby(["split", "task_type", "planner"], dropna=False)
     m = g.agg(n=("trial_id", "size"), errors=("is_error", "sum"), parsed=("parsed", "mean"),
               args_in_scene=("args_in_scene", "mean"),
               action_acc=("action_acc", "mean"), argument_acc=("argument_acc", "mean"), full_acc=("full_acc", "mean"),
               success=("success", "mean"), goal_fraction=("goal_fraction", "mean"),
               gen_seconds=("gen_seconds", "mean")).reset_index()
-    for col in ("run_id", "git_commit", "config_hash", "seed", "context", "decoding", "constrained"):
-        m[col] = df[col].iloc[0]
+    for col in ("run_id", "git_commit", "config_hash", "seed", "context", "decoding", "constrained", "reach"):
+        m[col] = df[col].iloc[0] if col in df else None
     tmp = run_dir / ".metrics.parquet.tmp"
     m.to_parquet(tmp, index=False)
     tmp.replace(run_dir / "metrics.parquet")
@@ -346,16 +406,24 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
     todo = list(info.shards)
     running: dict = {}
     bar = tqdm(total=len(todo), desc=f"shards ({info.run_id})", disable=not progress)
-    k = 0
+    load = {"gen": [0] * len(gens), "sim": [0] * len(sims)}   # shards in flight per actor
     while todo or running:
         while todo and len(running) < limit:
             name, rows = todo.pop(0)
-            ref = task.remote(rows, cfg, gens[k % len(gens)] if gens else None, sims[k % len(sims)], domain)
-            running[ref] = (name, rows)
-            k += 1
+            # the least loaded actors take the next shard (not actor k mod n): a slow actor holds no one back
+            g = min(range(len(gens)), key=lambda i: (load["gen"][i], i)) if gens else None
+            m = min(range(len(sims)), key=lambda i: (load["sim"][i], i))
+            ref = task.remote(rows, cfg, gens[g] if gens else None, sims[m], domain)
+            running[ref] = (name, rows, g, m)
+            if g is not None:
+                load["gen"][g] += 1
+            load["sim"][m] += 1
         ready, _ = ray.wait(list(running), num_returns=1)
         for ref in ready:
-            name, rows = running.pop(ref)
+            name, rows, g, m = running.pop(ref)
+            if g is not None:
+                load["gen"][g] -= 1
+            load["sim"][m] -= 1
             try:
                 result = ray.get(ref)
             except Exception as e:   # retries spent: the shard's samples become error rows, none is lost

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-ALFRED = Path(os.environ.get("ROBLM_ALFRED", Path(__file__).resolve().parents[1].parent / "shared" / "alfred"))
+# resolved here: a Ray job runs in a copy of the working dir, where a relative path means nothing
+ALFRED = Path(os.environ.get("ROBLM_ALFRED", Path(__file__).resolve().parents[1].parent / "shared" / "alfred")).resolve()
 SAMPLE = ALFRED / "sample"
 LAYOUTS = ALFRED / "layouts"
 TYPES = ALFRED / "ai2thor_object_types.csv"
