@@ -112,9 +112,10 @@ def step_targets(sim: Simulator, step: PlanStep) -> list[str]:
 
 
 def goto_candidates(sim: Simulator, insts: list[str], then: PlanStep | None) -> list[str]:
-    """Each instance at its interaction pose, and at a pose facing it (a movable object) or facing the next step's
-    objects that lie on it (`<id>#view`); poses from which the next step's object could be seen first, then in
-    the instances' order, the interaction pose first."""
+    """Where to stand for a GotoLocation, best first (docs/simulation.md). `visible`: each instance at its
+    interaction pose, and at a pose facing it (a movable object) or facing the next step's objects that lie on
+    it (`<id>#view`); poses from which the next step's object could be seen first. `location`: each instance's
+    PDDL locations (`<id>#k`), those where the next step's object is."""
     nxt = step_targets(sim, then) if then is not None else []
     if sim.reach == "location":
         # ALFRED's PDDL locations of a receptacle: its interaction pose and every pose the floor plan's

@@ -62,6 +62,7 @@ class Simulator(ABC):
     """What every backend offers: reset, primitive actions, save/restore, queries."""
 
     reach: str = "visible"   # roblm.reach.REACH_MODES: what the agent can act on
+    scene: Scene | None = None   # the scene reset() loaded (its grid and objects' extents and poses)
 
     @abstractmethod
     def reset(self, scene: Scene) -> None: ...
