@@ -187,7 +187,8 @@ def generate(m: LoadedModel, prompts: list[tuple[str, str]], cfg: GenerationConf
         rows_per = n_ret if cfg.decoding == "sample" else (cfg.num_beams if cfg.decoding == "beam" else 1)
         if grammar is not None:
             kw["logits_processor"] = LogitsProcessorList([ConstrainedPlans(grammar, [words[i] for i in idx], rows_per)])
-        gen = model.generate(input_ids=ids, attention_mask=att, **kw)[:, n:]
+        # the model may sit on a GPU (generation actors move it there): inputs go where it is
+        gen = model.generate(input_ids=ids.to(model.device), attention_mask=att.to(model.device), **kw)[:, n:]
         for r, seq in enumerate(gen.tolist()):
             i = idx[r // n_ret]
             if tok.eos_token_id in seq:

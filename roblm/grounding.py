@@ -11,7 +11,7 @@ from roblm.metrics import GoalResult, goal_conditions
 from roblm.plan import Plan, PlanStep
 from roblm.reach import VISIBILITY_M
 from roblm.scene import viewing_pose
-from roblm.sim import KNIVES, OK, ActionResult, Simulator, fail, holders
+from roblm.sim import KNIVES, OK, ActionResult, Simulator, closed_holder, fail, holders
 
 APPLIANCE = {"HeatObject": "Microwave", "CoolObject": "Fridge", "CleanObject": "SinkBasin"}
 PROPERTY = {"HeatObject": "hot", "CoolObject": "cool", "CleanObject": "clean"}
@@ -227,11 +227,6 @@ def primitives(sim: Simulator, step: PlanStep, inst: str) -> list[Callable[[], A
     if a == "ToggleObject":
         return [on(sim.toggle_on, inst)]
     raise ValueError(f"unknown action {a!r}")
-
-
-def closed_holder(sim: Simulator, oid: str) -> str | None:
-    """The closed receptacle `oid` lies in (directly or through movable receptacles), to open around an action."""
-    return next((h for h in holders(sim, oid) if sim.object(h).openable and not sim.is_("open", h)), None)
 
 
 def sharing_pose(sim: Simulator, pose: Pose | None) -> set[str]:

@@ -23,6 +23,8 @@ def load_run(run_dir: str | Path) -> tuple[str, pd.DataFrame]:
     label = r["planner"] if r["planner"] != "roblm" else f"roblm/{r['context'] or 'none'}" + \
         ("/sym" if r.get("symbols") else "") + (f"/{r['decoding']}" if r["decoding"] != "greedy" else "") + \
         ("/constrained" if r.get("constrained") else "")
+    if r.get("reach") == "location":   # task success under ALFRED's PDDL reach, not the camera's
+        label += " [location]"
     return label, df
 
 

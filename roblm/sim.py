@@ -19,6 +19,11 @@ def holders(sim: "Simulator", oid: str) -> list[str]:
     return out
 
 
+def closed_holder(sim: "Simulator", oid: str) -> str | None:
+    """The closed receptacle `oid` lies in (directly or through movable receptacles): it hides `oid`."""
+    return next((h for h in holders(sim, oid) if sim.object(h).openable and not sim.is_("open", h)), None)
+
+
 SLICES = 10            # slice objects made by SliceObject (ALFRED plans use up to BreadSliced_8)
 KNIVES = ("Knife", "ButterKnife")
 
@@ -292,15 +297,6 @@ class SymbolicSimulator(Simulator):
         o = self.objects[oid]
         return self.points[oid] if not o.movable else (self.position(oid),)
 
-    def enclosed(self, oid: str) -> bool:
-        """Inside a closed receptacle (directly, or through movable receptacles)."""
-        s, seen = self.state, 0
-        while (p := s.parent.get(oid)) and seen < 8:
-            if self.objects[p].openable and p not in s.opened:
-                return True
-            oid, seen = p, seen + 1
-        return False
-
     def reachable(self, oid: str, horizon: int | None = None) -> bool:
         s = self.state
         if oid == s.held:
@@ -309,14 +305,8 @@ class SymbolicSimulator(Simulator):
             # ALFRED's PDDL: what the agent went to (and what holds that, to open it), and what lies in or on it
             return oid in s.at or self.top(oid) in s.at
         o = self.objects[oid]
-        return not self.enclosed(oid) and view.sees(s.pose, self.view_points(oid), horizon, o.movable,
+        return closed_holder(self, oid) is None and view.sees(s.pose, self.view_points(oid), horizon, o.movable,
                                                      self.seen_from.get(oid, frozenset()))
-
-    def _closed_around(self, oid: str) -> str | None:
-        p = self.state.parent.get(oid)
-        if p and self.objects[p].openable and p not in self.state.opened:
-            return p
-        return None
 
     # --- actions -----------------------------------------------------------------------------------------------
     def navigate(self, pose: Pose, at: tuple[str, ...] = ()) -> ActionResult:
@@ -367,7 +357,7 @@ class SymbolicSimulator(Simulator):
         s = self.state
         if s.held is not None:
             return fail("hand_full")
-        if self.present(oid) and self._closed_around(oid):
+        if self.present(oid) and closed_holder(self, oid):
             return fail("receptacle_closed")
         if (bad := self._check(oid)):
             return bad

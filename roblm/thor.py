@@ -12,7 +12,7 @@ from roblm.navigation import navigator
 from roblm.scene import Scene, SceneObject
 from roblm import reach as view
 from roblm.reach import check_mode
-from roblm.sim import KNIVES, OK, ActionResult, Simulator, fail, holders
+from roblm.sim import KNIVES, OK, ActionResult, Simulator, closed_holder, fail, holders
 
 # Actions that change nothing but the agent's pose: undoing them is one TeleportFull.
 POSE_ACTIONS = frozenset({"TeleportFull", "MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown"})
@@ -308,8 +308,7 @@ class ThorSimulator(Simulator):
             return bool(self._obj(oid).get("visible"))
         o = self.object(oid)
         points = (self.position(oid),) + (o.extent if not o.movable else ())
-        enclosed = any(self.object(h).openable and not self.is_("open", h) for h in holders(self, oid))
-        return not enclosed and view.sees(here, points, horizon, o.movable, view.seen_from((o.pose, *o.poses)))
+        return closed_holder(self, oid) is None and view.sees(here, points, horizon, o.movable, view.seen_from((o.pose, *o.poses)))
 
     # --- actions -----------------------------------------------------------------------------------------------
     def navigate(self, pose: Pose, at: tuple[str, ...] = ()) -> ActionResult:

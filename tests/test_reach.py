@@ -5,9 +5,9 @@ import pytest
 
 from roblm.data import Pose
 from roblm.grounding import Executor, StepIds
-from roblm.plan import Plan, PlanStep
+from roblm.plan import Plan
 from roblm.reach import VISIBILITY_M, in_view, look_actions, nearest_in_view, sees
-from roblm.sim import SymbolicSimulator
+from roblm.sim import SymbolicSimulator, closed_holder
 
 AGENT = Pose(0.0, 0.0, 0, 30)     # at the origin, facing +z, camera 30 degrees down
 
@@ -75,11 +75,11 @@ def test_closed_receptacles_hide_what_is_inside(builder, trajectories):
     sim = SymbolicSimulator(scene, "visible")
     pose = scene.objects[fridge].pose
     assert sim.navigate(pose, (fridge,)).ok
-    assert sim.enclosed(obj) and not sim.reachable(obj)
+    assert closed_holder(sim, obj) == fridge and not sim.reachable(obj)
     assert sim.pickup(obj).reason == "receptacle_closed"
     h = sim.view_horizons(fridge)
     assert h and sim.look(h[0]).ok and sim.open(fridge).ok
-    assert not sim.enclosed(obj)
+    assert closed_holder(sim, obj) is None
 
 
 def test_location_mode_acts_only_where_the_agent_went(builder, plate_traj):
