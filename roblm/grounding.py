@@ -111,13 +111,14 @@ def step_targets(sim: Simulator, step: PlanStep) -> list[str]:
     return sim.instances(word)
 
 
-def goto_candidates(sim: Simulator, insts: list[str], then: PlanStep | None) -> list[str]:
-    """Where to stand for a GotoLocation, best first (docs/simulation.md). `visible`: each instance at its
-    interaction pose, and at a pose facing it (a movable object) or facing the next step's objects that lie on
-    it (`<id>#view`); poses from which the next step's object could be seen first. `location`: each instance's
-    PDDL locations (`<id>#k`), those where the next step's object is."""
-    nxt = step_targets(sim, then) if then is not None else []
+def goto_candidates(sim: Simulator, insts: list[str], following: list[PlanStep]) -> list[str]:
+    """Where to stand for a GotoLocation, best first (docs/simulation.md); `following`: the steps up to the next
+    GotoLocation. `visible`: each instance at its interaction pose, and at a pose facing it (a movable object)
+    or facing what the following steps act on where it lies on it (`<id>#view`); poses from which more of the
+    following steps' objects could be seen first. `location`: each instance's PDDL locations (`<id>#k`), those
+    where the next step's object is."""
     if sim.reach == "location":
+        nxt = step_targets(sim, following[0]) if following else []
         # ALFRED's PDDL locations of a receptacle: its interaction pose and every pose the floor plan's
         # trajectories acted on it from (`<id>#k`); first those where the next step's object is
         out, seen = [], set()
@@ -135,17 +136,20 @@ def goto_candidates(sim: Simulator, insts: list[str], then: PlanStep | None) -> 
         else:
             out = [c for c in out if not c[1]]
         return [c for *_, c in sorted(out)]
-    targets = [points_of(sim, o) for o in nxt]
+    per_step = [step_targets(sim, st) for st in following]
+    points = [[points_of(sim, o) for o in ts] for ts in per_step]
+    movable = list(dict.fromkeys(t for ts in per_step for t in ts if sim.object(t).movable))
     out = []
     for rank, o in enumerate(insts):
         top = sim.top(o)
         poses = [(o, interaction_pose(sim, o))]
-        # where a robot would stand to look at a movable object, or at what it will act on next on this one
-        looks = [o] if sim.object(o).movable else [t for t in nxt if sim.object(t).movable and sim.top(t) == top]
+        # where a robot would stand to look at a movable object, or at what it will act on there
+        looks = [o] if sim.object(o).movable else [t for t in movable if sim.top(t) == top]
         poses += [(f"{t}#view", viewing_pose(sim.scene.grid, sim.position(t))) for t in looks]
         for k, (c, pose) in enumerate(poses):
             if pose is not None:
-                out.append((not any(could_see(pose, t) for t in targets), rank, k, c))
+                seen = sum(any(could_see(pose, p) for p in ps) for ps in points)
+                out.append((-seen, rank, k, c))
     return list(dict.fromkeys(c for *_, c in sorted(out)))
 
 
@@ -273,9 +277,9 @@ def post_condition(sim: Simulator, step: PlanStep) -> bool:
 
 
 def candidates(sim: Simulator, step: PlanStep, ids: StepIds | None, fresh: bool = False,
-               then: PlanStep | None = None) -> list[str]:
-    """Instances to try for a step; `fresh` leaves out objects the plan already moved; `then` is the step after
-    a GotoLocation (where to stand depends on what comes next)."""
+               following: list[PlanStep] = ()) -> list[str]:
+    """Instances to try for a step; `fresh` leaves out objects the plan already moved; `following` are the steps
+    after a GotoLocation up to the next one (where to stand depends on what comes there)."""
     if ids is not None:
         if step.action == "GotoLocation":
             return [] if ids.location is None else [f"loc|{ids.location.grid[0]}|{ids.location.grid[1]}|"
@@ -296,7 +300,7 @@ def candidates(sim: Simulator, step: PlanStep, ids: StepIds | None, fresh: bool 
     if fresh and step.action == "PickupObject":
         out = [o for o in out if not sim.moved(o)]
     if step.action == "GotoLocation":
-        out = goto_candidates(sim, out, then)
+        out = goto_candidates(sim, out, list(following))
     return out
 
 
@@ -377,7 +381,7 @@ class Executor:
         tried = 0
         for fresh in ((True, False) if sid is None else (False,)):
             self.fresh = fresh
-            for inst in candidates(sim, step, sid, then=seg[0][1] if seg else None)[: self.candidate_cap]:
+            for inst in candidates(sim, step, sid, following=[st for _, st, _ in seg])[: self.candidate_cap]:
                 if budget[0] <= 0:
                     self.fresh = False
                     return None
@@ -402,7 +406,7 @@ class Executor:
         tried, best = 0, None
         for fresh in ((True, False) if sid is None else (False,)):
             self.fresh = fresh
-            cands = candidates(sim, step, sid, then=seg[0][1] if seg else None)[: self.candidate_cap]
+            cands = candidates(sim, step, sid, following=[st for _, st, _ in seg])[: self.candidate_cap]
             for inst in cands:
                 tried += 1
                 start = sim.counters()[0]

@@ -8,7 +8,8 @@ from pathlib import Path
 
 from roblm.data import Pose, Trajectory
 from roblm.objects import ObjectTypes
-from roblm.scene import Scene
+from roblm.reach import HORIZONS, OBJECT_RADIUS_M, in_view
+from roblm.scene import Scene, viewing_pose
 
 # Type constants ALFRED's domain uses in preconditions without declaring them.
 DOMAIN_CONSTANTS = {"rtype": ("SinkBasinType", "MicrowaveType", "FridgeType"), "otype": ("KnifeType", "ButterKnifeType")}
@@ -24,7 +25,10 @@ def fd_domain(path: str) -> str:
       and the baseline is satisficing (lazy greedy), where costs do not change which plans are valid;
     - `(:constants ...)` declares the type constants the actions name (`SinkBasinType`, `KnifeType`, ...), which
       the original uses undeclared;
-    - `:equality` joins `:adl`'s requirements for goals that need two distinct objects (pick two).
+    - `:equality` joins `:adl`'s requirements for goals that need two distinct objects (pick two);
+    - SliceObject requires its object not yet cleaned, heated or cooled: in THOR slices are new objects and
+      ALFRED's env tracks those states by object id, so a state given before slicing is lost (the original
+      lets a planner clean a tomato and slice it afterwards, which no robot's slices would show).
     """
     text = Path(path).read_text()
     text = re.sub(r";[^\n]*", "", text)                                   # comments (some hold parentheses)
@@ -32,6 +36,10 @@ def fd_domain(path: str) -> str:
     text = re.sub(r"\(increase\s*\(totalCost\)\s*(\([^()]*\)|\d+)\s*\)", "", text)
     text = text.replace("(:requirements\n  :adl\n )", "(:requirements :adl :equality)")
     text = re.sub(r"\(:requirements\s+:adl\s*\)", "(:requirements :adl :equality)", text)
+    text, n = re.subn(r"(\(:action SliceObject.*?\(sliceable \?co\))",
+                      r"\1\n                (not (isClean ?co)) (not (isHot ?co)) (not (isCool ?co))", text, count=1, flags=re.S)
+    if n != 1:
+        raise ValueError(f"{path}: SliceObject's precondition not found (is this ALFRED's PutTaskExtended domain?)")
     consts = " ".join(f"{' '.join(v)} - {k}" for k, v in DOMAIN_CONSTANTS.items())
     text = re.sub(r"(\(:predicates)", f"(:constants {consts})\n \\1", text, count=1)
     if "totalCost" in text or "(:constants" not in text:
@@ -107,7 +115,12 @@ def problem(scene: Scene, traj: Trajectory, types: ObjectTypes) -> Problem:
             init.append(f"(inReceptacleObject {n} {pddl_name(holder)})")
             outer = scene.containment.get(holder)
         if outer in rec_loc:
-            init += [f"(inReceptacle {n} {pddl_name(outer)})", f"(objectAtLocation {n} {rec_loc[outer]})"]
+            loc = rec_loc[outer]
+            own = _own_location(scene, o, scene.objects[outer])
+            if own is not None:   # out of view from the receptacle's pose: the object has a location of its own
+                loc = loc_name(own)
+                locs.setdefault(loc, own)
+            init += [f"(inReceptacle {n} {pddl_name(outer)})", f"(objectAtLocation {n} {loc})"]
         else:  # on the floor: where the agent would stand to reach it
             lp = o.pose
             locs.setdefault(loc_name(lp), lp)
@@ -124,6 +137,17 @@ def problem(scene: Scene, traj: Trajectory, types: ObjectTypes) -> Problem:
     text = (f"(define (problem {pddl_name(traj.trial_id)})\n (:domain put_task)\n (:objects\n  "
             + "\n  ".join(objects) + "\n )\n (:init\n  " + "\n  ".join(init) + "\n )\n (:goal " + goal(traj) + ")\n)\n")
     return Problem(text, names, words, locs)
+
+
+def _own_location(scene: Scene, o, receptacle) -> Pose | None:
+    """Where to stand for an object the camera cannot see from its (open-topped) receptacle's pose at any horizon:
+    a pose facing it. In ALFRED's PDDL an object's location is where the agent interacts with it; a 3 m counter
+    top's one pose does not see both of its ends."""
+    if receptacle.openable or receptacle.pose is None:
+        return None
+    if any(in_view(receptacle.pose, o.position, h, OBJECT_RADIUS_M) for h in HORIZONS):
+        return None
+    return viewing_pose(scene.grid, o.position)
 
 
 def _goal_types(traj: Trajectory) -> list[str]:
