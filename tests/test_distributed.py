@@ -122,7 +122,7 @@ def test_ray_job_submit(ray_head, prepared_sample, tiny_checkpoint, tmp_path):
            "--runtime-env-json", json.dumps({"excludes": [".git/", "results/", "benchmarks/results/"],
                                              "env_vars": {"ROBLM_GIT_COMMIT": git_commit(ROOT)}}), "--",
            "python", "jobs/eval.py", *_eval_args(prepared_sample, tiny_checkpoint, tmp_path, "job")]
-    for _ in range(30):   # the head's job agent needs a few seconds after `ray start`
+    for _ in range(120):   # the head's job agent needs a few seconds after `ray start` (a minute on a busy machine)
         r = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=ray_head["env"])
         if "No available agent" not in r.stdout + r.stderr:
             break
