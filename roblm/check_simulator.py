@@ -29,10 +29,6 @@ def _other(rng: random.Random, pool: list[str], word: str) -> str | None:
     return rng.choice(rest) if rest else None
 
 
-def _steps(plan: Plan) -> list[PlanStep]:
-    return list(plan.steps)
-
-
 def no_goto(plan: Plan, scene: Scene, rng: random.Random) -> Plan | None:
     """(a) every GotoLocation removed: the agent never leaves its start pose."""
     return Plan(tuple(s for s in plan.steps if s.action != "GotoLocation"))
@@ -73,7 +69,7 @@ def pickup_swapped(plan: Plan, scene: Scene, rng: random.Random) -> Plan | None:
 
 def put_swapped(plan: Plan, scene: Scene, rng: random.Random) -> Plan | None:
     """(e) the last PutObject's receptacle replaced by another receptacle type of the scene."""
-    steps = _steps(plan)
+    steps = list(plan.steps)
     k = next((i for i in range(len(steps) - 1, -1, -1) if steps[i].action == "PutObject"), None)
     if k is None:
         return None
@@ -99,7 +95,7 @@ def state_change_dropped(plan: Plan, scene: Scene, rng: random.Random) -> Plan |
 def goto_wrong_instance(plan: Plan, scene: Scene, rng: random.Random) -> Plan | None:
     """(h) the GotoLocation before the first PickupObject sent to another receptacle type that holds none of
     the object's type: the agent stands where the object is not."""
-    steps = _steps(plan)
+    steps = list(plan.steps)
     k = next((i for i, s in enumerate(steps) if s.action == "PickupObject"), None)
     g = next((i for i in range(k - 1, -1, -1) if steps[i].action == "GotoLocation"), None) if k else None
     if g is None:

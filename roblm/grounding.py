@@ -9,7 +9,7 @@ from typing import Callable
 from roblm.data import Pose, Trajectory
 from roblm.metrics import GoalResult, goal_conditions
 from roblm.plan import Plan, PlanStep
-from roblm.reach import VISIBILITY_M
+from roblm.reach import could_see
 from roblm.scene import viewing_pose
 from roblm.sim import KNIVES, OK, ActionResult, Simulator, closed_holder, fail, holders
 
@@ -91,16 +91,6 @@ def goto_target(inst: str) -> str:
 
 def points_of(sim: Simulator, oid: str) -> tuple[tuple[float, float, float], ...]:
     return (sim.position(oid),) + sim.object(oid).extent
-
-
-def could_see(pose: Pose, points) -> bool:
-    """In range and within the horizontal field of view at some camera horizon (cheap, for ranking poses)."""
-    for x, _, z in points:
-        dx, dz = x - pose.x, z - pose.z
-        if dx * dx + dz * dz <= VISIBILITY_M ** 2 and \
-                abs((math.degrees(math.atan2(dx, dz)) - pose.rotation + 180.0) % 360.0 - 180.0) <= 45.0:
-            return True
-    return False
 
 
 def step_targets(sim: Simulator, step: PlanStep) -> list[str]:

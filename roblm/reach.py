@@ -50,6 +50,17 @@ def in_view(pose: Pose, point: Point, horizon: float | None = None, radius: floa
     return abs(right) <= lim and abs(up) <= lim
 
 
+def could_see(pose: Pose, points: Iterable[Point]) -> bool:
+    """In range and within the horizontal field of view at some camera horizon (cheap: for ranking poses)."""
+    lim = math.degrees(HALF_FOV)
+    for x, _, z in points:
+        dx, dz = x - pose.x, z - pose.z
+        if dx * dx + dz * dz <= VISIBILITY_M ** 2 and \
+                abs((math.degrees(math.atan2(dx, dz)) - pose.rotation + 180.0) % 360.0 - 180.0) <= lim:
+            return True
+    return False
+
+
 def any_in_view(pose: Pose, points: Iterable[Point], horizon: float | None = None, radius: float = 0.0) -> bool:
     return any(in_view(pose, p, horizon, radius) for p in points)
 

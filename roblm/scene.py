@@ -293,28 +293,26 @@ class SceneBuilder:
                 if oid and oid not in objects and "Sliced" not in oid:
                     objects[oid] = self._object(oid, False, layout.approach_pose(parse_object_id(oid)[1]), plans=True)
         containment, source = self.infer_containment(traj, objects, own)
-        objects = self._with_extents(traj, objects, containment)
+        objects = self._with_extents(traj.floor_plan, objects, containment)
         on = frozenset(oid for oid, o in objects.items()
                        if o.toggleable and any(t.get("objectType") == o.type and t.get("isOn") for t in traj.object_toggles))
         return Scene(traj.trial_id, traj.floor_plan, room_type(traj.floor_plan), traj.agent_pose, objects,
                      containment, source, layout.grid, layout.object_types, on, traj.dirty_and_empty)
 
-    def _with_extents(self, traj: Trajectory, objects: dict[str, SceneObject], containment: dict[str, str]
+    def _with_extents(self, floor_plan: str, objects: dict[str, SceneObject], containment: dict[str, str]
                       ) -> dict[str, SceneObject]:
         """Fixed objects' extent (where objects were recorded on them: this scene, the floor plan's pickups) and the
         poses the floor plan's trajectories stood at to act on them.
 
         THOR sees a large receptacle (counter top, cabinet, sink) where any part of it is in view, and its centre
         can lie metres from the part the agent faces; the recorded objects mark where its surface is."""
-        floor_plan = traj.floor_plan
         points: dict[str, set] = defaultdict(set)
         for oid, rid in containment.items():
             points[rid].add(objects[oid].position)
         for e in self.evidence.get(floor_plan, []):
             if e.picked:
                 points[e.receptacle_id].add(tuple(e.position))
-        # And where the camera looked when the agent stood to act on it (its interaction pose, and every pose
-        # the floor plan's trajectories used for it): THOR saw part of it there.
+        # and the poses trajectories acted on it from: THOR showed it there (roblm.reach.sees)
         views = self.view_poses.get(floor_plan, {})
         out = dict(objects)
         for rid, o in objects.items():
