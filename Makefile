@@ -13,9 +13,9 @@ install:
 prepare: install
 	roblm prepare --alfred $(ALFRED) --layouts $(LAYOUTS) --out $(OUT)/data --summary-json $(OUT)/prepare.json
 
-expert: install
-	roblm simulate --planner expert --alfred $(ALFRED) --layouts $(LAYOUTS) --out $(OUT)/expert \
-		--summary-json $(OUT)/expert.json
+expert: prepare
+	roblm simulate --planner expert --alfred $(ALFRED) --layouts $(LAYOUTS) --data $(OUT)/data --out $(OUT)/expert \
+		--resume --summary-json $(OUT)/expert.json
 
 MODEL ?= $(OUT)/model-none
 TRAIN_MINUTES ?= 5
@@ -29,8 +29,8 @@ EVAL = $(PY) jobs/eval.py --data $(OUT)/data --alfred $(ALFRED) --layouts $(LAYO
 # The main job: data, dataset, a small offline model, distributed evaluation of RobLM, Fast Downward and the
 # expert on both validation splits (local Ray), and the report. Reruns reuse what is finished.
 demo: model expert
-	$(EVAL) --planner roblm --checkpoint $(MODEL) --run-id $(RUN)-roblm --generation-actors 1 --simulator-actors 1
-	$(EVAL) --planner fd --run-id $(RUN)-fd --simulator-actors 2 --shard-size 16
+	$(EVAL) --planner roblm --checkpoint $(MODEL) --run-id $(RUN)-roblm --planner-actors 1 --simulator-actors 1
+	$(EVAL) --planner fd --run-id $(RUN)-fd --planner-actors 2 --shard-size 16
 	$(EVAL) --planner expert --run-id $(RUN)-expert
 	roblm report results/$(RUN)-roblm results/$(RUN)-fd results/$(RUN)-expert --out $(OUT)
 

@@ -30,8 +30,8 @@ CKPT = os.environ.get("ROBLM_CHECKPOINT", str(ROOT / "results" / "demo" / "model
 PAPER_PLANS_PER_S = 1.0
 FD = ["--planner", "fd", "--simulator-actors", "2", "--shard-size", "16", "--ray-num-cpus", "2"]
 ROBLM = ["--planner", "roblm", "--checkpoint", CKPT, "--shard-size", "64"]
-WORKERS = {1: ("0", ["--generation-actors", "1", "--simulator-actors", "1"]),
-           2: ("0,1", ["--generation-actors", "2", "--simulator-actors", "2"])}
+WORKERS = {1: ("0", ["--planner-actors", "1", "--simulator-actors", "1"]),
+           2: ("0,1", ["--planner-actors", "2", "--simulator-actors", "2"])}
 
 
 def _env() -> dict:

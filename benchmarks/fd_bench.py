@@ -9,7 +9,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks.common import ALFRED, save  # noqa: E402
-from roblm.baseline import BaselineOptions, baseline  # noqa: E402
+from roblm.eval.baseline import BaselineOptions, baseline  # noqa: E402
 
 PAPER_PROBLEMS_PER_S = 2.9
 

@@ -24,18 +24,33 @@ def load(name: str) -> dict | None:
     return json.loads(f.read_text()) if f.is_file() else None
 
 
+def _rates(s: dict) -> tuple[dict[str, float], int, int]:
+    """Success per split, successes and total of a simulate summary (the core's, or the older per-command one)."""
+    sp = s["by_split"]
+    if "rate" in next(iter(sp.values())):
+        return {k: v["rate"] for k, v in sp.items()}, s["success"], s["trajectories"]
+    ok = round(sum(v["success"] * v["n"] for v in sp.values()))
+    return {k: v["success"] for k, v in sp.items()}, ok, s["rows"]
+
+
 def expert() -> str:
     out = ["| reach | plans from | train | valid_seen | valid_unseen | all | failures by reason |", "|---" * 7 + "|"]
     for m in MODES:
         for how in ("words", "ids"):
             s = load(f"expert_{how}_{m}")
             if s:
-                sp = s["by_split"]
-                cells = [f"{sp[k]['rate']:.4f}" if k in sp else "-" for k in ("train", "valid_seen", "valid_unseen")]
+                rates, ok, n = _rates(s)
+                cells = [f"{rates[k]:.4f}" if k in rates else "-" for k in ("train", "valid_seen", "valid_unseen")]
                 reasons = ", ".join(f"{k} {v}" for k, v in s["failure_reasons"].items()) or "none"
-                out.append(f"| {m} | {how} | " + " | ".join(cells) + f" | **{s['success_rate']:.4f}** "
-                           f"({s['success']}/{s['trajectories']}) | {reasons} |")
+                out.append(f"| {m} | {how} | " + " | ".join(cells) + f" | **{ok / n:.4f}** ({ok}/{n}) | {reasons} |")
     return "\n".join(out)
+
+
+def _per_s(s: dict):
+    if "problems_per_s" in s:
+        return s["problems_per_s"]
+    secs = s["provenance"]["timings"]["shards_s"]
+    return round(s["problems"] / secs, 3) if secs else None
 
 
 def fd() -> str:
@@ -46,7 +61,7 @@ def fd() -> str:
         if s:
             fails = "; ".join(f"{f['task']}: {f['reason']}" for f in s["sim_failures"]) or "none"
             out.append(f"| {m} | {s['problems']} | {s['solved_rate']:.4f} | **{s['solved_reach_goal']:.4f}** | "
-                       f"{s['validator_simulator_agreement']} ({s['validator_checked']}) | {s['problems_per_s']} | "
+                       f"{s['validator_simulator_agreement']} ({s['validator_checked']}) | {_per_s(s)} | "
                        f"{fails} |")
     return "\n".join(out)
 

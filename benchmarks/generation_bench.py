@@ -12,10 +12,11 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks.common import ROOT, save  # noqa: E402
-from roblm.scoring import domain_words, scene_words  # noqa: E402
-from roblm.generate import GenerationConfig, generate  # noqa: E402
-from roblm.lm import load_checkpoint  # noqa: E402
-from roblm.prepare import context_column  # noqa: E402
+from roblm.eval.scoring import scene_words  # noqa: E402
+from roblm.dataset.samples import domain_words
+from roblm.planners.lm.generate import GenerationConfig, generate  # noqa: E402
+from roblm.planners.lm.model import load_checkpoint  # noqa: E402
+from roblm.dataset.prepare import context_column  # noqa: E402
 
 DATA = os.environ.get("ROBLM_DATA", str(ROOT / "results" / "demo" / "data"))
 N = int(os.environ.get("BENCH_PROMPTS", 512))
@@ -26,7 +27,7 @@ PAPER = {"none": 1.0, "full": 0.2}   # plans/s, RTX 2080 SUPER
 def throughput(m, rows, col, constrained: bool, batch: int) -> dict:
     prompts = [(r["goal"], r[col] if col else "") for r in rows]
     words = None
-    if constrained:   # as roblm.generate.generate_for: the scene's words with context, the domain's without
+    if constrained:   # as roblm.planners.lm.generate.generate_for: the scene's words with context, the domain's without
         words = [scene_words(r) for r in rows] if col else [domain_words(rows)] * len(rows)
     cfg = GenerationConfig("greedy", constrained=constrained, batch_size=batch)
     generate(m, prompts[:batch], cfg, words[:batch] if words else None)   # warm-up: one batch

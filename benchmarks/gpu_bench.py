@@ -18,10 +18,10 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks.common import ROOT, save  # noqa: E402
-from roblm.generate import GenerationConfig, generate  # noqa: E402
-from roblm.lm import LoadedModel, build_model, encode_sample, load_checkpoint, train_tokenizer  # noqa: E402
-from roblm.prepare import context_column  # noqa: E402
-from roblm.train import collate  # noqa: E402
+from roblm.planners.lm.generate import GenerationConfig, generate  # noqa: E402
+from roblm.planners.lm.model import LoadedModel, build_model, encode_sample, load_checkpoint, train_tokenizer  # noqa: E402
+from roblm.dataset.prepare import context_column  # noqa: E402
+from roblm.planners.lm.train import collate  # noqa: E402
 
 DATA = os.environ.get("ROBLM_DATA", str(ROOT / "results" / "demo" / "data"))
 DEVICE = os.environ.get("BENCH_DEVICE", "cuda" if torch.cuda.is_available() else "cpu")

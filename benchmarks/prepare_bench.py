@@ -10,7 +10,7 @@ import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks.common import ALFRED, save  # noqa: E402
-from roblm.prepare import CONTEXT_COLUMNS, PrepareOptions, prepare  # noqa: E402
+from roblm.dataset.prepare import CONTEXT_COLUMNS, PrepareOptions, prepare  # noqa: E402
 
 
 def main() -> None:

@@ -8,11 +8,11 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks.common import ALFRED, save  # noqa: E402
-from roblm.data import iter_trajectories  # noqa: E402
-from roblm.grounding import Executor, StepIds  # noqa: E402
-from roblm.plan import Plan  # noqa: E402
-from roblm.scene import SceneBuilder  # noqa: E402
-from roblm.sim import SymbolicSimulator  # noqa: E402
+from roblm.alfred.trajectories import iter_trajectories  # noqa: E402
+from roblm.sim.grounding import Executor, StepIds  # noqa: E402
+from roblm.dataset.plan import Plan  # noqa: E402
+from roblm.alfred.scene import SceneBuilder  # noqa: E402
+from roblm.sim.symbolic import SymbolicSimulator  # noqa: E402
 
 
 def main() -> None:

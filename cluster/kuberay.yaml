@@ -7,7 +7,7 @@ metadata:
 spec:
   entrypoint: >-
     python jobs/eval.py --data /data/roblm/prepared --alfred /data/alfred --splits valid_seen,valid_unseen
-    --planner roblm --checkpoint /data/roblm/checkpoints/none --generation-actors 4 --simulator-actors 8
+    --planner roblm --checkpoint /data/roblm/checkpoints/none --planner-actors 4 --simulator-actors 8
     --out /data/roblm/results
   shutdownAfterJobFinishes: true
   ttlSecondsAfterFinished: 600

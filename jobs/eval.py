@@ -11,6 +11,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the working dir Ray ships holds roblm/
 
+from roblm.eval.config import EvalConfig, OptionError, absolute, resolve_context  # noqa: E402
+
 
 def opt(default, help_text, **kw):
     return field(default=default, metadata={"help": help_text, **kw})
@@ -28,13 +30,16 @@ class EvalOptions:
     context: str = opt("", "context mode: none, scene_knowledge, scene_graph, full (default: the checkpoint's "
                        "training setting; none for fd and expert)",
                        choices=("", "none", "scene_knowledge", "scene_graph", "full"))
-    symbols: bool = opt(False, "context as 3-letter relation symbols (the checkpoint's training setting is used too)")
+    symbols: bool = opt(None, "context as 3-letter relation symbols (default: the checkpoint's training setting)")
     force_context: bool = opt(False, "allow --context/--symbols other than the checkpoint was trained with")
     decoding: str = opt("greedy", "greedy, sample or beam", choices=("greedy", "sample", "beam"))
     num_samples: int = opt(1, "sample: plans per goal")
     constrained: bool = opt(False, "grammar- and scene-constrained decoding")
     candidate_cap: int = opt(32, "most grounding candidates tried per step")
     fd_time_limit: float = opt(30.0, "Fast Downward: seconds per problem")
+    fd_validate: bool = opt(False, "Fast Downward: check each plan with unified-planning's validator")
+    use_ids: bool = opt(False, "expert: ground with ALFRED's own instance ids")
+    per_trajectory: bool = opt(False, "one sample per trajectory (its plan and first goal), not per annotation")
     simulator: str = opt("symbolic", "simulator backend: symbolic (embedded) or thor (AI2-THOR, needs ai2thor)",
                          choices=("symbolic", "thor"))
     reach: str = opt("visible", "what the simulated agent can act on: visible (in the camera's view within 1.5 m, "
@@ -52,9 +57,10 @@ class EvalOptions:
     thor_gpus: float = opt(0.0, "thor: GPUs per simulator actor")
     thor_memory_gb: float = opt(4.0, "thor: memory per simulator actor (GiB, a Ray resource)")
     shard_size: int = opt(64, "annotations per shard (one Ray task each)")
-    generation_actors: int = opt(1, "generation actors (each loads the model once)")
+    planner_actors: int = opt(1, "planner actors: roblm generation actors (each loads the model once), fd solver "
+                              "actors (the expert plans inside the simulator actors)")
     simulator_actors: int = opt(1, "simulator actors (each caches trajectories and scenes)")
-    gpus_per_actor: float = opt(1.0, "GPUs per generation actor, used where the cluster has GPUs")
+    gpus_per_actor: float = opt(1.0, "GPUs per roblm planner actor, used where the cluster has GPUs")
     max_samples: int = opt(0, "only the first N annotations of each split (0: all)")
     seed: int = opt(0, "seed for sampling")
     out: str = opt(os.environ.get("ROBLM_RESULTS", "results"), "results folder; the run goes to <out>/<run-id>/")
@@ -66,49 +72,27 @@ class EvalOptions:
     max_error_rate: float = opt(0.01, "exit non-zero when more than this share of rows are errors (after writing them)")
 
     def __post_init__(self):
-        """Checks that need no Ray and no model: a bad option stops the job before any work starts."""
-        # a job submitted to Ray runs in a copy of the working dir: relative paths must be resolved here
-        self.data, self.alfred = _abs(self.data, "--data"), _abs(self.alfred, "--alfred")
-        self.layouts = _abs(self.layouts or os.path.join(self.alfred, "layouts"), "--layouts")
-        for split in self.splits.split(","):
-            if not (Path(self.data) / f"{split}.parquet").is_file():
-                raise OptionError(f"--data: {self.data}/{split}.parquet not found (run roblm prepare, or check --splits)")
-        if self.planner == "roblm":
-            if not self.checkpoint:
-                raise OptionError("--planner roblm needs --checkpoint")
-            self.checkpoint = _abs(self.checkpoint, "--checkpoint")
-            if not (Path(self.checkpoint) / "model.safetensors").is_file():
-                raise OptionError(f"--checkpoint: {self.checkpoint} holds no model.safetensors")
-            trained = _training(self.checkpoint)
-            want = (trained.get("context", "none"), bool(trained.get("symbols", False)))
-            got = (self.context, self.symbols) if self.context else want   # unset: as the checkpoint was trained
-            if got != want and not self.force_context:
-                raise OptionError(f"--context {got[0]} --symbols={got[1]}: the checkpoint was trained with context "
-                                  f"{want[0]}, symbols={want[1]} (pass --force-context to evaluate it so anyway)")
-            self.context, self.symbols = got
+        """Checks that need no Ray and no model: a bad option stops the job before any work starts. The
+        configuration's own checks (choices, ranges, paths made absolute) run in EvalConfig."""
+        if self.planner == "roblm" and self.checkpoint:
+            self.checkpoint = absolute(self.checkpoint, "--checkpoint")
+            self.context, self.symbols = resolve_context(self.checkpoint, self.context or None, self.symbols,
+                                                         self.force_context)
         else:
-            self.context = self.context or "none"
+            self.context, self.symbols = self.context or "none", bool(self.symbols)
         if not 0 <= self.max_error_rate <= 1:
             raise OptionError(f"--max-error-rate {self.max_error_rate}: a share between 0 and 1")
-        for name in ("shard_size", "generation_actors", "simulator_actors", "num_samples", "candidate_cap"):
+        for name in ("planner_actors", "simulator_actors"):
             if getattr(self, name) < 1:
                 raise OptionError(f"--{name.replace('_', '-')} {getattr(self, name)}: at least 1")
-
-
-class OptionError(ValueError):
-    """A bad option: the job exits 2 naming it, before Ray starts."""
-
-
-def _abs(path: str, option: str) -> str:
-    p = Path(path).expanduser().resolve()
-    if not p.exists():
-        raise OptionError(f"{option}: {path} not found (resolved to {p})")
-    return str(p)
-
-
-def _training(checkpoint: str) -> dict:
-    f = Path(checkpoint) / "roblm_training.json"
-    return json.loads(f.read_text()) if f.is_file() else {}
+        self.config = EvalConfig(
+            data=self.data, alfred=self.alfred, layouts=self.layouts or os.path.join(self.alfred, "layouts"),
+            planner=self.planner, checkpoint=self.checkpoint or None, splits=tuple(self.splits.split(",")),
+            context=self.context, symbols=self.symbols, decoding=self.decoding, num_samples=self.num_samples,
+            constrained=self.constrained, candidate_cap=self.candidate_cap, fd_time_limit=self.fd_time_limit,
+            validate=self.fd_validate, use_ids=self.use_ids, per_trajectory=self.per_trajectory, seed=self.seed,
+            shard_size=self.shard_size, max_samples=self.max_samples or None, simulator=self.simulator,
+            reach=self.reach, thor=thor_options(self) if self.simulator == "thor" else {})
 
 
 def parse(argv=None) -> EvalOptions:
@@ -116,7 +100,7 @@ def parse(argv=None) -> EvalOptions:
     for f in fields(EvalOptions):
         name = "--" + f.name.replace("_", "-")
         if f.type in ("bool", bool):
-            ap.add_argument(name, action="store_true", help=f.metadata["help"])
+            ap.add_argument(name, action="store_true", default=f.default, help=f.metadata["help"])
         else:
             typ = {"int": int, "float": float}.get(str(f.type), str)
             h = f.metadata["help"]
@@ -141,14 +125,10 @@ def thor_options(o: EvalOptions) -> dict:
 
 
 def main(argv=None) -> int:
-    from roblm.distributed import EvalConfig, RayPlan, run_local, run_ray
+    from roblm.eval.ray_runner import RayPlan, run_ray
+    from roblm.eval.run import run_local
     o = parse(argv)
-    cfg = EvalConfig(data=o.data, alfred=o.alfred, layouts=o.layouts,
-                     planner=o.planner, checkpoint=o.checkpoint or None, splits=tuple(o.splits.split(",")),
-                     context=o.context, symbols=o.symbols, decoding=o.decoding, num_samples=o.num_samples,
-                     constrained=o.constrained, candidate_cap=o.candidate_cap, fd_time_limit=o.fd_time_limit,
-                     seed=o.seed, shard_size=o.shard_size, max_samples=o.max_samples or None,
-                     simulator=o.simulator, reach=o.reach, thor=thor_options(o) if o.simulator == "thor" else {})
+    cfg = o.config
     t0 = time.perf_counter()
     try:
         if o.local:
@@ -160,29 +140,23 @@ def main(argv=None) -> int:
             ray.init(address=address, include_dashboard=False, log_to_driver=False,
                      num_cpus=None if address or not o.ray_num_cpus else o.ray_num_cpus)
             ray_init_s = time.perf_counter() - t_init
-            plan = RayPlan(o.generation_actors, o.simulator_actors, o.gpus_per_actor, thor_gpus=o.thor_gpus,
+            plan = RayPlan(o.planner_actors, o.simulator_actors, o.gpus_per_actor, thor_gpus=o.thor_gpus,
                            thor_memory_gb=o.thor_memory_gb)
             info = run_ray(cfg, o.out, o.run_id or None, o.resume, plan, commit=o.git_commit or None)
             info.timings = {"ray_init_s": round(ray_init_s, 2), **info.timings}
     except (RuntimeError, ValueError) as e:   # ThorUnavailable, a config clash: the cause, not a traceback
         sys.exit(f"jobs/eval.py: {e}")
-    m = info.metrics
+    s = info.summary
     seconds = time.perf_counter() - t0
-    n = int(m["n"].sum()) if len(m) else 0
-    summary = {"run_id": info.run_id, "run_dir": str(info.out), "rows": n, "seconds": round(seconds, 1),
-               "rows_per_s": round(n / seconds, 2) if seconds else None, "shards_run": len(info.shards),
-               "timings": info.timings}
-    if len(m):
-        for split, g in m.groupby("split"):
-            summary[split] = {k: round(float(g[k].mean()), 4) for k in ("action_acc", "argument_acc", "full_acc",
-                                                                       "success", "goal_fraction")}
-    errors = int(m["errors"].sum()) if len(m) else 0
-    summary["errors"] = errors
-    (info.out / "summary.json").write_text(json.dumps(summary, indent=2))
-    print(json.dumps(summary, indent=2))
-    if n and errors / n > o.max_error_rate:
-        print(f"jobs/eval.py: {errors} of {n} rows are errors (more than --max-error-rate {o.max_error_rate}); "
-              f"see the error column of {info.out}/samples", file=sys.stderr)
+    brief = {"run_id": info.run_id, "run_dir": str(info.out), "rows": s["rows"], "errors": s["errors"],
+             "seconds": round(seconds, 1), "rows_per_s": round(s["rows"] / seconds, 2) if seconds else None,
+             "shards_run": len(info.shards), "timings": info.timings,
+             **{split: {k: v[k] for k in ("action_acc", "argument_acc", "full_acc", "success", "goal_fraction")}
+                for split, v in s["by_split"].items()}}
+    print(json.dumps(brief, indent=2))
+    if s["rows"] and s["errors"] / s["rows"] > o.max_error_rate:
+        print(f"jobs/eval.py: {s['errors']} of {s['rows']} rows are errors (more than --max-error-rate "
+              f"{o.max_error_rate}); see the error column of {info.out}/samples", file=sys.stderr)
         return 1
     return 0
 

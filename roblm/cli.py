@@ -1,10 +1,14 @@
-"""The `roblm` command: data fetch, prepare, simulate, baseline, train, evaluate, report."""
+"""The `roblm` command: data fetch, prepare, simulate, check-simulator, baseline, train, generate, evaluate, report.
+
+Each subcommand's module is imported only to register its options; none of them imports torch before it runs
+(`roblm --help`, `roblm report` and `roblm data fetch` load no torch)."""
 from __future__ import annotations
 
 import argparse
 import json
 import os
 import sys
+
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -21,22 +25,22 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 def _locations(args: argparse.Namespace) -> tuple[str, str]:
     if not args.alfred:
-        sys.exit("roblm: no data location: pass --alfred or set ROBLM_ALFRED")
+        sys.exit(f"roblm {args.command}: no data location: pass --alfred or set ROBLM_ALFRED")
     layouts = args.layouts or os.path.join(args.alfred, "layouts")
     if not os.path.isdir(layouts):
-        sys.exit(f"roblm: layouts folder {layouts!r} not found: pass --layouts or set ROBLM_LAYOUTS")
+        sys.exit(f"roblm {args.command}: layouts folder {layouts!r} not found: pass --layouts or set ROBLM_LAYOUTS")
     return args.alfred, layouts
 
 
 def cmd_fetch(args: argparse.Namespace) -> int:
-    from roblm.fetch import fetch
+    from roblm.alfred.fetch import fetch
     r = fetch(args.dest, args.json_url, args.layouts_url, args.sha256)
     print(json.dumps({"json_root": str(r.json_root), "layouts": str(r.layouts), "files": r.files, "sha256": r.sha256}))
     return 0
 
 
 def cmd_prepare(args: argparse.Namespace) -> int:
-    from roblm.prepare import PrepareOptions, prepare
+    from roblm.dataset.prepare import PrepareOptions, prepare
     alfred, layouts = _locations(args)
     s = prepare(PrepareOptions(alfred, layouts, args.out, args.object_types, tuple(args.splits.split(",")),
                                args.summary_json, not args.no_progress))
@@ -47,7 +51,10 @@ def cmd_prepare(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from roblm import fetch as fetch_mod
+    from roblm.alfred import fetch as fetch_mod
+    from roblm.eval import commands, report
+    from roblm.planners.lm import cli as lm_cli
+    from roblm.sim import check_simulator
     ap = argparse.ArgumentParser(prog="roblm", description="RobLM: GPT-2 robot task planning on ALFRED")
     sub = ap.add_subparsers(dest="command", required=True)
 
@@ -64,17 +71,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", required=True, help="output folder")
     p.set_defaults(func=cmd_prepare)
 
-    for register in _extra_commands():
-        register(sub, _common, _locations)
+    commands.register_simulate(sub, _common)
+    check_simulator.register_cli(sub, _common, _locations)
+    commands.register_baseline(sub, _common)
+    lm_cli.register_train(sub)
+    lm_cli.register_generate(sub)
+    commands.register_evaluate(sub, _common)
+    report.register_cli(sub)
     args = ap.parse_args(argv)
     return args.func(args)
-
-
-def _extra_commands():
-    """Subcommands registered by the modules that own them."""
-    from roblm import baseline, check_simulator, evaluate, generate, report, simulate, train
-    return [simulate.register_cli, check_simulator.register_cli, baseline.register_cli, train.register_cli, generate.register_cli,
-            evaluate.register_cli, report.register_cli]
 
 
 if __name__ == "__main__":

@@ -21,13 +21,13 @@ def pytest_configure(config):
 
 @pytest.fixture(scope="session")
 def trajectories():
-    from roblm.data import iter_trajectories
+    from roblm.alfred.trajectories import iter_trajectories
     return list(iter_trajectories(SAMPLE, ("train", "valid_seen", "valid_unseen")))
 
 
 @pytest.fixture(scope="session")
 def builder(trajectories):
-    from roblm.scene import SceneBuilder
+    from roblm.alfred.scene import SceneBuilder
     return SceneBuilder(LAYOUTS, TYPES, trajectories)
 
 
@@ -39,7 +39,7 @@ def plate_traj(trajectories):
 @pytest.fixture(scope="session")
 def prepared_sample(tmp_path_factory):
     """`roblm prepare` of the sample (all splits)."""
-    from roblm.prepare import PrepareOptions, prepare
+    from roblm.dataset.prepare import PrepareOptions, prepare
     out = tmp_path_factory.mktemp("prepared")
     prepare(PrepareOptions(str(SAMPLE), str(LAYOUTS), str(out), progress=False))
     return out
@@ -48,7 +48,7 @@ def prepared_sample(tmp_path_factory):
 @pytest.fixture(scope="session")
 def tiny_checkpoint(prepared_sample, tmp_path_factory):
     """A tiny no-context RobLM trained for a few seconds on the sample's train split."""
-    from roblm.train import TrainOptions, train
+    from roblm.planners.lm.train import TrainOptions, train
     out = tmp_path_factory.mktemp("ckpt") / "tiny-none"
     train(TrainOptions(str(prepared_sample), str(out), model_config="tiny", vocab_size=500, epochs=3, lr=3e-3,
                        batch_size=8, progress=False, threads=2))

@@ -1,0 +1,1 @@
+"""ALFRED input: trajectories, object types, the agent's camera, scenes, the fetcher."""

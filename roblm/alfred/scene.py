@@ -1,0 +1,415 @@
+"""The scene of a trajectory: objects, receptacles, positions, initial containment, agent pose, reachable grid."""
+from __future__ import annotations
+
+import functools
+import json
+import math
+import os
+from collections import defaultdict
+from dataclasses import asdict, astuple, dataclass, field, replace
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+
+from roblm.alfred.trajectories import DataError, Pose, Trajectory, object_id, parse_object_id
+from roblm.alfred.objects import MOVABLE_RECEPTACLES, ObjectTypes, load_object_types
+from roblm.alfred.camera import CAMERA_HEIGHT_M
+
+GRID = 0.25
+
+
+def room_type(floor_plan: str) -> str:
+    """AI2-THOR's numbering: 1-30 kitchens, 201-230 living rooms, 301-330 bedrooms, 401-430 bathrooms."""
+    n = int(floor_plan.removeprefix("FloorPlan"))
+    return {0: "Kitchen", 2: "LivingRoom", 3: "Bedroom", 4: "Bathroom"}.get(n // 100, "Unknown")
+
+
+@dataclass(frozen=True)
+class Layout:
+    """What the per-floor-plan layout files say: reachable grid, receptacle interaction poses, object types."""
+
+    floor_plan: str
+    grid: frozenset[tuple[int, int]]
+    receptacle_poses: dict[str, Pose]
+    object_types: tuple[str, ...]
+
+    def approach_pose(self, position: tuple[float, float, float], agent_height: float = 0.9) -> Pose:
+        """A reachable pose facing `position`, about 0.75 m away (for objects with no recorded pose)."""
+        x, y, z = position
+        best = min(self.grid, key=lambda g: (abs(math.hypot(g[0] * GRID - x, g[1] * GRID - z) - 0.75), g))
+        dx, dz = x - best[0] * GRID, z - best[1] * GRID
+        rot = int(round(math.degrees(math.atan2(dx, dz)) / 90.0)) % 4 * 90
+        dist = max(math.hypot(dx, dz), 0.25)
+        horizon = int(round(math.degrees(math.atan2(agent_height + 0.675 - y, dist)) / 15.0)) * 15
+        return Pose(best[0] * GRID, best[1] * GRID, rot, max(-30, min(60, horizon)))
+
+
+@functools.lru_cache(maxsize=65536)
+def viewing_pose(grid: frozenset[tuple[int, int]], position: tuple[float, float, float],
+                 agent_height: float = 0.9) -> Pose | None:
+    """A grid pose from which the camera sees `position` near the centre of its view, 0.5-1.25 m away."""
+    x, y, z = position
+    best = None
+    for gx, gz in grid:
+        dx, dz = x - gx * GRID, z - gz * GRID
+        d = math.hypot(dx, dz)
+        if not 0.5 <= d <= 1.25:
+            continue
+        bearing = math.degrees(math.atan2(dx, dz)) % 360.0
+        rot = int(round(bearing / 90.0)) % 4 * 90
+        off = abs((bearing - rot + 180.0) % 360.0 - 180.0)
+        cost = (off / 45.0 + abs(d - 0.8), gx, gz)
+        if best is None or cost < best[0]:
+            best = (cost, gx, gz, rot, d)
+    if best is None:
+        return None
+    _, gx, gz, rot, d = best
+    horizon = int(round(math.degrees(math.atan2(agent_height + CAMERA_HEIGHT_M - y, d)) / 15.0)) * 15
+    return Pose(gx * GRID, gz * GRID, rot, max(-30, min(60, horizon)))
+
+
+@functools.lru_cache(maxsize=256)
+def load_layout(layouts: str, floor_plan: str) -> Layout:
+    """Read `<floor_plan>-layout.npy`, `-openable.json` and `-objects.json` from the layouts folder."""
+    d = Path(layouts)
+    try:
+        pts = np.load(d / f"{floor_plan}-layout.npy", allow_pickle=False)
+        grid = frozenset((int(round(x / GRID)), int(round(z / GRID))) for x, z in pts[:, :2])
+        openable = json.loads((d / f"{floor_plan}-openable.json").read_text())
+        poses = {k: Pose(float(v[0]), float(v[1]), int(v[2]) % 360, int(v[3])) for k, v in openable.items()}
+        types = tuple(json.loads((d / f"{floor_plan}-objects.json").read_text()))
+    except FileNotFoundError as e:
+        raise DataError(str(e.filename), "layouts", f"layout file missing for {floor_plan}") from None
+    return Layout(floor_plan, grid, poses, types)
+
+
+@dataclass(frozen=True)
+class SceneObject:
+    object_id: str
+    type: str
+    position: tuple[float, float, float]
+    movable: bool                  # from object_poses (pickupable); False for fixed receptacles
+    receptacle: bool
+    openable: bool = False
+    toggleable: bool = False
+    sliceable: bool = False
+    pose: Pose | None = None       # where the agent stands to interact with it
+    from_plans: bool = False       # known only from plans (fixed receptacles the layouts omit): not for context
+    extent: tuple[tuple[float, float, float], ...] = ()   # surface points besides the centre (fixed receptacles)
+    poses: tuple[Pose, ...] = ()   # every pose the floor plan's trajectories acted on it from (ALFRED's locations)
+
+    @property
+    def word(self) -> str:
+        return self.type.lower()
+
+
+@dataclass
+class Scene:
+    trial_id: str
+    floor_plan: str
+    room_type: str
+    agent: Pose
+    objects: dict[str, SceneObject]
+    containment: dict[str, str]               # movable object id -> receptacle id at the start
+    containment_source: dict[str, str]        # object id -> own | floorplan | geometry
+    grid: frozenset[tuple[int, int]]
+    object_types: tuple[str, ...]             # types present, from -objects.json
+    toggled_on: frozenset[str] = frozenset()
+    dirty_and_empty: bool = False
+
+    def instances(self, word: str) -> list[SceneObject]:
+        """Every object whose type word (lowercase type) is `word`."""
+        w = word.lower()
+        return [o for o in self.objects.values() if o.word == w]
+
+    @property
+    def receptacles(self) -> list[SceneObject]:
+        return [o for o in self.objects.values() if o.receptacle]
+
+
+@dataclass(frozen=True)
+class Evidence:
+    """A pickup seen in a trajectory: this object, at this position, was taken from this receptacle."""
+
+    trial_id: str
+    object_id: str
+    object_type: str
+    position: tuple[float, float, float]
+    receptacle_id: str
+    picked: bool = True      # False: inferred from a movable-receptacle plan that never picks the object
+
+
+def plan_id_aliases(traj: Trajectory) -> dict[str, str]:
+    """Pose-derived ids -> the plan's ids where the two round a coordinate differently (-00.235 -> -00.23 / -00.24)."""
+    plan_ids = {i for s in traj.steps for i in (s.object_id, s.receptacle_id) if i and "Sliced" not in i}
+    poses = {o.object_id: o for o in traj.object_poses}
+    out = {}
+    for pid in plan_ids - poses.keys():
+        t, (x, y, z) = parse_object_id(pid)
+        for o in traj.object_poses:
+            if o.type == t and all(abs(a - b) <= 0.0101 for a, b in zip(o.position, (x, y, z))):
+                out[o.object_id] = pid
+                break
+    return out
+
+
+def own_evidence(traj: Trajectory) -> list[Evidence]:
+    """Initial containment the trajectory's own plan proves: first pickups of objects not moved before."""
+    aliases = plan_id_aliases(traj)
+    poses = {aliases.get(o.object_id, o.object_id): o for o in traj.object_poses}
+    moved: set[str] = set()
+    out = []
+    for s in traj.steps:
+        # a slice lies where its whole object was: picking a slice tells where the unmoved whole object started
+        oid = "|".join(s.object_id.split("|")[:4]) if s.object_id and "Sliced" in s.object_id else s.object_id
+        if s.action == "PickupObject" and oid and oid not in moved:
+            o = poses.get(oid)
+            if o is not None and s.source_receptacle is not None:
+                rtype, rpos = s.source_receptacle
+                out.append(Evidence(traj.trial_id, oid, o.type, o.position, object_id(rtype, rpos)))
+        if s.action in ("PickupObject", "PutObject") and oid:
+            moved.add(oid)
+    out += _already_in_mrecep(traj, poses, out)
+    return out
+
+
+def _already_in_mrecep(traj: Trajectory, poses: dict, found: list[Evidence]) -> list[Evidence]:
+    """A movable-receptacle plan that never picks its target proves the target started in that receptacle."""
+    p = traj.pddl_params
+    if traj.task_type != "pick_and_place_with_movable_recep":
+        return []
+    target, mrecep = p.get("object_target", ""), p.get("mrecep_target", "")
+    picked = [s.object_id for s in traj.steps if s.action == "PickupObject" and s.object_id]
+    base = target.removesuffix("Sliced")
+    if any(parse_object_id(i)[0].removesuffix("Sliced") == base for i in picked):
+        return []   # the plan picks the target (or a slice of it): it did not start in the movable receptacle
+    holder = next((poses[i] for i in picked if i in poses and poses[i].type == mrecep), None)
+    if holder is None:
+        return []
+    cands = [(k, o) for k, o in poses.items() if o.type == target]
+    if not cands:
+        return []
+    k, o = min(cands, key=lambda ko: (sum((a - b) ** 2 for a, b in zip(ko[1].position, holder.position)), ko[0]))
+    return [Evidence(traj.trial_id, k, o.type, o.position, next(i for i, h in poses.items() if h is holder), False)]
+
+
+def _fix_sink_id(rid: str, known: Iterable[str]) -> str:
+    # Coordinates of a sink basin give `SinkBasin|...`; THOR names it `Sink|...|SinkBasin`.
+    for k in known:
+        if k.endswith("|" + rid.split("|")[0]) and k.split("|")[1:4] == rid.split("|")[1:4]:
+            return k
+    return rid
+
+
+class SceneBuilder:
+    """Builds scenes; holds layouts, the type table and the containment evidence of every floor plan."""
+
+    def __init__(self, layouts: str | os.PathLike, object_types: str | os.PathLike | ObjectTypes,
+                 trajectories: Iterable[Trajectory] = ()):
+        self.layouts = str(layouts)
+        self.types = object_types if isinstance(object_types, ObjectTypes) else load_object_types(str(object_types))
+        self.evidence: dict[str, list[Evidence]] = defaultdict(list)
+        # Fixed receptacles that layouts do not list (StoveBurner, CoffeeMachine, ...), seen in plans: id -> pose
+        self.extra_receptacles: dict[str, dict[str, Pose]] = defaultdict(dict)
+        # Poses the floor plan's trajectories stood at to act on each fixed object: id -> poses
+        self.view_poses: dict[str, dict[str, set[Pose]]] = defaultdict(lambda: defaultdict(set))
+        for t in trajectories:
+            self.add(t)
+
+    def add(self, traj: Trajectory) -> None:
+        """Record a trajectory's evidence (containment, receptacles it visits) for its floor plan."""
+        known = self._layout(traj.floor_plan).receptacle_poses
+        for ev in own_evidence(traj):
+            rid = _fix_sink_id(ev.receptacle_id, known)
+            self.evidence[traj.floor_plan].append(Evidence(ev.trial_id, ev.object_id, ev.object_type, ev.position, rid))
+        loc = None
+        for s in traj.steps:
+            if s.action == "GotoLocation":
+                loc = s.location
+                continue
+            source = object_id(*s.source_receptacle) if s.action == "PickupObject" and s.source_receptacle else None
+            for rid in (s.receptacle_id, s.object_id, source):
+                if loc is not None and rid and "Sliced" not in rid and \
+                        self._fixed_type(parse_object_id(rid)[0]):
+                    self.view_poses[traj.floor_plan][_fix_sink_id(rid, known)].add(loc)
+            for rid in (s.receptacle_id, s.object_id if s.action in ("HeatObject", "CoolObject", "CleanObject") else None):
+                if rid and rid not in known and parse_object_id(rid)[0] not in MOVABLE_RECEPTACLES:
+                    self.extra_receptacles[traj.floor_plan].setdefault(rid, loc)
+            if s.action == "PickupObject" and s.source_receptacle:
+                rid = _fix_sink_id(object_id(*s.source_receptacle), known)
+                if rid not in known and s.source_receptacle[0] not in MOVABLE_RECEPTACLES:
+                    self.extra_receptacles[traj.floor_plan].setdefault(rid, loc)
+
+    def _fixed_type(self, type_: str) -> bool:
+        info = self.types.get(type_)
+        return type_ not in MOVABLE_RECEPTACLES and not (info is not None and info.has("Pickupable"))
+
+    def save_evidence(self, path: str | os.PathLike) -> None:
+        """Write the evidence and extra receptacles of every floor plan (so later runs build the same scenes)."""
+        plans = sorted(set(self.evidence) | set(self.extra_receptacles) | set(self.view_poses))
+        doc = {fp: {"evidence": [astuple(e) for e in self.evidence.get(fp, [])],
+                    "extra_receptacles": {r: asdict(p) if p else None
+                                          for r, p in self.extra_receptacles.get(fp, {}).items()},
+                    "view_poses": {r: sorted(astuple(p) for p in ps)
+                                   for r, ps in sorted(self.view_poses.get(fp, {}).items())}} for fp in plans}
+        tmp = Path(f"{path}.tmp")
+        tmp.write_text(json.dumps(doc))
+        tmp.replace(path)
+
+    def load_evidence(self, path: str | os.PathLike) -> None:
+        """Add the evidence that `save_evidence` wrote (for instance `<prepared data>/evidence.json`)."""
+        try:
+            doc = json.loads(Path(path).read_text())
+            for fp, d in doc.items():
+                self.evidence[fp] += [Evidence(t, o, ty, tuple(pos), r, bool(pk)) for t, o, ty, pos, r, pk in d["evidence"]]
+                for rid, p in d["extra_receptacles"].items():
+                    self.extra_receptacles[fp].setdefault(rid, Pose(**p) if p else None)
+                for rid, ps in d.get("view_poses", {}).items():
+                    self.view_poses[fp][rid].update(Pose(*p) for p in ps)
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise DataError(str(path), "evidence", f"unreadable scene evidence: {type(e).__name__}: {e}") from e
+
+    def _layout(self, floor_plan: str) -> Layout:
+        return load_layout(self.layouts, floor_plan)
+
+    def build(self, traj: Trajectory, own: bool = True) -> Scene:
+        """The scene at the trajectory's start; `own=False` infers containment without its own evidence."""
+        layout = self._layout(traj.floor_plan)
+        objects: dict[str, SceneObject] = {}
+        for rid, pose in layout.receptacle_poses.items():
+            objects[rid] = self._object(rid, False, pose)
+        for rid, pose in self.extra_receptacles.get(traj.floor_plan, {}).items():
+            if rid not in objects:
+                objects[rid] = self._object(rid, False, pose or layout.approach_pose(parse_object_id(rid)[1]), plans=True)
+        aliases = plan_id_aliases(traj)
+        for op in traj.object_poses:
+            oid = aliases.get(op.object_id, op.object_id)
+            if oid not in objects:
+                objects[oid] = self._object(oid, True, layout.approach_pose(op.position), op.type, op.position)
+        # Objects the plan toggles or uses but that object_poses omits (lamps are fixed): add from the plan's ids.
+        for s in traj.steps:
+            for oid in (s.object_id, s.receptacle_id):
+                if oid and oid not in objects and "Sliced" not in oid:
+                    objects[oid] = self._object(oid, False, layout.approach_pose(parse_object_id(oid)[1]), plans=True)
+        containment, source = self.infer_containment(traj, objects, own)
+        objects = self._with_extents(traj.floor_plan, objects, containment)
+        on = frozenset(oid for oid, o in objects.items()
+                       if o.toggleable and any(t.get("objectType") == o.type and t.get("isOn") for t in traj.object_toggles))
+        return Scene(traj.trial_id, traj.floor_plan, room_type(traj.floor_plan), traj.agent_pose, objects,
+                     containment, source, layout.grid, layout.object_types, on, traj.dirty_and_empty)
+
+    def _with_extents(self, floor_plan: str, objects: dict[str, SceneObject], containment: dict[str, str]
+                      ) -> dict[str, SceneObject]:
+        """Fixed objects' extent (where objects were recorded on them: this scene, the floor plan's pickups) and the
+        poses the floor plan's trajectories stood at to act on them.
+
+        THOR sees a large receptacle (counter top, cabinet, sink) where any part of it is in view, and its centre
+        can lie metres from the part the agent faces; the recorded objects mark where its surface is."""
+        points: dict[str, set] = defaultdict(set)
+        for oid, rid in containment.items():
+            points[rid].add(objects[oid].position)
+        for e in self.evidence.get(floor_plan, []):
+            if e.picked:
+                points[e.receptacle_id].add(tuple(e.position))
+        # and the poses trajectories acted on it from: THOR showed it there (roblm.alfred.camera.sees)
+        views = self.view_poses.get(floor_plan, {})
+        out = dict(objects)
+        for rid, o in objects.items():
+            if o.movable:
+                continue
+            used = views.get(rid, set())
+            out[rid] = replace(o, extent=tuple(sorted(p for p in points[rid] if p != o.position)),
+                               poses=tuple(sorted(used, key=astuple)))
+        return out
+
+    def _object(self, oid: str, movable: bool, pose: Pose | None, type_: str | None = None,
+                position: tuple[float, float, float] | None = None, plans: bool = False) -> SceneObject:
+        t, pos = parse_object_id(oid)
+        t, pos = type_ or t, position or pos
+        info = self.types.get(t)
+        has = (lambda p: info is not None and info.has(p))
+        return SceneObject(oid, t, pos, movable, self.types.is_receptacle(t),
+                           has("Openable"), has("Toggleable"), has("Sliceable"), pose, plans)
+
+    def infer_containment(self, traj: Trajectory, objects: dict[str, SceneObject], own: bool = True
+                          ) -> tuple[dict[str, str], dict[str, str]]:
+        """Containment of each movable object: own evidence, then other trajectories' nearest evidence, then geometry."""
+        containment, source = {}, {}
+        mine = {e.object_id: e.receptacle_id for e in own_evidence(traj)} if own else {}
+        mine = {k: _fix_sink_id(v, objects) for k, v in mine.items()}
+        others = [e for e in self.evidence.get(traj.floor_plan, []) if e.trial_id != traj.trial_id]
+        ev_pos = np.array([e.position for e in others]) if others else np.zeros((0, 3))
+        fixed = [o for o in objects.values() if o.receptacle and not o.movable]
+        for o in objects.values():
+            if not o.movable:
+                continue
+            if o.object_id in mine:
+                containment[o.object_id], source[o.object_id] = mine[o.object_id], "own"
+                continue
+            rid = None
+            if len(others):
+                # Height weighs more: shelves and cabinets stack at one (x, z).
+                d = np.linalg.norm((ev_pos - np.array(o.position)) * (1.0, 3.0, 1.0), axis=1)
+                # Same receptacle if another trajectory's object lay within 0.5 m of here at a similar height.
+                order = np.argsort(d, kind="stable")
+                for i in order[:3]:
+                    e = others[i]
+                    if d[i] < 0.5 and e.receptacle_id in objects and e.receptacle_id != o.object_id \
+                            and not objects[e.receptacle_id].movable:
+                        rid = e.receptacle_id
+                        break
+            if rid is not None:
+                containment[o.object_id], source[o.object_id] = rid, "floorplan"
+                continue
+            rid = self._nearest_receptacle(o, fixed)
+            if rid is not None:
+                containment[o.object_id], source[o.object_id] = rid, "geometry"
+        return containment, source
+
+    def _nearest_receptacle(self, o: SceneObject, fixed: list[SceneObject]) -> str | None:
+        # Receptacles below or level with the object, compatible types preferred, horizontal distance first.
+        def cost(r: SceneObject) -> float:
+            dx, dy, dz = o.position[0] - r.position[0], o.position[1] - r.position[1], o.position[2] - r.position[2]
+            penalty = 0.0 if self.types.compatible(o.type, r.type) else 1.0
+            return math.hypot(dx, dz) + 0.5 * abs(dy) + penalty + (2.0 if dy < -0.1 else 0.0)
+        near = [r for r in fixed if math.hypot(o.position[0] - r.position[0], o.position[2] - r.position[2]) <= 1.5]
+        best = min(near, key=lambda r: (cost(r), r.object_id), default=None)
+        return best.object_id if best else None   # nothing near: it lies on the floor
+
+
+@dataclass
+class ContainmentCheck:
+    """Leave-one-out agreement of inferred containment with each trajectory's own evidence."""
+
+    total: int = 0
+    agree: int = 0
+    by_source: dict[str, list[int]] = field(default_factory=lambda: defaultdict(lambda: [0, 0]))
+    confusions: dict[tuple[str, str], int] = field(default_factory=lambda: defaultdict(int))
+
+    def add(self, builder: SceneBuilder, traj: Trajectory) -> None:
+        ev = [e for e in own_evidence(traj) if e.picked]
+        if not ev:
+            return
+        scene = builder.build(traj, own=False)
+        for e in ev:
+            truth = _fix_sink_id(e.receptacle_id, scene.objects)
+            got = scene.containment.get(e.object_id)
+            src = scene.containment_source.get(e.object_id, "none")
+            ok = got == truth
+            self.total += 1
+            self.agree += ok
+            self.by_source[src][0] += ok
+            self.by_source[src][1] += 1
+            if not ok:
+                self.confusions[(truth.split("|")[0], (got or "none").split("|")[0])] += 1
+
+    @property
+    def rate(self) -> float:
+        return self.agree / self.total if self.total else float("nan")
+
+    def as_dict(self) -> dict:
+        top = sorted(self.confusions.items(), key=lambda kv: -kv[1])[:10]
+        return {"picked_objects": self.total, "agree": self.agree, "agreement": round(self.rate, 4),
+                "by_source": {k: {"agree": v[0], "total": v[1]} for k, v in self.by_source.items()},
+                "top_confusions": [{"truth": a, "inferred": b, "count": c} for (a, b), c in top]}

@@ -1,0 +1,97 @@
+"""`roblm prepare`: one Parquet row per annotation with goal, context texts and the target plan."""
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections import Counter, defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+from tqdm import tqdm
+
+from roblm.alfred.trajectories import SkipReport, Trajectory, iter_trajectories, save_trajectories
+from roblm.dataset.graph2nl import CONTEXT_MODES, graph2nl
+from roblm.dataset.plan import Plan
+from roblm.alfred.scene import ContainmentCheck, SceneBuilder
+from roblm.dataset.samples import EVIDENCE, TRAJECTORIES, context_column, default_object_types
+
+CONTEXT_COLUMNS = tuple(f"context_{m}_{f}" for m in CONTEXT_MODES if m != "none" for f in ("words", "symbols"))
+SCHEMA = pa.schema([
+    ("split", pa.string()), ("trial_id", pa.string()), ("task", pa.string()), ("annotation", pa.int32()),
+    ("task_type", pa.string()), ("floor_plan", pa.string()), ("goal", pa.string()),
+    *[(c, pa.string()) for c in CONTEXT_COLUMNS],
+    ("plan", pa.string()), ("n_steps", pa.int32()), ("pddl_params", pa.string()),
+])
+
+
+@dataclass
+class PrepareOptions:
+    alfred: str
+    layouts: str
+    out: str
+    object_types: str = ""
+    splits: tuple[str, ...] = ("train", "valid_seen", "valid_unseen")
+    summary_json: str | None = None
+    progress: bool = True
+
+
+def context_texts(builder: SceneBuilder, traj: Trajectory) -> dict[str, str]:
+    scene = builder.build(traj)
+    out = {}
+    for m in CONTEXT_MODES:
+        if m == "none":
+            continue
+        for sym in (False, True):
+            out[context_column(m, sym)] = graph2nl(scene, m, traj.pddl_params, symbols=sym, types=builder.types)
+    return out
+
+
+def rows_of(traj: Trajectory, contexts: dict[str, str]) -> list[dict]:
+    plan = Plan.of(traj)
+    return [{"split": traj.split, "trial_id": traj.trial_id, "task": traj.task, "annotation": a.index,
+             "task_type": traj.task_type, "floor_plan": traj.floor_plan, "goal": " ".join(a.goal.split()),
+             **contexts, "plan": plan.text(), "n_steps": len(plan.steps),
+             "pddl_params": json.dumps(traj.pddl_params, sort_keys=True)} for a in traj.annotations]
+
+
+def prepare(opts: PrepareOptions) -> dict:
+    """Write `<out>/<split>.parquet` and return the summary (rows per split, skips, containment agreement)."""
+    t0 = time.perf_counter()
+    report = SkipReport()
+    trajs = list(tqdm(iter_trajectories(opts.alfred, opts.splits, report), desc="load", disable=not opts.progress))
+    builder = SceneBuilder(opts.layouts, opts.object_types or default_object_types(opts.layouts), trajs)
+    rows: dict[str, list[dict]] = defaultdict(list)
+    checks: dict[str, ContainmentCheck] = defaultdict(ContainmentCheck)
+    no_annotation = Counter()
+    for traj in tqdm(trajs, desc="scenes", disable=not opts.progress):
+        checks[traj.split].add(builder, traj)
+        if not traj.annotations:
+            no_annotation[traj.split] += 1
+        rows[traj.split] += rows_of(traj, context_texts(builder, traj))
+    out = Path(opts.out)
+    out.mkdir(parents=True, exist_ok=True)
+    for split in opts.splits:
+        table = pa.Table.from_pylist(rows.get(split, []), schema=SCHEMA)
+        tmp = out / f".{split}.parquet.tmp"
+        pq.write_table(table, tmp)
+        tmp.replace(out / f"{split}.parquet")
+    # The scenes' evidence, so that evaluation builds exactly the scenes whose contexts are in these rows.
+    builder.save_evidence(out / EVIDENCE)
+    for split in opts.splits:
+        save_trajectories(out / TRAJECTORIES / f"{split}.jsonl.gz", (t for t in trajs if t.split == split))
+    summary = {
+        "rows": {s: len(rows.get(s, [])) for s in opts.splits},
+        "trajectories": dict(report.loaded),
+        "trajectories_without_annotations": dict(no_annotation),
+        "skipped": len(report.errors), "skipped_by_reason": report.by_reason,
+        "skipped_files": [str(e) for e in report.errors],
+        "containment_leave_one_out": {s: c.as_dict() for s, c in checks.items()},
+        "seconds": round(time.perf_counter() - t0, 2),
+    }
+    if opts.summary_json:
+        Path(opts.summary_json).parent.mkdir(parents=True, exist_ok=True)
+        Path(opts.summary_json).write_text(json.dumps(summary, indent=2))
+    return summary

@@ -1,0 +1,131 @@
+"""The prepared-data interface: what evaluation reads (sample rows, trajectories, scenes) from `roblm prepare`'s
+folder or, for per-trajectory runs without one, straight from the ALFRED archive."""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from roblm.alfred.scene import Scene, SceneBuilder
+from roblm.alfred.trajectories import DataError, SkipReport, Trajectory, iter_trajectories, load_trajectories
+from roblm.dataset.plan import Plan
+
+EVIDENCE = "evidence.json"
+TRAJECTORIES = "trajectories"    # <out>/trajectories/<split>.jsonl.gz: the parsed trajectories
+
+
+def context_column(mode: str, symbols: bool = False) -> str | None:
+    """Column of the prepared dataset holding a context mode's text (None for `none`)."""
+    return None if mode == "none" else f"context_{mode}_{'symbols' if symbols else 'words'}"
+
+
+def default_object_types(layouts: str) -> str:
+    """`ai2thor_object_types.csv` beside the layouts folder, unless ROBLM_OBJECT_TYPES says otherwise."""
+    return os.environ.get("ROBLM_OBJECT_TYPES") or str(Path(layouts).parent / "ai2thor_object_types.csv")
+
+
+def evaluation_builder(layouts: str, object_types: str, trajectories, data: str | os.PathLike | None = None
+                       ) -> SceneBuilder:
+    """Scenes for evaluation: with the evidence `roblm prepare` saved in `data` (the scenes its contexts describe),
+    else with the evidence of the given trajectories."""
+    types = object_types or default_object_types(layouts)
+    evidence = Path(data) / EVIDENCE if data else None
+    if evidence is not None and evidence.is_file():
+        builder = SceneBuilder(layouts, types)
+        builder.load_evidence(evidence)
+        return builder
+    return SceneBuilder(layouts, types, trajectories)
+
+
+def evaluation_trajectories(alfred: str | os.PathLike | None, data: str | os.PathLike | None, splits,
+                            report: SkipReport | None = None) -> list[Trajectory]:
+    """The splits' trajectories: from `roblm prepare`'s copy in `data` where it has every split (a fraction of a
+    second, where streaming the archive takes seconds in every simulator actor), else read from `alfred`."""
+    files = [Path(data) / TRAJECTORIES / f"{s}.jsonl.gz" for s in splits] if data else []
+    if files and all(f.is_file() for f in files):
+        found = [t for f in files for t in load_trajectories(f)]
+        if report is not None:
+            report.loaded.update(t.split for t in found)
+        return found
+    if alfred is None:
+        raise FileNotFoundError(f"no prepared trajectories for {','.join(splits)} under {data} and no ALFRED folder")
+    return list(iter_trajectories(alfred, splits, report))
+
+
+def scene_words(row: dict) -> frozenset[str]:
+    """The object words of a sample's scene, read from its scene-knowledge context."""
+    text = row["context_scene_knowledge_words"]
+    return frozenset(w.strip() for w in text.split("=", 1)[1].rstrip("]").split(",") if w.strip())
+
+
+def domain_words(rows: list[dict]) -> frozenset[str]:
+    """The object words of every scene in `rows`: what a no-context model may name when constrained."""
+    return frozenset().union(*(scene_words(r) for r in rows)) if rows else frozenset()
+
+
+def trajectory_row(traj: Trajectory) -> dict:
+    """A trajectory as one sample row (its first annotation's goal; no contexts): per-trajectory runs."""
+    a = traj.annotations[0] if traj.annotations else None
+    return {"split": traj.split, "trial_id": traj.trial_id, "task": traj.task, "annotation": a.index if a else 0,
+            "task_type": traj.task_type, "floor_plan": traj.floor_plan, "goal": " ".join(a.goal.split()) if a else "",
+            "plan": Plan.of(traj).text(), "pddl_params": json.dumps(traj.pddl_params, sort_keys=True),
+            "source": traj.source}
+
+
+def data_error_row(err: DataError, splits) -> dict:
+    """A trajectory that could not be read, as a sample row that carries its error (count in = count out)."""
+    parts = err.source.split("!")[-1].split("/")
+    return {"split": next((s for s in splits if f"/{s}/" in err.source), ""),
+            "trial_id": parts[-2] if len(parts) >= 2 else "", "task": parts[-3] if len(parts) >= 3 else "",
+            "annotation": 0, "task_type": None, "goal": "", "plan": "", "source": err.source,
+            "data_error": str(err)}
+
+
+@dataclass
+class World:
+    """The splits' trajectories and their initial scenes, built once per trajectory and cached."""
+
+    alfred: str | None
+    layouts: str
+    data: str | None
+    splits: tuple[str, ...]
+    object_types: str = ""
+    report: SkipReport = field(default_factory=SkipReport)
+
+    def __post_init__(self):
+        found = evaluation_trajectories(self.alfred, self.data, self.splits, self.report)
+        self.trajectories = {(t.split, t.trial_id): t for t in found}
+        self.builder = evaluation_builder(self.layouts, self.object_types, found, self.data)
+        self.scenes: dict = {}
+
+    def trajectory(self, split: str, trial_id: str) -> Trajectory:
+        t = self.trajectories.get((split, trial_id))
+        if t is None:
+            raise LookupError(f"trajectory {split}/{trial_id} not found under {self.data or self.alfred}")
+        return t
+
+    def scene(self, split: str, trial_id: str) -> Scene:
+        key = (split, trial_id)
+        if key not in self.scenes:
+            self.scenes[key] = self.builder.build(self.trajectory(split, trial_id))
+        return self.scenes[key]
+
+
+def load_samples(data: str | None, splits, max_samples: int | None = None, world: World | None = None
+                 ) -> dict[str, list[dict]]:
+    """Sample rows per split: the prepared annotations of `data`, or with `world` one row per trajectory (and one
+    per trajectory that could not be read), in load order; `max_samples` keeps the first N of each split."""
+    out: dict[str, list[dict]] = {s: [] for s in splits}
+    if world is not None:
+        for t in world.trajectories.values():
+            out[t.split].append(trajectory_row(t))
+        for e in world.report.errors:
+            r = data_error_row(e, splits)
+            out.setdefault(r["split"], []).append(r)
+    else:
+        for s in splits:
+            out[s] = pd.read_parquet(Path(data) / f"{s}.parquet").to_dict("records")
+    return {s: rows[:max_samples] if max_samples else rows for s, rows in out.items()}

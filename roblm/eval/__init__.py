@@ -1,0 +1,1 @@
+"""The evaluation core: configuration, rows, scoring, runs (local and Ray), summaries, reports."""

@@ -1,0 +1,198 @@
+"""What decides a run's results (EvalConfig, validated before any work), its content hash, and its provenance."""
+from __future__ import annotations
+
+import datetime as dt
+import hashlib
+import json
+import os
+import platform
+import shutil
+import subprocess
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from roblm.dataset.graph2nl import CONTEXT_MODES
+from roblm.sim.grounding import DEFAULT_CANDIDATE_CAP
+from roblm.sim.reach import REACH_MODES
+
+PLANNER_NAMES = ("roblm", "fd", "expert")   # roblm.planners.PLANNERS, without importing any planner
+DECODINGS = ("greedy", "sample", "beam")
+SIMULATORS = ("symbolic", "thor")
+FD_SEARCH = "lazy_greedy([ff()], preferred=[ff()])"
+
+
+class OptionError(ValueError):
+    """A bad option: commands exit 2 naming it, before any work (or Ray) starts."""
+
+
+@dataclass
+class EvalConfig:
+    """Everything that decides a run's results; its hash goes on every row."""
+
+    data: str | None                      # `roblm prepare`'s folder (None: per-trajectory runs read `alfred`)
+    alfred: str | None
+    layouts: str
+    planner: str = "roblm"
+    checkpoint: str | None = None
+    splits: tuple[str, ...] = ("valid_seen", "valid_unseen")
+    context: str = "none"
+    symbols: bool = False
+    decoding: str = "greedy"
+    num_samples: int = 1
+    top_k: int = 10
+    top_p: float = 0.9
+    num_beams: int = 4
+    batch_size: int = 64
+    max_new_tokens: int = 256
+    constrained: bool = False
+    candidate_cap: int = DEFAULT_CANDIDATE_CAP
+    fd_time_limit: float = 30.0
+    fd_search: str = FD_SEARCH
+    fd_domain: str | None = None          # default: ALFRED's domain in or beside `alfred`
+    validate: bool = False                # fd: check each plan with unified-planning's validator
+    validate_per_type: int | None = None  # fd: validate only the first N trajectories of each task type
+    use_ids: bool = False                 # expert: ground with ALFRED's own instance ids
+    per_trajectory: bool = False          # one sample per trajectory (its plan, its first goal), not per annotation
+    simulate: bool = True                 # execute the plans (else only score them)
+    seed: int = 0
+    simulator: str = "symbolic"           # symbolic | thor
+    reach: str = "visible"                # roblm.sim.reach.REACH_MODES: what the simulated agent can act on
+    thor: dict = field(default_factory=dict)   # roblm.sim.thor.ThorOptions fields, for --simulator thor
+    shard_size: int = 64
+    max_samples: int | None = None
+    object_types: str = ""
+
+    def __post_init__(self):
+        """Choices, ranges and paths (made absolute, so a Ray job's copy of the working dir finds them)."""
+        for name, value, choices in (("planner", self.planner, PLANNER_NAMES), ("decoding", self.decoding, DECODINGS),
+                                     ("context", self.context, CONTEXT_MODES), ("simulator", self.simulator, SIMULATORS),
+                                     ("reach", self.reach, REACH_MODES)):
+            if value not in choices:
+                raise OptionError(f"--{name} {value!r}: one of {', '.join(choices)}")
+        for name in ("num_samples", "shard_size", "candidate_cap", "batch_size", "max_new_tokens", "num_beams"):
+            if getattr(self, name) < 1:
+                raise OptionError(f"--{name.replace('_', '-')} {getattr(self, name)}: at least 1")
+        if self.fd_time_limit <= 0:
+            raise OptionError(f"--fd-time-limit {self.fd_time_limit}: seconds, more than 0")
+        self.splits = tuple(self.splits)
+        self.alfred = absolute(self.alfred, "--alfred") if self.alfred else None
+        self.layouts = absolute(self.layouts, "--layouts")
+        self.data = absolute(self.data, "--data") if self.data else None
+        if self.data and not self.per_trajectory:
+            for split in self.splits:
+                if not (Path(self.data) / f"{split}.parquet").is_file():
+                    raise OptionError(f"--data: {self.data}/{split}.parquet not found (run roblm prepare, or check --splits)")
+        if not self.data and not self.per_trajectory:
+            raise OptionError("--data: a `roblm prepare` folder is needed to evaluate annotations")
+        if not self.data and not self.alfred:
+            raise OptionError("--alfred: no trajectories without it (or --data)")
+        if self.planner == "roblm":
+            if not self.checkpoint:
+                raise OptionError("--planner roblm needs --checkpoint")
+            self.checkpoint = absolute(self.checkpoint, "--checkpoint")
+            if not (Path(self.checkpoint) / "model.safetensors").is_file():
+                raise OptionError(f"--checkpoint: {self.checkpoint} holds no model.safetensors")
+        if self.fd_domain:
+            self.fd_domain = absolute(self.fd_domain, "--domain")
+
+    def hash(self) -> str:
+        """What decides the results, by content: the settings, the checkpoint's weights, the prepared data (or
+        the archive) and the layouts (not their paths), so retraining into the same folder gives a new hash."""
+        d = asdict(self)
+        for k in ("data", "alfred", "layouts", "checkpoint", "object_types", "fd_domain"):
+            d.pop(k)
+        d["checkpoint_digest"] = content_digest(self.checkpoint, ("*.safetensors", "tokenizer.json")) \
+            if self.checkpoint else None
+        if self.data:
+            d["data_digest"] = content_digest(self.data, [f"{s}.parquet" for s in self.splits] + [
+                "evidence.json"] + [f"trajectories/{s}.jsonl.gz" for s in self.splits])
+        else:
+            d["data_digest"] = content_digest(self.alfred, ("json_2.1.0.tar.xz", "json_2.1.0/*/*/*/traj_data.json",
+                                                            "*/*/*/traj_data.json"))
+        d["layouts_digest"] = content_digest(self.layouts, ("*.npy", "*.json"))
+        if self.planner == "fd" and self.fd_domain:
+            d["domain_digest"] = content_digest(Path(self.fd_domain).parent, (Path(self.fd_domain).name,))
+        return hashlib.sha1(json.dumps(d, sort_keys=True, default=list).encode()).hexdigest()[:12]
+
+
+def absolute(path: str, option: str) -> str:
+    p = Path(path).expanduser().resolve()
+    if not p.exists():
+        raise OptionError(f"{option}: {path} not found (resolved to {p})")
+    return str(p)
+
+
+def checkpoint_training(checkpoint: str) -> dict:
+    f = Path(checkpoint) / "roblm_training.json"
+    return json.loads(f.read_text()) if f.is_file() else {}
+
+
+def resolve_context(checkpoint: str, context: str | None, symbols: bool | None, force: bool) -> tuple[str, bool]:
+    """The checkpoint's training context and symbols unless given; a mismatch is an OptionError unless forced."""
+    trained = checkpoint_training(checkpoint)
+    want = (trained.get("context", "none"), bool(trained.get("symbols", False)))
+    got = (context or want[0], want[1] if symbols is None else bool(symbols))
+    if got != want and not force:
+        raise OptionError(f"--context {got[0]} --symbols={got[1]}: the checkpoint was trained with context "
+                          f"{want[0]}, symbols={want[1]} (pass --force-context to evaluate it so anyway)")
+    return got
+
+
+_DIGESTS: dict = {}
+
+
+def content_digest(folder: str | os.PathLike, patterns) -> str:
+    """sha256 over the files of `folder` matching `patterns` (names and bytes), cached per file size and mtime."""
+    files = sorted({f for p in patterns for f in Path(folder).glob(p) if f.is_file()})
+    h = hashlib.sha256()
+    for f in files:
+        st = f.stat()
+        key = (str(f.resolve()), st.st_size, st.st_mtime_ns)
+        if key not in _DIGESTS:
+            d = hashlib.sha256()
+            with open(f, "rb") as fh:
+                for chunk in iter(lambda: fh.read(1 << 20), b""):
+                    d.update(chunk)
+            _DIGESTS[key] = d.hexdigest()
+        h.update(str(f.relative_to(folder)).encode() + b"\0" + _DIGESTS[key].encode())
+    return h.hexdigest()[:16]
+
+
+def _git(*args: str) -> str | None:
+    try:
+        r = subprocess.run(["git", *args], cwd=Path(__file__).parent, capture_output=True, text=True, timeout=10)
+        return r.stdout.strip() if r.returncode == 0 else None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def git_commit() -> str:
+    """The commit the code runs at: ROBLM_GIT_COMMIT (set by cluster/submit.sh), else `git rev-parse HEAD`."""
+    return os.environ.get("ROBLM_GIT_COMMIT") or _git("rev-parse", "HEAD") or "unknown"
+
+
+PACKAGES = ("roblm", "torch", "transformers", "tokenizers", "ray", "pyarrow", "pandas", "up-fast-downward",
+            "unified-planning", "ai2thor")
+
+
+def provenance() -> dict:
+    """Where and with what a run ran: package versions, cores, GPU, host, commit and whether the tree was dirty."""
+    from importlib import metadata
+    versions = {}
+    for p in PACKAGES:
+        try:
+            versions[p] = metadata.version(p)
+        except metadata.PackageNotFoundError:
+            versions[p] = None
+    gpu = "none"
+    if shutil.which("nvidia-smi"):   # not torch: the driver of a fd or expert run never imports it
+        r = subprocess.run(["nvidia-smi", "-L"], capture_output=True, text=True)
+        gpu = r.stdout.strip() or "none"
+    status = _git("status", "--porcelain", "--untracked-files=no")
+    return {"packages": versions, "python": platform.python_version(), "platform": platform.platform(),
+            "host": platform.node(), "cores": os.cpu_count(), "gpu": gpu, "git_commit": git_commit(),
+            "git_dirty": None if status is None else bool(status), "start": now()}
+
+
+def now() -> str:
+    return dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")

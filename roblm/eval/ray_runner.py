@@ -1,0 +1,95 @@
+"""The core on Ray: one task per shard, feeding a pool of planner actors (RobLM generation, GPU where there is
+one; Fast Downward with its time limit) and a pool of simulator actors; shards go to the least loaded actors."""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from roblm.eval.config import EvalConfig
+from roblm.eval.rows import base_row, error_fields
+from roblm.eval.run import RunInfo, finish_run, prepare_run, process_shard, write_shard
+from roblm.eval.workers import PlannerWorker, SimulationWorker, inline
+
+
+@dataclass
+class RayPlan:
+    planner_actors: int = 1                  # RobLM: generation actors (each loads the model); fd: solver actors
+    simulator_actors: int = 1
+    gpus_per_planner_actor: float = 1.0      # RobLM, used only where the cluster has GPUs
+    generation_threads: int = 1
+    max_in_flight: int | None = None         # shards submitted at once (default: 2 per actor)
+    retries: int = 3
+    thor_cpus: float = 1.0                   # per simulator actor with --simulator thor
+    thor_gpus: float = 0.0
+    thor_memory_gb: float = 4.0
+
+
+def _ray_shard(rows: list[dict], cfg: EvalConfig, planner, sim) -> list[dict]:
+    import ray
+    return process_shard(rows, cfg, planner, sim, lambda method, *a: ray.get(method.remote(*a)))
+
+
+def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume: bool = False,
+            plan: RayPlan | None = None, progress: bool = True, commit: str | None = None) -> RunInfo:
+    """Shard tasks on the connected Ray cluster; finished shards are written as they complete."""
+    import ray
+    from tqdm import tqdm
+    plan = plan or RayPlan()
+    info = prepare_run(cfg, out, run_id, resume, commit)
+    t0 = time.perf_counter()
+    opts = dict(max_restarts=plan.retries, max_task_retries=plan.retries)
+    planners = []
+    if not inline(cfg):
+        res = {"num_cpus": 1}
+        if cfg.planner == "roblm" and ray.cluster_resources().get("GPU", 0) > 0:
+            res["num_gpus"] = plan.gpus_per_planner_actor
+        Planner = ray.remote(PlannerWorker)
+        # Named, so that operators (and the fault tests) can find them: `ray.get_actor("roblm-sim-<run>-0")`.
+        planners = [Planner.options(name=f"roblm-{cfg.planner}-{info.run_id}-{i}", **res, **opts)
+                    .remote(cfg, plan.generation_threads) for i in range(plan.planner_actors)]
+    Sim = ray.remote(SimulationWorker)
+    sim_res: dict = {"num_cpus": 1}
+    if cfg.simulator == "thor":   # a THOR actor renders: it asks for its GPU share and memory
+        sim_res = {"num_cpus": plan.thor_cpus, "num_gpus": plan.thor_gpus, "memory": int(plan.thor_memory_gb * 2**30)}
+    sims = [Sim.options(name=f"roblm-sim-{info.run_id}-{i}", **sim_res, **opts).remote(cfg)
+            for i in range(plan.simulator_actors)]
+    try:   # an actor that cannot start (THOR without a display, say) stops the job with its cause, not error rows
+        ray.get([a.ready.remote() for a in sims + planners])
+    except ray.exceptions.RayActorError as e:
+        raise RuntimeError(f"actors could not start: {e}") from e
+    t1 = time.perf_counter()
+    # Shard tasks only orchestrate (they wait on actors), so they hold no CPU.
+    task = ray.remote(_ray_shard).options(num_cpus=0, max_retries=plan.retries, retry_exceptions=False)
+    limit = plan.max_in_flight or 2 * max(len(planners), len(sims))
+    todo = list(info.shards)
+    running: dict = {}
+    bar = tqdm(total=len(todo), desc=f"shards ({info.run_id})", disable=not progress)
+    load = {"planner": [0] * len(planners), "sim": [0] * len(sims)}   # shards in flight per actor
+    while todo or running:
+        while todo and len(running) < limit:
+            name, rows = todo.pop(0)
+            # the least loaded actors take the next shard (not actor k mod n): a slow actor holds no one back
+            p = min(range(len(planners)), key=lambda i: (load["planner"][i], i)) if planners else None
+            m = min(range(len(sims)), key=lambda i: (load["sim"][i], i))
+            ref = task.remote(rows, cfg, planners[p] if planners else None, sims[m])
+            running[ref] = (name, rows, p, m)
+            if p is not None:
+                load["planner"][p] += 1
+            load["sim"][m] += 1
+        ready, _ = ray.wait(list(running), num_returns=1)
+        for ref in ready:
+            name, rows, p, m = running.pop(ref)
+            if p is not None:
+                load["planner"][p] -= 1
+            load["sim"][m] -= 1
+            try:
+                result = ray.get(ref)
+            except Exception as e:   # retries spent: the shard's samples become error rows, none is lost
+                result = [base_row(r, 0, cfg) | error_fields(e, with_traceback=False) for r in rows]
+            write_shard(info.out / "samples" / f"{name}.parquet", result, info, cfg)
+            bar.update(1)
+    bar.close()
+    info.timings = {"actors_s": round(t1 - t0, 2), "shards_s": round(time.perf_counter() - t1, 2)}
+    finish_run(info, cfg)
+    return info

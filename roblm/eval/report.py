@@ -1,0 +1,133 @@
+"""`roblm report`: Markdown tables in the paper's layout and PNG plots from one or more result runs."""
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+
+import pandas as pd
+
+from roblm.eval.summary import read_samples, scored
+
+TASK_ORDER = ["pick_and_place_simple", "pick_two_obj_and_place", "look_at_obj_in_light",
+              "pick_clean_then_place_in_recep", "pick_heat_then_place_in_recep", "pick_cool_then_place_in_recep",
+              "pick_and_place_with_movable_recep"]
+ACTIONS = ["GotoLocation", "PickupObject", "PutObject", "CoolObject", "HeatObject", "CleanObject", "SliceObject",
+           "ToggleObject"]
+
+
+def load_run(run_dir: str | Path) -> tuple[str, pd.DataFrame]:
+    """A run folder of any command (`roblm evaluate`, `simulate`, `baseline`, `jobs/eval.py`): label and rows,
+    the metric columns scored under the one rule (error rows count as failures)."""
+    df = scored(read_samples(run_dir))
+    r = df.iloc[0]
+    label = r["planner"] if r["planner"] != "roblm" else f"roblm/{r['context'] or 'none'}" + \
+        ("/sym" if r.get("symbols") else "") + (f"/{r['decoding']}" if r["decoding"] != "greedy" else "") + \
+        ("/constrained" if r.get("constrained") else "")
+    if r.get("use_ids"):
+        label += "/ids"
+    if r.get("reach") == "location":   # task success under ALFRED's PDDL reach, not the camera's
+        label += " [location]"
+    return label, df
+
+
+def _md(df: pd.DataFrame) -> str:
+    cols = list(df.columns)
+    lines = ["| " + " | ".join(map(str, cols)) + " |", "|" + "---|" * len(cols)]
+    for _, row in df.iterrows():
+        lines.append("| " + " | ".join(f"{v:.3f}" if isinstance(v, float) else str(v) for v in row) + " |")
+    return "\n".join(lines)
+
+
+def accuracy_table(runs: dict[str, pd.DataFrame], split: str) -> pd.DataFrame:
+    rows = []
+    for t in TASK_ORDER + ["mean"]:
+        row = {"task type": t}
+        for label, df in runs.items():
+            d = df[df.split == split]
+            if t != "mean":
+                d = d[d.task_type == t]
+                vals = {k: d[k].mean() for k in ("action_acc", "argument_acc", "full_acc", "success")}
+            else:  # mean over task types, as the paper reports
+                vals = d.groupby("task_type")[["action_acc", "argument_acc", "full_acc", "success"]].mean().mean().to_dict()
+            for k, short in (("action_acc", "act"), ("argument_acc", "arg"), ("full_acc", "full"), ("success", "SR")):
+                row[f"{label} {short}"] = vals.get(k, float("nan"))
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def subtask_table(runs: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    rows = []
+    for label, df in runs.items():
+        for split in sorted(df.split.unique()):
+            acc = defaultdict(list)
+            for sub in df[df.split == split].get("subtask", pd.Series(dtype=object)).dropna():
+                for s in sub:
+                    acc[s["action"]].append(bool(s["ok"]))
+            rows.append({"run": label, "split": split,
+                         **{a: (sum(acc[a]) / len(acc[a]) if acc[a] else float("nan")) for a in ACTIONS}})
+    return pd.DataFrame(rows)
+
+
+def speed_table(runs: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    rows = []
+    for label, df in runs.items():
+        g = df["gen_seconds"].astype(float).mean() if "gen_seconds" in df else float("nan")
+        rows.append({"run": label, "rows": len(df), "errors": int(df["error"].notna().sum()),
+                     "seconds per plan": g, "plans per s": (1.0 / g) if g and g > 0 else float("nan")})
+    return pd.DataFrame(rows)
+
+
+def plot(runs: dict[str, pd.DataFrame], path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    splits = sorted({s for df in runs.values() for s in df.split.unique()})
+    fig, axes = plt.subplots(len(splits), 1, figsize=(12, 3.8 * len(splits)), squeeze=False)
+    width = 0.8 / max(1, len(runs))
+    for ax, split in zip(axes[:, 0], splits):
+        for k, (label, df) in enumerate(runs.items()):
+            d = df[df.split == split]
+            vals = [d[d.task_type == t]["full_acc"].mean() for t in TASK_ORDER]
+            ax.bar([i + k * width for i in range(len(TASK_ORDER))], vals, width, label=label)
+        ax.set_xticks([i + width * (len(runs) - 1) / 2 for i in range(len(TASK_ORDER))])
+        ax.set_xticklabels([t.replace("_", " ").replace("then place in recep", "& place") for t in TASK_ORDER],
+                           rotation=15, fontsize=8)
+        ax.set_ylim(0, 1.05)
+        ax.set_ylabel("full-plan accuracy")
+        ax.set_title(split)
+        ax.legend(fontsize=8, ncol=min(4, len(runs)))
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def report(run_dirs: list[str], out: str | None = None) -> Path:
+    """Write `report.md` and `accuracy.png` (into `out`, default the first run's folder)."""
+    runs: dict[str, pd.DataFrame] = {}
+    for d in run_dirs:
+        label, df = load_run(d)
+        runs[label if label not in runs else f"{label} [{Path(d).name}]"] = df
+    out_dir = Path(out or run_dirs[0])
+    out_dir.mkdir(parents=True, exist_ok=True)
+    parts = ["# roblm report", "", "Runs: " + ", ".join(f"`{d}`" for d in run_dirs), ""]
+    for split in sorted({s for df in runs.values() for s in df.split.unique()}):
+        parts += [f"## Accuracy per task type, {split}", "",
+                  "act / arg / full: action, argument and full-plan accuracy; SR: task success in simulation.", "",
+                  _md(accuracy_table(runs, split)), ""]
+    parts += ["## Sub-task success per action type", "", _md(subtask_table(runs)), "",
+              "## Speed", "", _md(speed_table(runs)), "", "![accuracy per task type](accuracy.png)", ""]
+    plot(runs, out_dir / "accuracy.png")
+    path = out_dir / "report.md"
+    path.write_text("\n".join(parts))
+    return path
+
+
+def register_cli(sub) -> None:
+    p = sub.add_parser("report", help="tables and plots from result runs")
+    p.add_argument("runs", nargs="+", help="results/<run> folders")
+    p.add_argument("--out", default=None, help="folder for report.md and accuracy.png (default: the first run)")
+
+    def run(args) -> int:
+        print(report(args.runs, args.out))
+        return 0
+    p.set_defaults(func=run)

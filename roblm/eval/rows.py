@@ -1,0 +1,68 @@
+"""The one row schema of every run: a sample row per (sample, generated plan), whatever its kind, written whole."""
+from __future__ import annotations
+
+import traceback
+import uuid
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+_STEP = pa.struct([("index", pa.int32()), ("action", pa.string()), ("args", pa.list_(pa.string())),
+                   ("ok", pa.bool_()), ("reason", pa.string()), ("instance", pa.string()),
+                   ("candidates", pa.int32()), ("low_actions", pa.int32())])
+_ACTION_OK = pa.list_(pa.struct([("action", pa.string()), ("ok", pa.bool_())]))
+# Every sample row, whatever its kind (scored, unparseable, simulation error, planner time-out, missing
+# trajectory), is written with every column: shards read as one table (results/README.md documents each).
+SAMPLE_SCHEMA = pa.schema([
+    ("split", pa.string()), ("trial_id", pa.string()), ("annotation", pa.int32()), ("sample", pa.int32()),
+    ("task", pa.string()), ("task_type", pa.string()), ("floor_plan", pa.string()), ("source", pa.string()),
+    ("planner", pa.string()), ("context", pa.string()), ("symbols", pa.bool_()),
+    ("decoding", pa.string()), ("constrained", pa.bool_()), ("use_ids", pa.bool_()), ("reach", pa.string()),
+    ("goal", pa.string()),
+    ("target_plan", pa.string()), ("generated", pa.string()), ("parsed_plan", pa.string()), ("parsed", pa.bool_()),
+    ("args_in_scene", pa.bool_()), ("parse_errors", pa.list_(pa.string())), ("n_steps_pred", pa.int32()),
+    ("n_steps_true", pa.int32()), ("action_acc", pa.bool_()), ("argument_acc", pa.bool_()), ("full_acc", pa.bool_()),
+    ("step_acc", _ACTION_OK), ("simulated", pa.bool_()), ("success", pa.bool_()), ("goal_satisfied", pa.int32()),
+    ("goal_total", pa.int32()), ("goal_fraction", pa.float64()), ("sim_steps", pa.list_(_STEP)),
+    ("steps_ok", pa.int32()), ("subtask", _ACTION_OK), ("failure_reason", pa.string()), ("low_actions", pa.int32()),
+    ("expert_low_actions", pa.int32()), ("path_m", pa.float64()),
+    ("candidates_tried", pa.int32()), ("gen_seconds", pa.float64()), ("sim_seconds", pa.float64()),
+    ("shard_seconds", pa.float64()), ("fd_status", pa.string()), ("fd_message", pa.string()),
+    ("fd_plan", pa.list_(pa.string())), ("validator_valid", pa.bool_()), ("validator_message", pa.string()),
+    ("error", pa.string()), ("error_kind", pa.string()), ("traceback", pa.string()),
+    ("run_id", pa.string()), ("git_commit", pa.string()), ("config_hash", pa.string()), ("seed", pa.int64()),
+])
+METRIC_COLUMNS = ("parsed", "args_in_scene", "action_acc", "argument_acc", "full_acc", "success", "goal_fraction")
+
+
+def base_row(r: dict, sample: int, cfg) -> dict:
+    """The columns every row has from its sample and the run's configuration."""
+    return {"split": r["split"], "trial_id": r["trial_id"], "annotation": int(r["annotation"]), "sample": sample,
+            "task": r.get("task"), "task_type": r.get("task_type"), "floor_plan": r.get("floor_plan"),
+            "source": r.get("source"), "planner": cfg.planner,
+            "context": cfg.context if cfg.planner == "roblm" else "", "symbols": cfg.symbols,
+            "decoding": cfg.decoding, "constrained": cfg.constrained, "use_ids": cfg.use_ids, "reach": cfg.reach,
+            "goal": r.get("goal"), "target_plan": r.get("plan"), "simulated": False, "error": None, "error_kind": None}
+
+
+def error_fields(e: BaseException, with_traceback: bool = True) -> dict:
+    """A failed sample's columns: it stays a row (count in = count out), its error named."""
+    return {"error": f"{type(e).__name__}: {e}", "error_kind": type(e).__name__, "success": False,
+            "traceback": traceback.format_exc(limit=3) if with_traceback else None}
+
+
+def sample_table(rows: list[dict]) -> pa.Table:
+    """Rows as SAMPLE_SCHEMA: every column, missing values null; a column the schema lacks is an error."""
+    extra = {k for r in rows for k in r} - set(SAMPLE_SCHEMA.names)
+    if extra:
+        raise ValueError(f"sample rows carry columns the schema lacks: {sorted(extra)}")
+    return pa.Table.from_pylist([{k: r.get(k) for k in SAMPLE_SCHEMA.names} for r in rows], schema=SAMPLE_SCHEMA)
+
+
+def write_atomic(table: pa.Table, path: Path) -> None:
+    """A temporary file, then rename: a finished file is never half written (resume trusts that)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.tmp")
+    pq.write_table(table, tmp)
+    tmp.replace(path)

@@ -1,0 +1,160 @@
+"""The evaluation core: planner → score → simulate → row, per shard of samples, into one run folder. Every command
+(`roblm evaluate`, `simulate`, `baseline`, `jobs/eval.py`) runs this; Ray (roblm.eval.ray_runner) only spreads it."""
+from __future__ import annotations
+
+import json
+import time
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import pandas as pd
+import pyarrow as pa
+
+from roblm.dataset.samples import World, load_samples
+from roblm.eval.config import EvalConfig, git_commit, now, provenance
+from roblm.eval.rows import base_row, error_fields, sample_table, write_atomic
+from roblm.eval.summary import aggregate, read_samples, summarize
+from roblm.eval.workers import PlannerWorker, SimulationWorker, inline, needs_world, world_for
+from roblm.planners import planner_class
+
+
+@dataclass
+class RunInfo:
+    run_id: str
+    out: Path
+    commit: str
+    config_hash: str
+    shards: list[tuple[str, list[dict]]] = field(default_factory=list)
+    timings: dict[str, float] = field(default_factory=dict)   # seconds per phase: actors_s, shards_s
+    metrics: pd.DataFrame | None = None                       # what `finish_run` wrote to metrics.parquet
+    summary: dict = field(default_factory=dict)               # what `finish_run` wrote to summary.json
+    provenance: dict = field(default_factory=dict)
+
+
+def plan_shards(cfg: EvalConfig, world: World | None = None) -> list[tuple[str, list[dict]]]:
+    """Deterministic shards `<split>-<k>` of the samples (annotations, or trajectories with `per_trajectory`)."""
+    if cfg.per_trajectory and world is None:
+        world = world_for(cfg)
+    samples = load_samples(cfg.data, cfg.splits, cfg.max_samples, world if cfg.per_trajectory else None)
+    if cfg.validate and cfg.validate_per_type is not None:
+        # the (slow) validator checks the first N of each task type in load order: deterministic, every type
+        seen: Counter = Counter()
+        for s in cfg.splits:
+            for r in samples.get(s, []):
+                seen[r.get("task_type")] += 1
+                r["validate"] = seen[r.get("task_type")] <= cfg.validate_per_type
+    shards = []
+    for split, rows in samples.items():
+        for k in range(0, len(rows), cfg.shard_size):
+            shards.append((f"{split or 'unknown'}-{k // cfg.shard_size:04d}", rows[k:k + cfg.shard_size]))
+    return shards
+
+
+def process_shard(rows: list[dict], cfg: EvalConfig, planner, sim, call=lambda f, *a: f(*a)) -> list[dict]:
+    """A shard's work, written once for every path: `call(method, *args)` runs a worker's method here or on Ray.
+    `planner` is None for planners that run inside the simulator worker (`inline`)."""
+    t0 = time.perf_counter()
+    bad = [r for r in rows if r.get("data_error")]
+    live = [r for r in rows if not r.get("data_error")]
+    out = []
+    if live:
+        if planner is None:
+            out = call(sim.plan_and_score, live)
+        else:
+            try:
+                planned = call(planner.plan, live)
+            except Exception as e:   # the planner failed on the batch: its samples become error rows
+                out = [base_row(r, 0, cfg) | error_fields(e) for r in live]
+            else:
+                out = call(sim.score, live, planned)
+    out += [base_row(r, 0, cfg) | {"error": r["data_error"], "error_kind": "DataError", "success": False}
+            for r in bad]
+    for row in out:
+        row["shard_seconds"] = time.perf_counter() - t0
+    return out
+
+
+def write_shard(path: Path, rows: list[dict], info: RunInfo, cfg: EvalConfig) -> None:
+    for r in rows:
+        r.update(run_id=info.run_id, git_commit=info.commit, config_hash=info.config_hash, seed=cfg.seed)
+    write_atomic(sample_table(rows), path)
+
+
+def prepare_run(cfg: EvalConfig, out: str | Path, run_id: str | None, resume: bool, commit: str | None = None,
+                world: World | None = None) -> RunInfo:
+    """The run folder `<out>/<run_id>` with config.yaml; with resume, only shards without a finished file remain."""
+    import yaml
+    h = cfg.hash()
+    run_id = run_id or f"{cfg.planner}-{h}"
+    run_dir = Path(out) / run_id
+    samples = run_dir / "samples"
+    if (run_dir / "config.yaml").is_file():
+        old = yaml.safe_load((run_dir / "config.yaml").read_text())
+        if old.get("config_hash") != h:
+            raise ValueError(f"{run_dir} holds a run with another configuration ({old.get('config_hash')} != {h}: "
+                             f"other settings, checkpoint weights or data); choose another --run-id")
+        if not resume and any(samples.glob("*.parquet")):
+            raise ValueError(f"{run_dir} already has results: pass --resume to finish it, or another --run-id")
+    samples.mkdir(parents=True, exist_ok=True)
+    info = RunInfo(run_id, run_dir, commit or git_commit(), h, provenance=provenance())
+    (run_dir / "config.yaml").write_text(yaml.safe_dump({"run_id": run_id, "config_hash": h, "git_commit": info.commit,
+                                                         "config": json.loads(json.dumps(asdict(cfg)))}, sort_keys=True))
+    done = {p.stem for p in samples.glob("*.parquet")}
+    info.shards = [(name, rows) for name, rows in plan_shards(cfg, world) if name not in done]
+    return info
+
+
+def finish_run(info: RunInfo, cfg: EvalConfig) -> dict:
+    """metrics.parquet and summary.json from every sample row of the run folder (all attempts), and the attempt's
+    provenance appended to runs.jsonl."""
+    df = read_samples(info.out)
+    info.metrics = aggregate(df)
+    write_atomic(pa.Table.from_pandas(info.metrics, preserve_index=False), info.out / "metrics.parquet")
+    prov = info.provenance | {"end": now(), "shards_run": len(info.shards), "timings": info.timings}
+    summary = {"run_id": info.run_id, "run_dir": str(info.out), "planner": cfg.planner, "config_hash": info.config_hash,
+               "reach": cfg.reach, **summarize(df, info.metrics), **planner_class(cfg.planner).summarize(df),
+               "provenance": prov}
+    (info.out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
+    with open(info.out / "runs.jsonl", "a") as f:
+        f.write(json.dumps(prov, default=str) + "\n")
+    info.summary = summary
+    return summary
+
+
+_LOCAL: dict = {}
+
+
+def _fork_shard(rows):
+    return process_shard(rows, _LOCAL["cfg"], _LOCAL["planner"], _LOCAL["sim"])
+
+
+def run_local(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume: bool = False, workers: int = 1,
+              progress: bool = False) -> RunInfo:
+    """The core in this process (no Ray); `workers` > 1 forks processes that share the loaded trajectories and
+    scenes (not for the RobLM planner: its model runs on threads)."""
+    from tqdm import tqdm
+    t0 = time.perf_counter()
+    world = world_for(cfg) if cfg.simulate or needs_world(cfg) or cfg.per_trajectory else None
+    info = prepare_run(cfg, out, run_id, resume, world=world)
+    sim = SimulationWorker(cfg, world)
+    planner = None if inline(cfg) else PlannerWorker(cfg, world=world)
+    t1 = time.perf_counter()
+    bar = tqdm(total=len(info.shards), desc=f"{cfg.planner} shards", disable=not progress)
+    if workers > 1 and cfg.planner != "roblm" and len(info.shards) > 1:
+        import multiprocessing as mp
+        _LOCAL.update(cfg=cfg, planner=planner, sim=sim)   # inherited by the forked workers, not pickled
+        with ProcessPoolExecutor(workers, mp_context=mp.get_context("fork")) as pool:
+            for (name, _), rows in zip(info.shards, pool.map(_fork_shard, [r for _, r in info.shards])):
+                write_shard(info.out / "samples" / f"{name}.parquet", rows, info, cfg)
+                bar.update(1)
+        _LOCAL.clear()
+    else:
+        for name, rows in info.shards:
+            write_shard(info.out / "samples" / f"{name}.parquet", process_shard(rows, cfg, planner, sim), info, cfg)
+            bar.update(1)
+    bar.close()
+    info.timings = {"load_s": round(t1 - t0, 2), "shards_s": round(time.perf_counter() - t1, 2)}
+    finish_run(info, cfg)
+    return info

@@ -1,0 +1,89 @@
+"""One aggregation of a run's sample rows, with one rule: an error row counts as a failure in every mean (its
+accuracies, parse, success and goal fraction are 0), and every group says how many error rows it had."""
+from __future__ import annotations
+
+from collections import Counter, defaultdict
+from pathlib import Path
+
+import pandas as pd
+
+from roblm.eval.rows import METRIC_COLUMNS
+
+RUN_COLUMNS = ("run_id", "git_commit", "config_hash", "seed", "context", "symbols", "decoding", "constrained",
+               "use_ids", "reach")
+
+
+def read_samples(run_dir: str | Path) -> pd.DataFrame:
+    """A run's sample rows as one table (the same as `pandas.read_parquet(<run>/samples)`)."""
+    samples = Path(run_dir) / "samples"
+    if not any(samples.glob("*.parquet")):
+        raise FileNotFoundError(f"{run_dir}: no samples/*.parquet (not a roblm run folder?)")
+    return pd.read_parquet(samples)
+
+
+def scored(df: pd.DataFrame) -> pd.DataFrame:
+    """The metric columns as floats under the rule; success and goal fraction stay NaN where nothing was simulated."""
+    df = df.copy()
+    err = df["error"].notna()
+    df["is_error"] = err
+    for c in METRIC_COLUMNS:
+        v = df[c].astype("float64")
+        if c in ("success", "goal_fraction"):
+            v = v.where(~err, 0.0)   # nothing simulated and no errors: NaN (a scoring-only run)
+        else:
+            v = v.where(~err, 0.0).fillna(0.0) if c != "args_in_scene" else v.where(~err, 0.0)
+        df[c] = v
+    return df
+
+
+def _means(g) -> dict:
+    return {"n": len(g), "errors": int(g["is_error"].sum()),
+            **{c: (round(float(g[c].mean()), 4) if g[c].notna().any() else None) for c in METRIC_COLUMNS}}
+
+
+def aggregate(df: pd.DataFrame) -> pd.DataFrame:
+    """metrics.parquet: per split x task type x planner, from the sample rows."""
+    if df.empty:
+        return pd.DataFrame()
+    s = scored(df)
+    s["task_type"] = s["task_type"].fillna("(unknown)")   # a trajectory that could not be read has no type
+    rows = []
+    for (split, task_type, planner), g in s.groupby(["split", "task_type", "planner"], dropna=False):
+        rows.append({"split": split, "task_type": task_type, "planner": planner, **_means(g),
+                     "gen_seconds": float(g["gen_seconds"].mean()) if g["gen_seconds"].notna().any() else None})
+    m = pd.DataFrame(rows)
+    for col in RUN_COLUMNS:
+        m[col] = df[col].iloc[0]
+    return m
+
+
+def summarize(df: pd.DataFrame, metrics: pd.DataFrame) -> dict:
+    """summary.json: per split the overall means, the mean over task types (the paper's figure), per task type,
+    step accuracy and sub-task success per action; failure reasons; every failed sample."""
+    s = scored(df)
+    out: dict = {"rows": len(df), "errors": int(s["is_error"].sum()), "by_split": {}}
+    for split, g in s.groupby("split"):
+        m = metrics[metrics.split == split]
+        typed = m[m.task_type != "(unknown)"]
+        steps, subs = defaultdict(list), defaultdict(list)
+        for col, acc in (("step_acc", steps), ("subtask", subs)):
+            for lst in g[col].dropna():
+                for x in lst:
+                    acc[x["action"]].append(bool(x["ok"]))
+        out["by_split"][split] = {
+            **_means(g),
+            "mean_over_task_types": {c: (round(float(typed[c].mean()), 4) if typed[c].notna().any() else None)
+                                     for c in METRIC_COLUMNS},
+            "by_task_type": {r["task_type"]: {k: r[k] for k in ("n", "errors", *METRIC_COLUMNS)}
+                             for r in m.to_dict("records")},
+            "step_accuracy_by_action": {a: round(sum(v) / len(v), 4) for a, v in sorted(steps.items())},
+            "subtask_success_by_action": {a: round(sum(v) / len(v), 4) for a, v in sorted(subs.items())},
+        }
+    failed = s[(s["success"] == 0.0)]
+    reasons = Counter(("error: " + r.error_kind) if r.is_error else str(r.failure_reason).split(": ")[-1]
+                      for r in failed.itertuples())
+    out["failure_reasons"] = dict(reasons.most_common())
+    out["failures"] = [{"split": r.split, "trial_id": r.trial_id, "annotation": int(r.annotation), "sample": int(r.sample),
+                        "task": r.task, "reason": r.error if r.is_error else r.failure_reason}
+                       for r in failed.itertuples()]
+    return out

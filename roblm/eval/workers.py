@@ -1,0 +1,83 @@
+"""The two kinds of worker a run has (Ray actors' classes, used as plain objects without Ray): planners and
+simulators. Each works on one batch of sample rows and is tested so, without Ray."""
+from __future__ import annotations
+
+from roblm.dataset.samples import World
+from roblm.eval.rows import base_row, error_fields
+from roblm.eval.scoring import SymbolicBackend, score_sample, simulate_sample
+from roblm.planners import make_planner, planner_class
+from roblm.planners.base import Planned
+from roblm.sim.grounding import for_reach
+
+
+def world_for(cfg) -> World:
+    return World(cfg.alfred, cfg.layouts, cfg.data, cfg.splits, cfg.object_types)
+
+
+def needs_world(cfg) -> bool:
+    return planner_class(cfg.planner).needs_world(cfg)
+
+
+def inline(cfg) -> bool:
+    """Planners cheap enough to run beside the simulator (the expert) need no pool of their own."""
+    return planner_class(cfg.planner).inline
+
+
+class PlannerWorker:
+    """A planner of the run's kind (model loaded, or trajectories and scenes cached): a Ray actor's class."""
+
+    def __init__(self, cfg, threads: int | None = None, world: World | None = None):
+        if cfg.planner == "roblm":
+            from roblm.planners.lm.planner import RobLMPlanner
+            self.planner = RobLMPlanner(cfg, threads=threads)
+        else:
+            self.planner = make_planner(cfg, world or (world_for(cfg) if needs_world(cfg) else None))
+
+    def ready(self) -> bool:
+        return True
+
+    def plan(self, rows: list[dict]) -> list[Planned]:
+        return self.planner.plan(rows)
+
+
+class SimulationWorker:
+    """Keeps trajectories and scenes of the splits cached; scores and executes plans (a Ray actor's class)."""
+
+    def __init__(self, cfg, world: World | None = None):
+        self.cfg = cfg
+        self.world = world or (world_for(cfg) if cfg.simulate or (inline(cfg) and needs_world(cfg)) else None)
+        self.backend = SymbolicBackend(cfg.reach)
+        self._planner = None
+        if cfg.simulator == "thor":   # starts THOR once per actor; ThorUnavailable names the cause if it cannot
+            from roblm.sim.thor import ThorBackend, ThorOptions
+            self.backend = ThorBackend(ThorOptions(**cfg.thor, reach=cfg.reach))
+
+    def ready(self) -> bool:
+        """Returns once the actor is constructed (a THOR actor has started its controller)."""
+        return True
+
+    def plan_and_score(self, rows: list[dict]) -> list[dict]:
+        """For planners that run beside the simulator (`inline`)."""
+        if self._planner is None:
+            self._planner = make_planner(self.cfg, self.world)
+        return self.score(rows, self._planner.plan(rows))
+
+    def score(self, rows: list[dict], planned: list[Planned]) -> list[dict]:
+        """One result row per (sample row, generated plan); failures become rows with `error` set."""
+        out = []
+        for r, p in zip(rows, planned):
+            ids = for_reach(p.step_ids, self.cfg.reach) if p.step_ids else None
+            for k, text in enumerate(p.texts or [""]):
+                row = base_row(r, k, self.cfg) | {"gen_seconds": p.seconds} | p.fields
+                try:
+                    row |= score_sample(r, text)
+                    if p.failure:   # no plan to execute: a failure, not an error
+                        row |= {"success": False, "goal_fraction": 0.0, "failure_reason": p.failure}
+                    elif self.cfg.simulate:
+                        traj = self.world.trajectory(r["split"], r["trial_id"])
+                        row |= simulate_sample(self.world.scene(r["split"], r["trial_id"]), traj, text, r["plan"],
+                                               self.cfg.candidate_cap, self.backend, ids)
+                except Exception as e:  # a sample that fails is an error row, never a lost sample
+                    row |= error_fields(e)
+                out.append(row)
+        return out

@@ -1,0 +1,48 @@
+"""The planner interface: a batch of sample rows in, one `Planned` per row out."""
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:   # only for annotations: the core imports planners, never the other way round
+    from roblm.dataset.samples import World
+
+
+@dataclass
+class Planned:
+    """What a planner made of one sample row."""
+
+    texts: list[str]                     # plan texts, one per generated sample (parsed by the core, never here)
+    seconds: float = 0.0                 # planner time per plan
+    step_ids: list | None = None         # StepIds per step: the instances the planner chose (None: ground words)
+    fields: dict[str, Any] = field(default_factory=dict)   # planner-specific row columns (fd_status, ...)
+    failure: str | None = None           # no plan (a time-out, unsolvable): scored, not simulated, a failure
+
+
+class Planner(ABC):
+    """A kind of planner; `roblm.planners.PLANNERS` names every kind, each in its own module."""
+
+    name: str = ""
+    inline = False          # cheap enough to run beside the simulator: no pool of its own
+
+    @classmethod
+    def needs_world(cls, cfg) -> bool:
+        """Whether it plans from trajectories and scenes (else from the rows' text alone)."""
+        return False
+
+    def __init__(self, cfg, world: "World | None" = None):
+        self.cfg, self.world = cfg, world
+
+    def ready(self) -> bool:
+        """Returns once constructed (a model loaded): Ray actors are awaited on it."""
+        return True
+
+    @abstractmethod
+    def plan(self, rows: list[dict]) -> list[Planned]:
+        """One Planned per row; a failure is a Planned with empty texts and its reason in fields, not a raise."""
+
+    @staticmethod
+    def summarize(df) -> dict:
+        """Planner-specific figures of a run's sample rows (a pandas DataFrame) for summary.json."""
+        return {}

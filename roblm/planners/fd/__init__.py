@@ -1,0 +1,1 @@
+"""Fast Downward: PDDL problems, the solver, the independent validator."""

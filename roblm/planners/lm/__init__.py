@@ -1,0 +1,1 @@
+"""The RobLM language model: tokenizer and model, training, decoding."""

@@ -1,0 +1,41 @@
+"""The RobLM planner: a checkpoint from `roblm train`, decoding plans for batches of sample rows."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from roblm.dataset.samples import context_column, domain_words
+from roblm.planners.base import Planned, Planner
+from roblm.planners.lm.options import GenerationConfig
+
+
+class RobLMPlanner(Planner):
+    """Loads the checkpoint once (on the GPU where there is one) and generates with the run's decoding."""
+
+    name = "roblm"
+
+    def __init__(self, cfg, world=None, threads: int | None = None, device: str | None = None):
+        super().__init__(cfg, world)
+        # torch loads here, in whatever process plans with a model: simulator actors and shard tasks start without it
+        import torch
+
+        from roblm.planners.lm.model import load_checkpoint
+        if threads:
+            torch.set_num_threads(threads)
+        self.m, _ = load_checkpoint(cfg.checkpoint)
+        self.device = device or ("cuda" if torch.cuda.is_available() else "cpu")
+        self.m.model.to(self.device)
+        self.col = context_column(cfg.context, cfg.symbols)
+        self.gen = GenerationConfig(cfg.decoding, cfg.num_samples, cfg.top_k, cfg.top_p, cfg.num_beams, cfg.constrained,
+                                    cfg.batch_size, cfg.max_new_tokens, cfg.seed)
+        # what a constrained no-context model may name: the object words of every scene of the run's splits
+        col = ["context_scene_knowledge_words"]
+        self.domain = domain_words([r for s in cfg.splits for r in
+                                    pd.read_parquet(Path(cfg.data) / f"{s}.parquet", columns=col).to_dict("records")])
+
+    def plan(self, rows: list[dict]) -> list[Planned]:
+        from roblm.planners.lm.generate import generate_for
+        texts, seconds = generate_for(self.m, rows, self.col, self.gen, self.domain)
+        per = seconds / max(1, sum(len(t) for t in texts))
+        return [Planned(list(t), per) for t in texts]

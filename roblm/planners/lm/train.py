@@ -1,0 +1,219 @@
+"""`roblm train`: fine-tune (or train from a preset) a GPT-2 causal LM on a prepared RobLM dataset."""
+from __future__ import annotations
+
+import json
+import math
+import random
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+from safetensors.torch import load_file, save_file
+from tqdm import tqdm
+from transformers import get_linear_schedule_with_warmup
+
+from roblm.planners.lm.model import LoadedModel, build_model, encode_sample, load_checkpoint, load_pretrained, save_checkpoint, train_tokenizer
+from roblm.dataset.samples import context_column
+
+RESUME = "resume"
+
+
+@dataclass
+class TrainOptions:
+    data: str                          # output folder of `roblm prepare`
+    out: str                           # checkpoint folder
+    context: str = "none"              # none | scene_knowledge | scene_graph | full
+    symbols: bool = False              # condensed relation symbols instead of words
+    model: str | None = None           # pretrained: hub id or local folder (the paper: gpt2)
+    model_config: str | None = None    # from scratch: a preset of roblm.planners.lm.model.PRESETS
+    symbol_tokens: bool = False        # the 64 relation symbols as single tokens
+    vocab_size: int = 4096
+    epochs: float | None = None        # default: 2 for pretrained weights (the paper), 4 from scratch
+    lr: float | None = None            # default: 5e-5 pretrained (the paper), 1e-3 from scratch
+    batch_size: int = 32
+    max_length: int = 768
+    loss: str = "plan"                 # plan: loss on the plan tokens only; all: the whole sequence
+    warmup: float = 0.05
+    weight_decay: float = 0.01
+    seed: int = 0
+    max_train_samples: int | None = None
+    max_minutes: float | None = None   # stop (and checkpoint) after this long
+    max_steps: int | None = None       # stop (and checkpoint) once this many steps are done in all
+    eval_samples: int = 400            # valid_seen samples for the evaluation loss
+    threads: int | None = None
+    device: str | None = None          # default: cuda where available, else cpu
+    progress: bool = True
+
+
+def _texts(df: pd.DataFrame, col: str | None) -> list[tuple[str, str, str]]:
+    ctx = df[col].tolist() if col else [""] * len(df)
+    return list(zip(df["goal"].tolist(), ctx, df["plan"].tolist()))
+
+
+def _batches(lengths: list[int], batch_size: int, rng: random.Random) -> list[list[int]]:
+    """Shuffled batches of similar length (sorted within windows of 50 batches) to waste little padding."""
+    idx = list(range(len(lengths)))
+    rng.shuffle(idx)
+    out = []
+    window = batch_size * 50
+    for w in range(0, len(idx), window):
+        chunk = sorted(idx[w:w + window], key=lambda i: lengths[i])
+        out += [chunk[k:k + batch_size] for k in range(0, len(chunk), batch_size)]
+    rng.shuffle(out)
+    return out
+
+
+def collate(samples: list[tuple[list[int], int]], pad_id: int, loss: str, device=None) -> dict[str, torch.Tensor]:
+    n = max(len(ids) for ids, _ in samples)
+    input_ids = torch.full((len(samples), n), pad_id, dtype=torch.long)
+    labels = torch.full((len(samples), n), -100, dtype=torch.long)
+    mask = torch.zeros((len(samples), n), dtype=torch.long)
+    for r, (ids, n_prompt) in enumerate(samples):
+        t = torch.tensor(ids)
+        input_ids[r, :len(ids)] = t
+        mask[r, :len(ids)] = 1
+        start = n_prompt if loss == "plan" else 1
+        labels[r, start:len(ids)] = t[start:]
+    return {k: v.to(device) if device is not None else v
+            for k, v in {"input_ids": input_ids, "attention_mask": mask, "labels": labels}.items()}
+
+
+@torch.no_grad()
+def evaluation_loss(m: LoadedModel, samples: list[tuple[list[int], int]], batch_size: int, loss: str) -> float:
+    """Mean loss per predicted token (plan tokens, or all) over `samples`."""
+    m.model.eval()
+    total, count = 0.0, 0
+    for k in range(0, len(samples), batch_size):
+        b = collate(samples[k:k + batch_size], m.tokenizer.pad_token_id, loss, m.model.device)
+        n = int((b["labels"][:, 1:] != -100).sum())
+        total += float(m.model(**b).loss) * n
+        count += n
+    m.model.train()
+    return total / max(count, 1)
+
+
+def train(opts: TrainOptions) -> dict:
+    """Train, evaluate on valid_seen each epoch, checkpoint (resumable); returns the run's record."""
+    if (opts.model is None) == (opts.model_config is None):
+        raise ValueError("give exactly one of --model (pretrained) or --model-config (preset)")
+    if opts.loss not in ("plan", "all"):
+        raise ValueError(f"--loss must be plan or all, not {opts.loss!r}")
+    if opts.threads:
+        torch.set_num_threads(opts.threads)
+    random.seed(opts.seed)
+    np.random.seed(opts.seed)
+    torch.manual_seed(opts.seed)
+    t0 = time.perf_counter()
+    data = Path(opts.data)
+    col = context_column(opts.context, opts.symbols)
+    train_df = pd.read_parquet(data / "train.parquet")
+    if opts.max_train_samples:
+        train_df = train_df.sample(n=min(opts.max_train_samples, len(train_df)), random_state=opts.seed)
+    valid_df = pd.read_parquet(data / "valid_seen.parquet") if (data / "valid_seen.parquet").is_file() else train_df[:0]
+    train_texts, valid_texts = _texts(train_df, col), _texts(valid_df, col)[: opts.eval_samples]
+
+    out = Path(opts.out)
+    resume_dir = out / RESUME
+    pretrained = opts.model is not None
+    epochs = opts.epochs if opts.epochs is not None else (2.0 if pretrained else 4.0)
+    lr = opts.lr if opts.lr is not None else (5e-5 if pretrained else 1e-3)
+    if (resume_dir / "model.safetensors").is_file():
+        m, _ = load_checkpoint(resume_dir)
+    elif pretrained:
+        m = load_pretrained(opts.model, opts.symbol_tokens)
+    else:
+        tok = train_tokenizer((f"{g} {c} {p}" for g, c, p in train_texts), opts.vocab_size, opts.symbol_tokens)
+        m = LoadedModel(build_model(opts.model_config, tok, n_positions=max(opts.max_length, 64), seed=opts.seed),
+                        tok, opts.model_config)
+    tok = m.tokenizer
+    enc = lambda texts: [encode_sample(tok, g, c, p) for g, c, p in texts]
+    train_s = [s for s in enc(train_texts) if len(s[0]) <= opts.max_length]
+    dropped = len(train_texts) - len(train_s)
+    valid_s = [s for s in enc(valid_texts) if len(s[0]) <= opts.max_length]
+
+    per_epoch = math.ceil(len(train_s) / opts.batch_size)
+    total_steps = max(1, int(per_epoch * epochs))
+    model = m.model
+    model.to(opts.device or ("cuda" if torch.cuda.is_available() else "cpu"))
+    model.train()
+    no_decay = [p for n, p in model.named_parameters() if p.ndim < 2]
+    decay = [p for n, p in model.named_parameters() if p.ndim >= 2]
+    optim = torch.optim.AdamW([{"params": decay, "weight_decay": opts.weight_decay},
+                               {"params": no_decay, "weight_decay": 0.0}], lr=lr)
+    sched = get_linear_schedule_with_warmup(optim, int(opts.warmup * total_steps), total_steps)
+    step, history = 0, []
+    if (resume_dir / "optimizer.safetensors").is_file():
+        state = json.loads((resume_dir / "state.json").read_text())
+        step, history = state["step"], state["history"]
+        _load_optimizer(optim, resume_dir / "optimizer.safetensors", state["optimizer"])
+        sched.load_state_dict(state["scheduler"])
+    training = {**asdict(opts), "epochs": epochs, "lr": lr, "total_steps": total_steps, "source": m.source,
+                "context_column": col, "train_samples": len(train_s), "dropped_too_long": dropped}
+    bar = tqdm(total=total_steps, initial=step, desc="train", disable=not opts.progress)
+    stopped_early = False
+    epoch = step // per_epoch
+    loss = torch.tensor(float("nan"))
+    while step < total_steps:
+        order = _batches([len(s[0]) for s in train_s], opts.batch_size, random.Random(opts.seed + epoch))
+        for b_idx, batch in enumerate(order):
+            if epoch * per_epoch + b_idx < step:
+                continue   # resumed: these were done
+            if step >= total_steps:
+                break
+            b = collate([train_s[i] for i in batch], tok.pad_token_id, opts.loss, model.device)
+            loss = model(**b).loss
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
+            optim.step()
+            sched.step()
+            optim.zero_grad(set_to_none=True)
+            step += 1
+            bar.update(1)
+            bar.set_postfix(loss=f"{loss.item():.3f}")
+            if (opts.max_minutes and time.perf_counter() - t0 > opts.max_minutes * 60) or \
+                    (opts.max_steps and step >= opts.max_steps):
+                stopped_early = True
+                break
+        epoch += 1
+        ev = evaluation_loss(m, valid_s, opts.batch_size, opts.loss) if valid_s else float("nan")
+        history.append({"epoch": epoch, "step": step, "train_loss": loss.item(), "valid_seen_loss": ev,
+                        "seconds": round(time.perf_counter() - t0, 1)})
+        _save_resume(m, optim, sched, step, history, resume_dir, training)
+        if stopped_early:
+            break
+    bar.close()
+    training |= {"steps_done": step, "history": history, "stopped_early": stopped_early,
+                 "seconds": round(time.perf_counter() - t0, 1)}
+    save_checkpoint(m, out, training)
+    return training
+
+
+def _save_resume(m: LoadedModel, optim, sched, step: int, history: list, folder: Path, training: dict) -> None:
+    save_checkpoint(m, folder, training)
+    tensors, meta = {}, {"param_groups": optim.state_dict()["param_groups"], "keys": {}}
+    for pid, st in optim.state_dict()["state"].items():
+        for k, v in st.items():
+            if torch.is_tensor(v):
+                tensors[f"{pid}.{k}"] = v.detach().cpu().contiguous()
+            else:
+                meta["keys"][f"{pid}.{k}"] = v
+    # Written beside, then renamed: a run killed mid-write leaves the previous resume point intact.
+    tensors["__torch_rng__"] = torch.get_rng_state()   # dropout continues exactly where it stopped
+    save_file(tensors, str(folder / "optimizer.safetensors.tmp"))
+    (folder / "state.json.tmp").write_text(json.dumps({"step": step, "history": history, "optimizer": meta,
+                                                       "scheduler": sched.state_dict()}))
+    (folder / "optimizer.safetensors.tmp").replace(folder / "optimizer.safetensors")
+    (folder / "state.json.tmp").replace(folder / "state.json")
+
+
+def _load_optimizer(optim, path: Path, meta: dict) -> None:
+    tensors = load_file(str(path))
+    torch.set_rng_state(tensors.pop("__torch_rng__"))
+    state: dict[int, dict] = {}
+    for key, v in list(tensors.items()) + list(meta["keys"].items()):
+        pid, k = key.split(".", 1)
+        state.setdefault(int(pid), {})[k] = v
+    optim.load_state_dict({"state": state, "param_groups": meta["param_groups"]})

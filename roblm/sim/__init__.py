@@ -1,0 +1,1 @@
+"""Simulation: interface, symbolic backend, navigation, grounding, goals, THOR and its stand-in."""

@@ -1,0 +1,228 @@
+"""`roblm check-simulator`: seeded corruptions of the expert plans that a faithful simulator must refuse."""
+from __future__ import annotations
+
+import json
+import random
+import time
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from roblm.alfred.trajectories import SkipReport, Trajectory
+from roblm.sim.grounding import Executor
+from roblm.dataset.plan import Plan, PlanStep
+from roblm.sim.reach import REACH_MODES, check_mode
+from roblm.alfred.scene import Scene
+from roblm.sim.symbolic import SymbolicSimulator
+
+STATE_CHANGES = ("HeatObject", "CoolObject", "CleanObject", "SliceObject", "ToggleObject")
+
+
+def _words(scene: Scene, movable: bool, receptacle: bool | None = None) -> list[str]:
+    return sorted({o.word for o in scene.objects.values() if o.movable == movable and "sliced" not in o.word
+                   and (receptacle is None or o.receptacle == receptacle)})
+
+
+def _other(rng: random.Random, pool: list[str], word: str) -> str | None:
+    rest = [w for w in pool if w != word]
+    return rng.choice(rest) if rest else None
+
+
+def no_goto(plan: Plan, scene: Scene, rng: random.Random) -> Plan | None:
+    """(a) every GotoLocation removed: the agent never leaves its start pose."""
+    return Plan(tuple(s for s in plan.steps if s.action != "GotoLocation"))
+
+
+def goto_swapped(plan: Plan, scene: Scene, rng: random.Random) -> Plan | None:
+    """(b) every GotoLocation argument replaced by another receptacle type of the scene."""
+    pool = _words(scene, movable=False, receptacle=True)
+    out = []
+    for s in plan.steps:
+        if s.action == "GotoLocation":
+            w = _other(rng, pool, s.args[0])
+            if w is None:
+                return None
+            s = PlanStep(s.action, (w,))
+        out.append(s)
+    return Plan(tuple(out))
+
+
+def drop_last(plan: Plan, scene: Scene, rng: random.Random) -> Plan | None:
+    """(c) the last step removed."""
+    return Plan(plan.steps[:-1])
+
+
+def pickup_swapped(plan: Plan, scene: Scene, rng: random.Random) -> Plan | None:
+    """(d) the first PickupObject's object replaced by another movable type, everywhere the plan names it."""
+    first = next((s for s in plan.steps if s.action == "PickupObject"), None)
+    if first is None:
+        return None
+    old = first.args[0]
+    # knife and butterknife both slice: swapping one for the other is no error
+    same = {"knife", "butterknife"} if old in ("knife", "butterknife") else {old}
+    w = _other(rng, [x for x in _words(scene, movable=True) if x not in same], old)
+    if w is None:
+        return None
+    return Plan(tuple(PlanStep(s.action, tuple(w if a == old else a for a in s.args)) for s in plan.steps))
+
+
+def put_swapped(plan: Plan, scene: Scene, rng: random.Random) -> Plan | None:
+    """(e) the last PutObject's receptacle replaced by another receptacle type of the scene."""
+    steps = list(plan.steps)
+    k = next((i for i in range(len(steps) - 1, -1, -1) if steps[i].action == "PutObject"), None)
+    if k is None:
+        return None
+    w = _other(rng, _words(scene, movable=False, receptacle=True), steps[k].args[1])
+    if w is None:
+        return None
+    steps[k] = PlanStep("PutObject", (steps[k].args[0], w))
+    return Plan(tuple(steps))
+
+
+def first_goto_dropped(plan: Plan, scene: Scene, rng: random.Random) -> Plan | None:
+    """(f) only the first GotoLocation removed: the first object is acted on from the start pose."""
+    k = next((i for i, s in enumerate(plan.steps) if s.action == "GotoLocation"), None)
+    return None if k is None else Plan(plan.steps[:k] + plan.steps[k + 1:])
+
+
+def state_change_dropped(plan: Plan, scene: Scene, rng: random.Random) -> Plan | None:
+    """(g) the step that changes an object's state (heat, cool, clean, slice, toggle) removed."""
+    k = next((i for i, s in enumerate(plan.steps) if s.action in STATE_CHANGES), None)
+    return None if k is None else Plan(plan.steps[:k] + plan.steps[k + 1:])
+
+
+def goto_wrong_instance(plan: Plan, scene: Scene, rng: random.Random) -> Plan | None:
+    """(h) the GotoLocation before the first PickupObject sent to another receptacle type that holds none of
+    the object's type: the agent stands where the object is not."""
+    steps = list(plan.steps)
+    k = next((i for i, s in enumerate(steps) if s.action == "PickupObject"), None)
+    g = next((i for i in range(k - 1, -1, -1) if steps[i].action == "GotoLocation"), None) if k else None
+    if g is None:
+        return None
+    word = steps[k].args[0]
+    holding = set()
+    for o in (o for o in scene.objects.values() if o.word == word):
+        r, depth = scene.containment.get(o.object_id), 0
+        while r in scene.objects and depth < 8:   # what holds it, and what holds that
+            holding.add(scene.objects[r].word)
+            r, depth = scene.containment.get(r), depth + 1
+    pool = [w for w in _words(scene, movable=False, receptacle=True) if w not in holding]
+    w = _other(rng, pool, steps[g].args[0])
+    if w is None:
+        return None
+    steps[g] = PlanStep("GotoLocation", (w,))
+    return Plan(tuple(steps))
+
+
+CORRUPTIONS: dict[str, Callable[[Plan, Scene, random.Random], Plan | None]] = {
+    "unchanged": lambda plan, scene, rng: plan,
+    "no_goto": no_goto,
+    "goto_swapped": goto_swapped,
+    "drop_last": drop_last,
+    "pickup_swapped": pickup_swapped,
+    "put_swapped": put_swapped,
+    "first_goto_dropped": first_goto_dropped,
+    "state_change_dropped": state_change_dropped,
+    "goto_wrong_receptacle": goto_wrong_instance,
+}
+# What the issue asks of a faithful simulator (share of corrupted plans reaching the goal, at most).
+BOUNDS = {"visible": {"no_goto": 0.02, "goto_swapped": 0.08, "drop_last": 0.01, "pickup_swapped": 0.01,
+                      "put_swapped": 0.01},
+          "location": {"no_goto": 0.02, "goto_swapped": 0.02, "drop_last": 0.01, "pickup_swapped": 0.01,
+                       "put_swapped": 0.01}}
+
+
+@dataclass
+class CheckOptions:
+    alfred: str | None
+    layouts: str
+    data: str | None = None
+    object_types: str = ""
+    splits: tuple[str, ...] = ("valid_seen", "valid_unseen")
+    reach: str = "visible"
+    seed: int = 0
+    summary_json: str | None = None
+    progress: bool = True
+
+    def __post_init__(self):
+        check_mode(self.reach)
+
+
+def check(trajs: list[Trajectory], builder, reach: str, seed: int = 0, progress: bool = False) -> dict:
+    """Success rate of every corruption, overall and per task type (corruptions that do not apply are skipped)."""
+    from tqdm import tqdm
+    counts: dict[str, dict[str, list[int]]] = {k: defaultdict(lambda: [0, 0]) for k in CORRUPTIONS}
+    accepted: dict[str, list[str]] = defaultdict(list)
+    for traj in tqdm(trajs, desc=f"check-simulator ({reach})", disable=not progress):
+        scene = builder.build(traj)
+        truth = Plan.of(traj)
+        for name, corrupt in CORRUPTIONS.items():
+            rng = random.Random(f"{seed}|{traj.trial_id}|{name}")
+            plan = corrupt(truth, scene, rng)
+            if plan is None or (name != "unchanged" and plan == truth):
+                continue
+            ex = Executor(SymbolicSimulator(scene, reach)).run(plan, None, traj.task_type, traj.pddl_params)
+            for key in (traj.task_type, "all"):
+                counts[name][key][0] += ex.success
+                counts[name][key][1] += 1
+            if ex.success and name != "unchanged":
+                accepted[name].append(f"{traj.trial_id} {plan.text()}")
+            if not ex.success and name == "unchanged":
+                accepted["unchanged_failed"].append(f"{traj.trial_id} {ex.failure_reason}")
+    table = {name: {k: {"success": v[0], "total": v[1], "rate": round(v[0] / v[1], 4)} for k, v in sorted(c.items())}
+             for name, c in counts.items()}
+    bounds = BOUNDS[reach]
+    verdict = {name: {"rate": table[name]["all"]["rate"] if "all" in table[name] else None, "bound": b,
+                      "ok": "all" in table[name] and table[name]["all"]["rate"] <= b} for name, b in bounds.items()}
+    return {"reach": reach, "seed": seed, "trajectories": len(trajs), "corruptions": table, "bounds": verdict,
+            "accepted": {k: v[:50] for k, v in accepted.items()}}
+
+
+def render(summary: dict) -> str:
+    """A Markdown table: success rate per corruption (rows) and task type (columns)."""
+    types = sorted({t for c in summary["corruptions"].values() for t in c if t != "all"})
+    short = lambda t: t.replace("pick_", "").replace("_then_place_in_recep", "").replace("_and_place", "")
+    lines = [f"reach = {summary['reach']}, {summary['trajectories']} trajectories, seed {summary['seed']}: "
+             "share of plans reaching the goal", "",
+             "| corruption | " + " | ".join(short(t) for t in types) + " | all | n |",
+             "|---" * (len(types) + 3) + "|"]
+    for name, c in summary["corruptions"].items():
+        cells = [f"{c[t]['rate']:.3f}" if t in c else "-" for t in types]
+        lines.append(f"| {name} | " + " | ".join(cells) + f" | **{c['all']['rate']:.3f}** | {c['all']['total']} |"
+                     if "all" in c else f"| {name} | " + " | ".join(cells) + " | - | 0 |")
+    return "\n".join(lines)
+
+
+def run(opts: CheckOptions) -> dict:
+    from roblm.dataset.samples import evaluation_builder, evaluation_trajectories
+    t0 = time.perf_counter()
+    report = SkipReport()
+    trajs = evaluation_trajectories(opts.alfred, opts.data, opts.splits, report)
+    builder = evaluation_builder(opts.layouts, opts.object_types, trajs, opts.data)
+    summary = check(trajs, builder, opts.reach, opts.seed, opts.progress)
+    summary["splits"] = list(opts.splits)
+    summary["seconds"] = round(time.perf_counter() - t0, 2)
+    if opts.summary_json:
+        Path(opts.summary_json).parent.mkdir(parents=True, exist_ok=True)
+        Path(opts.summary_json).write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def register_cli(sub, common, locations) -> None:
+    p = sub.add_parser("check-simulator", help="execute seeded corruptions of the expert plans; print success rates")
+    common(p)
+    p.set_defaults(splits="valid_seen,valid_unseen")
+    p.add_argument("--data", default=None, help="prepared data folder (its trajectories and scene evidence)")
+    p.add_argument("--reach", default="visible", choices=REACH_MODES,
+                   help="visible: THOR's camera view within 1.5 m; location: ALFRED's PDDL locations")
+    p.add_argument("--seed", type=int, default=0, help="seed of the corruptions")
+
+    def main(args) -> int:
+        alfred, layouts = locations(args)
+        s = run(CheckOptions(alfred, layouts, args.data, args.object_types, tuple(args.splits.split(",")), args.reach,
+                             args.seed, args.summary_json, not args.no_progress))
+        print(render(s))
+        print(json.dumps({"bounds": s["bounds"], "seconds": s["seconds"]}, indent=2))
+        return 0 if all(v["ok"] for v in s["bounds"].values()) else 1
+    p.set_defaults(func=main)

@@ -1,0 +1,54 @@
+import io
+import tarfile
+import zipfile
+
+import numpy as np
+import pytest
+
+from roblm.cli import main
+from roblm.alfred.fetch import FetchError, fetch, safe_extract_tar
+from tests.conftest import LAYOUTS, PLATE_TRIAL, SAMPLE
+
+
+def _archives(tmp_path, evil: str | None = None):
+    src = tmp_path / "src"
+    src.mkdir()
+    tar = src / "json_2.1.0.tar.xz"
+    with tarfile.open(tar, "w:xz") as tf:
+        tf.add(SAMPLE / "json_2.1.0" / PLATE_TRIAL, arcname=f"json_2.1.0/{PLATE_TRIAL}")
+        if evil:
+            info = tarfile.TarInfo(evil)
+            info.size = 2
+            tf.addfile(info, io.BytesIO(b"hi"))
+    lay = src / "alfred-master.zip"
+    with zipfile.ZipFile(lay, "w") as zf:
+        for suffix in ("-layout.npy", "-openable.json", "-objects.json"):
+            zf.write(LAYOUTS / f"FloorPlan7{suffix}", f"alfred-master/gen/layouts/FloorPlan7{suffix}")
+    return tar, lay
+
+
+def test_fetch_from_local_archive(tmp_path):
+    tar, lay = _archives(tmp_path)
+    r = fetch(tmp_path / "data", tar.as_uri(), lay.as_uri())
+    assert (r.json_root / PLATE_TRIAL / "traj_data.json").is_file()
+    assert np.load(r.layouts / "FloorPlan7-layout.npy").shape == (268, 2)
+    assert len(r.sha256["json_2.1.0.tar.xz"]) == 64
+    with pytest.raises(FetchError, match="does not match"):
+        fetch(tmp_path / "data2", tar.as_uri(), lay.as_uri(), expected_sha256="0" * 64)
+    # The fetched folder works as --alfred for prepare.
+    assert main(["prepare", "--alfred", str(tmp_path / "data"), "--out", str(tmp_path / "prep"), "--splits",
+                 "valid_seen", "--object-types", str(LAYOUTS.parent / "ai2thor_object_types.csv"),
+                 "--no-progress"]) == 0
+
+
+@pytest.mark.parametrize("evil", ["../escape.txt", "/etc/evil.txt", "json_2.1.0/../../x"])
+def test_unsafe_members_rejected(tmp_path, evil):
+    tar, lay = _archives(tmp_path, evil)
+    with pytest.raises(FetchError, match="unsafe path"):
+        safe_extract_tar(tar, tmp_path / "out")
+    assert not (tmp_path / "escape.txt").exists()
+
+
+def test_bad_url(tmp_path):
+    with pytest.raises(FetchError, match="download failed"):
+        fetch(tmp_path, (tmp_path / "missing.tar.xz").as_uri())

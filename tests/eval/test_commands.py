@@ -1,0 +1,113 @@
+"""`roblm evaluate`, `simulate` and `baseline`: presets of the one core, each writing a run folder `roblm report`
+reads; their rows equal the distributed job's."""
+import json
+
+import pandas as pd
+import pytest
+
+from roblm.cli import main
+from roblm.eval.config import EvalConfig
+from roblm.eval.run import plan_shards, run_local
+from roblm.eval.summary import read_samples
+from tests.conftest import LAYOUTS, SAMPLE
+
+KEY = ["split", "trial_id", "annotation", "sample"]
+SAME = ["generated", "parsed", "action_acc", "argument_acc", "full_acc", "success", "goal_fraction", "subtask",
+        "sim_steps", "failure_reason"]
+RUN_FILES = {"config.yaml", "samples", "metrics.parquet", "summary.json", "runs.jsonl"}
+
+
+@pytest.fixture(scope="module")
+def evaluate_run(prepared_sample, tiny_checkpoint, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("evaluate")
+    out, summary = tmp / "ev", tmp / "ev.json"
+    assert main(["evaluate", "--checkpoint", str(tiny_checkpoint), "--data", str(prepared_sample), "--simulate",
+                 "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--out", str(out), "--summary-json", str(summary),
+                 "--no-progress"]) == 0
+    return out, json.loads(summary.read_text())
+
+
+def test_evaluate_simulate_equals_the_distributed_rows(evaluate_run, prepared_sample, tiny_checkpoint, tmp_path):
+    out, s = evaluate_run
+    assert RUN_FILES <= {p.name for p in out.iterdir()}
+    rows = read_samples(out)
+    assert len(rows) == 84 and rows.error.isna().all() and rows.groupby(KEY).size().max() == 1
+    assert s["rows"] == 84 and set(s["by_split"]) == {"valid_seen", "valid_unseen"}
+    assert s["by_split"]["valid_seen"]["success"] == round(float(rows[rows.split == "valid_seen"].success.mean()), 4)
+    local = run_local(EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS),
+                                 checkpoint=str(tiny_checkpoint)), tmp_path, "local")
+    a = rows.sort_values(KEY).reset_index(drop=True)[KEY + SAME].astype(str)
+    b = read_samples(local.out).sort_values(KEY).reset_index(drop=True)[KEY + SAME].astype(str)
+    pd.testing.assert_frame_equal(a, b)
+
+
+def test_simulate_writes_a_run_with_a_row_per_trajectory(tmp_path):
+    out = tmp_path / "sim"
+    assert main(["simulate", "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--splits", "valid_seen,valid_unseen",
+                 "--use-ids", "--out", str(out), "--summary-json", str(tmp_path / "s.json"), "--no-progress"]) == 0
+    s = json.loads((tmp_path / "s.json").read_text())
+    assert s["rows"] == 28 and s["errors"] == 0 and all(v["success"] == 1.0 for v in s["by_split"].values())
+    df = read_samples(out)
+    assert len(df) == 28 and df.success.all() and (df.goal_fraction == 1.0).all() and df.use_ids.all()
+    assert df.sim_steps.iloc[0][0]["action"] == "GotoLocation" and (df.steps_ok == df.n_steps_true).all()
+    assert df.groupby(["split", "trial_id"]).size().max() == 1
+    # a second run into the folder refuses to mix, --resume finishes it (nothing left to do)
+    assert main(["simulate", "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--splits", "valid_seen,valid_unseen", "--use-ids",
+                 "--out", str(out), "--no-progress"]) == 2
+    assert main(["simulate", "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--splits", "valid_seen,valid_unseen", "--use-ids",
+                 "--out", str(out), "--no-progress", "--resume"]) == 0
+
+
+def test_baseline_on_the_sample(tmp_path):
+    out = tmp_path / "fd"
+    assert main(["baseline", "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--splits", "valid_seen",
+                 "--workers", "2", "--out", str(out), "--summary-json", str(tmp_path / "fd.json"), "--no-progress"]) == 0
+    s = json.loads((tmp_path / "fd.json").read_text())
+    assert s["problems"] == 14 and s["status"] == {"solved": 14}
+    assert s["solved_reach_goal"] == 1.0 and s["validator_simulator_agreement"] == 1.0 and s["validator_checked"] == 14
+    df = read_samples(out)
+    assert len(df) == 14 and df.success.all() and df.validator_valid.all()
+    assert set(df.fd_status) == {"solved"} and (df.gen_seconds > 0).all() and df.fd_plan.map(len).gt(0).all()
+
+
+def test_validation_subset_is_per_task_type(trajectories):
+    cfg = EvalConfig(data=None, alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="fd", per_trajectory=True,
+                     splits=("train", "valid_seen", "valid_unseen"), validate=True, validate_per_type=1)
+    rows = [r for _, shard in plan_shards(cfg) for r in shard]
+    picked = [r["task_type"] for r in rows if r["validate"]]
+    assert sorted(picked) == sorted({t.task_type for t in trajectories})
+
+
+def test_report_renders_the_runs_of_every_command(evaluate_run, prepared_sample, tmp_path):
+    sim, fd = tmp_path / "sim", tmp_path / "fd"
+    assert main(["simulate", "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--splits", "valid_seen", "--out", str(sim), "--no-progress"]) == 0
+    assert main(["baseline", "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--splits", "valid_seen", "--no-validate", "--out", str(fd),
+                 "--no-progress"]) == 0
+    job = run_local(EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="expert",
+                               splits=("valid_seen",)), tmp_path, "job")
+    assert main(["report", str(evaluate_run[0]), str(sim), str(fd), str(job.out), "--out", str(tmp_path / "r")]) == 0
+    text = (tmp_path / "r" / "report.md").read_text()
+    assert (tmp_path / "r" / "accuracy.png").stat().st_size > 0
+    for label in ("roblm/none act", "expert act", "fd act", "expert [job] act"):
+        assert label in text, label
+
+
+@pytest.mark.parametrize("args, says", [
+    (["simulate", "--reach", "near"], "invalid choice: 'near'"),
+    (["baseline", "--time-limit", "0"], "time-limit 0"),
+    (["simulate", "--data", "/nonexistent"], "--data: /nonexistent not found"),
+    (["simulate", "--workers", "0"], "--workers 0"),
+])
+def test_bad_options_exit_2_before_work(args, says, tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        raise SystemExit(main([*args, "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--out", str(tmp_path / "x"),
+                               "--no-progress"]))
+    assert e.value.code == 2 and says in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
+def test_evaluate_refuses_a_context_the_checkpoint_was_not_trained_with(prepared_sample, tiny_checkpoint, tmp_path,
+                                                                         capsys):
+    assert main(["evaluate", "--checkpoint", str(tiny_checkpoint), "--data", str(prepared_sample),
+                 "--context", "scene_graph", "--out", str(tmp_path / "x")]) == 2
+    assert "trained with context none" in capsys.readouterr().err

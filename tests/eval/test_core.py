@@ -1,0 +1,149 @@
+"""The evaluation core's contracts: one row schema, errors as failures, options checked before work, provenance."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pyarrow.dataset as ds
+import pytest
+
+from roblm.eval.config import EvalConfig
+from roblm.eval.rows import SAMPLE_SCHEMA, base_row
+from roblm.eval.run import prepare_run, write_shard
+from roblm.eval.summary import aggregate, read_samples
+from roblm.eval.workers import SimulationWorker
+from roblm.planners.base import Planned
+from tests.conftest import LAYOUTS, SAMPLE
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _rows(cfg, prepared):
+    """Rows of every kind: a scored and simulated sample, an error row first."""
+    sim = SimulationWorker(cfg)
+    r = pd.read_parquet(prepared / "valid_seen.parquet").head(2).to_dict("records")
+    good = sim.score(r[:1], [Planned([r[0]["plan"]])])
+    unparseable = sim.score(r[1:2], [Planned(["0.Pickup(((("])])
+    missing = sim.score([{**r[1], "trial_id": "trial_absent"}], [Planned([r[1]["plan"]])])
+    error = [base_row(r[1], 0, cfg) | {"error": "TimeoutError: planner", "error_kind": "TimeoutError"}]
+    return error + good + unparseable + missing
+
+
+def test_every_row_kind_writes_the_full_schema_and_reads_as_one_table(prepared_sample, tmp_path):
+    cfg = EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="expert",
+                     splits=("valid_seen",))
+    info = prepare_run(cfg, tmp_path, "mixed", False)
+    rows = _rows(cfg, prepared_sample)
+    write_shard(info.out / "samples" / "valid_seen-0000.parquet", rows[:2], info, cfg)   # first row an error
+    write_shard(info.out / "samples" / "valid_seen-0001.parquet", rows[2:], info, cfg)
+    df = pd.read_parquet(info.out / "samples")
+    assert list(df.columns) == SAMPLE_SCHEMA.names and len(df) == 4
+    table = ds.dataset(info.out / "samples", format="parquet").to_table()
+    assert table.schema.equals(SAMPLE_SCHEMA) and table.num_rows == 4
+    good = df[df["error"].isna() & df["parsed"].astype(bool)].iloc[0]
+    assert good["success"] and len(good["sim_steps"]) > 0
+    assert df["error"].notna().sum() == 2 and df.loc[df["error"].notna(), "error_kind"].notna().all()
+    assert df["traceback"].notna().sum() == 1   # the missing trajectory's, not lost beside other rows
+
+
+def test_error_rows_count_as_failures(prepared_sample, tmp_path):
+    cfg = EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="expert",
+                     splits=("valid_seen",))
+    info = prepare_run(cfg, tmp_path, "errors", False)
+    rows = _rows(cfg, prepared_sample)
+    write_shard(info.out / "samples" / "valid_seen-0000.parquet", rows, info, cfg)
+    m = aggregate(read_samples(info.out))
+    assert int(m["n"].sum()) == 4 and int(m["errors"].sum()) == 2
+    # 1 of 4 succeeds: the two error rows are failures, not left out of the mean
+    assert (m["success"] * m["n"]).sum() == pytest.approx(1.0)
+
+
+def test_a_rows_column_the_schema_lacks_is_refused(prepared_sample, tmp_path):
+    cfg = EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="expert")
+    info = prepare_run(cfg, tmp_path, "bad", False)
+    with pytest.raises(ValueError, match="schema lacks"):
+        write_shard(info.out / "samples" / "x.parquet", [{"split": "valid_seen", "surprise": 1}], info, cfg)
+
+
+def _job(*args):
+    return subprocess.run([sys.executable, str(ROOT / "jobs" / "eval.py"), *args], capture_output=True, text=True,
+                          timeout=120, env={"PATH": "/usr/bin:/bin", "RAY_ADDRESS": "127.0.0.1:1"})
+
+
+@pytest.mark.parametrize("args, says", [
+    (["--planner", "FD"], "invalid choice: 'FD'"),
+    (["--planner", "roblm", "--decoding", "gredy"], "invalid choice: 'gredy'"),
+    (["--planner", "expert", "--reach", "near"], "invalid choice: 'near'"),
+    (["--planner", "roblm"], "needs --checkpoint"),
+    (["--planner", "expert", "--data", "/nonexistent"], "--data: /nonexistent not found"),
+    (["--planner", "expert", "--shard-size", "0"], "--shard-size 0"),
+])
+def test_bad_options_exit_2_before_ray_starts(prepared_sample, args, says):
+    base = ["--data", str(prepared_sample), "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS)]
+    r = _job(*base, *args)
+    # RAY_ADDRESS points nowhere: had the job reached ray.init it would fail differently, after a time-out
+    assert r.returncode == 2 and says in r.stderr, r.stderr[-2000:]
+
+
+def test_context_comes_from_the_checkpoint_and_a_mismatch_is_refused(prepared_sample, tiny_checkpoint):
+    base = ["--data", str(prepared_sample), "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--planner", "roblm",
+            "--checkpoint", str(tiny_checkpoint)]
+    r = _job(*base, "--context", "scene_graph")
+    assert r.returncode == 2 and "trained with context none" in r.stderr, r.stderr[-2000:]
+
+
+def test_config_hash_follows_the_checkpoints_content_not_its_path(prepared_sample, tiny_checkpoint, tmp_path):
+    import shutil
+    copy = tmp_path / "ckpt"
+    shutil.copytree(tiny_checkpoint, copy)
+    cfg = lambda ck: EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), checkpoint=str(ck))
+    assert cfg(tiny_checkpoint).hash() == cfg(copy).hash()          # same weights elsewhere: same run
+    prepare_run(cfg(copy), tmp_path / "runs", "r", False)
+    w = copy / "model.safetensors"
+    w.write_bytes(w.read_bytes()[:-8] + b"retrain!")               # retrained into the same folder
+    assert cfg(copy).hash() != cfg(tiny_checkpoint).hash()
+    with pytest.raises(ValueError, match="another configuration"):
+        prepare_run(cfg(copy), tmp_path / "runs", "r", True)         # --resume refuses to mix two models' rows
+
+
+def test_planner_timeouts_and_unreadable_trajectories_are_rows_of_the_full_schema(prepared_sample, tmp_path):
+    """A planner without a plan (Fast Downward out of time) is a scored failure, not simulated; a trajectory that
+    could not be read is an error row: both keep every column, and count as failures."""
+    from roblm.eval.run import process_shard
+    from roblm.eval.workers import PlannerWorker
+    cfg = EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="fd",
+                     splits=("valid_seen",), fd_time_limit=0.01)
+    sim = SimulationWorker(cfg)
+    rows = pd.read_parquet(prepared_sample / "valid_seen.parquet").head(2).to_dict("records")
+    broken = {"split": "valid_seen", "trial_id": "trial_broken", "annotation": 0, "task_type": None, "goal": "",
+              "plan": "", "data_error": "valid_seen/x/trial_broken/traj_data.json: field 'plan': missing"}
+    out = process_shard(rows + [broken], cfg, PlannerWorker(cfg, world=sim.world), sim)
+    info = prepare_run(cfg, tmp_path, "kinds", False)
+    write_shard(info.out / "samples" / "valid_seen-0000.parquet", out, info, cfg)
+    df = read_samples(info.out)
+    assert list(df.columns) == SAMPLE_SCHEMA.names and len(df) == 3
+    timeout = df[df.trial_id != "trial_broken"]
+    assert set(timeout.fd_status) == {"timeout"} and timeout.error.isna().all() and not timeout.simulated.any()
+    assert (timeout.failure_reason == "timeout").all() and not timeout.success.any()
+    bad = df[df.trial_id == "trial_broken"].iloc[0]
+    assert bad.error_kind == "DataError" and "field 'plan'" in bad.error
+    m = aggregate(df)
+    assert m.n.sum() == 3 and m.errors.sum() == 1 and (m.success == 0).all()
+
+
+def test_a_run_reads_as_one_table_in_pandas_pyarrow_polars_and_duckdb(prepared_sample, tmp_path):
+    cfg = EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="expert",
+                     splits=("valid_seen",))
+    info = prepare_run(cfg, tmp_path, "read", False)
+    rows = _rows(cfg, prepared_sample)
+    write_shard(info.out / "samples" / "valid_seen-0000.parquet", rows[:1], info, cfg)   # an error row alone
+    write_shard(info.out / "samples" / "valid_seen-0001.parquet", rows[1:], info, cfg)
+    samples = info.out / "samples"
+    assert len(pd.read_parquet(samples)) == 4
+    assert ds.dataset(samples, format="parquet").to_table().num_rows == 4
+    import duckdb
+    import polars
+    assert polars.read_parquet(f"{samples}/*.parquet").height == 4
+    assert duckdb.sql(f"select count(*) from '{samples}/*.parquet'").fetchall() == [(4,)]

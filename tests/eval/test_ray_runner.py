@@ -1,0 +1,195 @@
+"""Distributed evaluation: the per-shard work without Ray, then a real local Ray head: job submission,
+an actor killed mid-run, and a driver killed mid-run then resumed."""
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from roblm.eval.config import EvalConfig, git_commit
+from roblm.eval.run import plan_shards, process_shard, run_local
+from roblm.eval.workers import PlannerWorker, SimulationWorker
+from tests.conftest import LAYOUTS, SAMPLE
+
+ROOT = Path(__file__).resolve().parents[2]
+VOLATILE = ["gen_seconds", "sim_seconds", "shard_seconds", "seconds", "run_id", "traceback"]
+KEY = ["split", "trial_id", "annotation", "sample"]
+
+
+def cfg_for(prepared, checkpoint=None, planner="roblm", **kw):
+    return EvalConfig(data=str(prepared), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner=planner,
+                      checkpoint=str(checkpoint) if checkpoint else None, shard_size=kw.pop("shard_size", 8), **kw)
+
+
+def stable(df: pd.DataFrame) -> pd.DataFrame:
+    df = df.drop(columns=[c for c in VOLATILE if c in df]).sort_values(KEY).reset_index(drop=True)
+    return df.astype(str)
+
+
+def rows_of(run_dir: Path) -> pd.DataFrame:
+    return pd.concat([pd.read_parquet(f) for f in sorted((run_dir / "samples").glob("*.parquet"))], ignore_index=True)
+
+
+def test_workers_on_one_batch_without_ray(prepared_sample, tiny_checkpoint):
+    cfg = cfg_for(prepared_sample, tiny_checkpoint)
+    name, rows = plan_shards(cfg)[0]
+    gen, sim = PlannerWorker(cfg, threads=2), SimulationWorker(cfg)
+    out = process_shard(rows, cfg, gen, sim)
+    assert name == "valid_seen-0000" and len(out) == len(rows) == 8
+    assert all(r["error"] is None for r in out)
+    assert {"generated", "parsed", "action_acc", "success", "subtask", "sim_steps"} <= set(out[0])
+    ecfg = cfg_for(prepared_sample, planner="expert")
+    expert = process_shard(rows, ecfg, None, SimulationWorker(ecfg, sim.world))   # the expert plans inside the simulator
+    assert all(r["success"] and r["full_acc"] for r in expert)
+
+
+def test_simulator_side_starts_without_torch_or_the_archive(prepared_sample, tmp_path):
+    """Simulator actors and shard tasks import no torch, and read prepare's trajectories, not ALFRED's files."""
+    code = ("import sys; from roblm.eval.workers import SimulationWorker; from roblm.eval.config import EvalConfig; "
+            f"w = SimulationWorker(EvalConfig(data={str(prepared_sample)!r}, alfred=None, planner='expert', "
+            f"layouts={str(LAYOUTS)!r})); "
+            "print(len(w.world.trajectories), 'torch' in sys.modules, 'transformers' in sys.modules)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.split() == ["28", "False", "False"]
+
+
+def test_local_run_rows_metrics_and_resume_noop(prepared_sample, tiny_checkpoint, tmp_path):
+    cfg = cfg_for(prepared_sample, tiny_checkpoint)
+    info = run_local(cfg, tmp_path, "r1")
+    df = rows_of(info.out)
+    assert len(df) == 84 and df.groupby(KEY).size().max() == 1          # count in = count out, no duplicates
+    assert set(df.columns) >= {"run_id", "git_commit", "config_hash", "seed", "planner", "generated", "parsed_plan",
+                               "sim_steps", "action_acc", "argument_acc", "full_acc", "subtask", "success",
+                               "goal_fraction", "gen_seconds", "error_kind"}
+    m = pd.read_parquet(info.out / "metrics.parquet")
+    assert m.n.sum() == 84 and set(m.split) == {"valid_seen", "valid_unseen"} and len(m) == 14
+    pd.testing.assert_frame_equal(info.metrics, m)   # what the run returns is what it wrote
+    mtimes = {p.name: p.stat().st_mtime_ns for p in (info.out / "samples").glob("*.parquet")}
+    again = run_local(cfg, tmp_path, "r1", resume=True)
+    assert again.shards == [] and mtimes == {p.name: p.stat().st_mtime_ns for p in (info.out / "samples").glob("*.parquet")}
+    with pytest.raises(ValueError, match="--resume"):
+        run_local(cfg, tmp_path, "r1")
+    with pytest.raises(ValueError, match="another configuration"):
+        run_local(cfg_for(prepared_sample, tiny_checkpoint, decoding="sample"), tmp_path, "r1", resume=True)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def ray_head(tmp_path_factory):
+    if shutil.which("ray") is None:
+        pytest.skip("the ray command is not installed")
+    import secrets
+    port, dash = _free_port(), _free_port()
+    tmp = tmp_path_factory.mktemp("ray")
+    # Ray >= 2.61 starts clusters with token authentication: this cluster's own token, for every client here.
+    token = tmp / "auth_token"
+    token.write_text(secrets.token_hex(32))
+    token.chmod(0o600)
+    saved = os.environ.get("RAY_AUTH_TOKEN_PATH")
+    os.environ["RAY_AUTH_TOKEN_PATH"] = str(token)   # for ray.init in this process
+    env = {**os.environ, "RAY_TMPDIR": str(tmp)}
+    subprocess.run(["ray", "start", "--head", f"--port={port}", "--dashboard-host=127.0.0.1", f"--dashboard-port={dash}",
+                    "--num-cpus=2", "--include-dashboard=true", "--disable-usage-stats", f"--temp-dir={tmp}"],
+                   check=True, capture_output=True, env=env)
+    try:
+        yield {"gcs": f"127.0.0.1:{port}", "dashboard": f"http://127.0.0.1:{dash}", "env": env}
+    finally:
+        subprocess.run(["ray", "stop", "--force"], capture_output=True, env=env)
+        if saved is None:
+            os.environ.pop("RAY_AUTH_TOKEN_PATH", None)
+        else:
+            os.environ["RAY_AUTH_TOKEN_PATH"] = saved
+
+
+def _eval_args(prepared, checkpoint, out, run_id, extra=()):
+    return ["--data", str(prepared), "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--planner", "roblm",
+            "--checkpoint", str(checkpoint), "--shard-size", "8", "--out", str(out), "--run-id", run_id, *extra]
+
+
+def test_ray_job_submit(ray_head, prepared_sample, tiny_checkpoint, tmp_path):
+    cmd = ["ray", "job", "submit", "--address", ray_head["dashboard"], "--working-dir", str(ROOT),
+           "--runtime-env-json", json.dumps({"excludes": [".git/", "results/", "benchmarks/results/"],
+                                             "env_vars": {"ROBLM_GIT_COMMIT": git_commit()}}), "--",
+           "python", "jobs/eval.py", *_eval_args(prepared_sample, tiny_checkpoint, tmp_path, "job")]
+    for _ in range(120):   # the head's job agent needs a few seconds after `ray start` (a minute on a busy machine)
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=ray_head["env"])
+        if "No available agent" not in r.stdout + r.stderr:
+            break
+        time.sleep(2)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    df = rows_of(tmp_path / "job")
+    assert len(df) == 84 and df.groupby(KEY).size().max() == 1 and df.error.isna().all()
+    local = run_local(cfg_for(prepared_sample, tiny_checkpoint), tmp_path, "local")
+    # Greedy decoding is deterministic: the cluster's rows equal the in-process ones.
+    pd.testing.assert_frame_equal(stable(df).drop(columns=["config_hash"]),
+                                  stable(rows_of(local.out)).drop(columns=["config_hash"]))
+    summary = json.loads((tmp_path / "job" / "summary.json").read_text())
+    assert summary["rows"] == 84
+
+
+def test_killed_simulator_actor_changes_nothing(ray_head, prepared_sample, tiny_checkpoint, tmp_path):
+    import ray
+    from roblm.eval.ray_runner import RayPlan, run_ray
+    cfg = cfg_for(prepared_sample, tiny_checkpoint, shard_size=4)
+    clean = run_local(cfg, tmp_path, "clean")
+    ray.init(address=ray_head["gcs"], log_to_driver=False)
+    try:
+        killed = []
+
+        def killer():
+            samples = tmp_path / "faulty" / "samples"
+            deadline = time.time() + 300
+            while time.time() < deadline and not killed:
+                if samples.is_dir() and any(samples.glob("*.parquet")):
+                    actor = ray.get_actor("roblm-sim-faulty-0")
+                    ray.kill(actor, no_restart=False)   # Ray restarts it; its in-flight calls are retried
+                    killed.append(time.time())
+                time.sleep(0.05)
+        t = threading.Thread(target=killer)
+        t.start()
+        info = run_ray(cfg, tmp_path, "faulty", plan=RayPlan(1, 1, generation_threads=2), progress=False)
+        t.join()
+    finally:
+        ray.shutdown()
+    assert killed, "the simulator actor was never killed"
+    faulty = rows_of(info.out)
+    assert len(faulty) == 84 and faulty.groupby(KEY).size().max() == 1
+    pd.testing.assert_frame_equal(stable(faulty), stable(rows_of(clean.out)))
+
+
+def test_resume_after_killed_driver(ray_head, prepared_sample, tiny_checkpoint, tmp_path):
+    env = {**ray_head["env"], "RAY_ADDRESS": ray_head["gcs"], "PYTHONUNBUFFERED": "1"}
+    args = [sys.executable, str(ROOT / "jobs" / "eval.py"), *_eval_args(prepared_sample, tiny_checkpoint, tmp_path, "kill",
+                                                                       ["--shard-size", "4"])]
+    p = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
+    samples = tmp_path / "kill" / "samples"
+    deadline = time.time() + 300
+    while time.time() < deadline and len(list(samples.glob("*.parquet"))) < 3 and p.poll() is None:
+        time.sleep(0.05)
+    os.killpg(p.pid, signal.SIGKILL)
+    p.wait()
+    before = {f.name: f.stat().st_mtime_ns for f in samples.glob("*.parquet")}
+    total = len(plan_shards(cfg_for(prepared_sample, tiny_checkpoint, shard_size=4)))   # shards per split round up
+    assert 3 <= len(before) < total, f"driver was not killed mid-run ({len(before)} of {total} shards done)"
+    r = subprocess.run(args + ["--resume"], env=env, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout[-3000:]
+    summary = json.loads(r.stdout[r.stdout.index("{"):])
+    assert summary["shards_run"] == total - len(before)       # only the missing shards ran
+    after = {f.name: f.stat().st_mtime_ns for f in samples.glob("*.parquet")}
+    assert all(after[k] == v for k, v in before.items())     # finished shards untouched
+    df = rows_of(tmp_path / "kill")
+    assert len(df) == 84 and df.groupby(KEY).size().max() == 1

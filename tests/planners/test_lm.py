@@ -1,0 +1,128 @@
+"""Tokenizer, model, training (resume), generation and constrained decoding on the sample, offline."""
+import pandas as pd
+import pytest
+import torch
+from safetensors.torch import load_file
+
+from roblm.planners.lm.generate import GenerationConfig, PlanGrammar, generate
+from roblm.planners.lm.model import SYMBOLS, encode_sample, load_checkpoint, train_tokenizer
+from roblm.dataset.plan import parse_plan
+from roblm.planners.lm.train import TrainOptions, train
+
+
+@pytest.fixture(scope="session")
+def prepared(prepared_sample):
+    return prepared_sample
+
+
+@pytest.fixture(scope="session")
+def checkpoint(prepared, tmp_path_factory):
+    out = tmp_path_factory.mktemp("ckpt") / "tiny"
+    rec = train(TrainOptions(str(prepared), str(out), context="scene_graph", symbols=True, model_config="tiny",
+                             vocab_size=600, epochs=6, lr=3e-3, batch_size=8, progress=False, threads=2))
+    return out, rec
+
+
+def test_tokenizer_isolates_plan_syntax(prepared):
+    df = pd.read_parquet(prepared / "train.parquet")
+    tok = train_tokenizer(df.goal.tolist() + df.plan.tolist(), vocab_size=500, symbol_tokens=True)
+    for plan in df.plan:
+        ids = tok.encode(plan, add_special_tokens=False)
+        pieces = []
+        for k, step in enumerate(plan.split(" ")):
+            pieces += ([] if k == 0 else tok.encode(" ", add_special_tokens=False)) + tok.encode(step, add_special_tokens=False)
+        assert ids == pieces
+    assert len(SYMBOLS) == 64 and len(set(SYMBOLS)) == 64
+    assert tok.convert_ids_to_tokens(tok.encode("- fnk sink", add_special_tokens=False))[1].strip("Ġ ") == "fnk"
+    ids, n = encode_sample(tok, "wash it", "ctx", "0.GotoLocation(sink)")
+    assert ids[n - 1] == tok.bos_token_id and ids[-1] == tok.eos_token_id and tok.sep_token_id in ids[:n]
+
+
+def test_training_record_and_checkpoint(checkpoint):
+    out, rec = checkpoint
+    assert rec["steps_done"] == rec["total_steps"] and len(rec["history"]) == 6
+    assert rec["history"][-1]["valid_seen_loss"] < rec["history"][0]["valid_seen_loss"]
+    m, training = load_checkpoint(out)
+    assert training["context_column"] == "context_scene_graph_symbols"
+    weights = load_file(str(out / "model.safetensors"))
+    assert torch.equal(m.model.state_dict()["transformer.wte.weight"], weights["transformer.wte.weight"])
+
+
+def test_resume_equals_uninterrupted(prepared, tmp_path):
+    common = dict(model_config="tiny", vocab_size=400, epochs=2, batch_size=16, progress=False, seed=3,
+                  max_train_samples=48)
+    train(TrainOptions(str(prepared), str(tmp_path / "a"), **common))
+    train(TrainOptions(str(prepared), str(tmp_path / "b"), max_steps=4, **common))   # "killed" after 4 steps
+    rec = train(TrainOptions(str(prepared), str(tmp_path / "b"), **common))        # resumed
+    assert rec["steps_done"] == 6
+    a, b = load_file(str(tmp_path / "a" / "model.safetensors")), load_file(str(tmp_path / "b" / "model.safetensors"))
+    assert all(torch.allclose(a[k], b[k], atol=1e-6) for k in a)
+
+
+def test_generation_modes_and_constraints(prepared, checkpoint):
+    m, _ = load_checkpoint(checkpoint[0])
+    df = pd.read_parquet(prepared / "valid_unseen.parquet")
+    prompts = list(zip(df.goal, df.context_scene_graph_symbols))
+    words = [frozenset(w.strip() for w in t.split("=", 1)[1].rstrip("]").split(",")) for t in df.context_scene_knowledge_words]
+    g1 = generate(m, prompts, GenerationConfig())
+    g2 = generate(m, prompts, GenerationConfig(batch_size=5))
+    assert g1.texts == g2.texts   # greedy: batching does not change results
+    con = generate(m, prompts, GenerationConfig(constrained=True), words)
+    for texts, allowed in zip(con.texts, words):
+        p = parse_plan(texts[0])
+        assert p.ok, texts[0]
+        assert all(a in allowed for s in p.plan.steps for a in s.args)
+    s = generate(m, prompts[:4], GenerationConfig(decoding="sample", num_samples=3, constrained=True), words[:4])
+    assert [len(t) for t in s.texts] == [3, 3, 3, 3] and all(parse_plan(x).ok for t in s.texts for x in t)
+    b = generate(m, prompts[:4], GenerationConfig(decoding="beam", num_beams=3, constrained=True), words[:4])
+    assert all(parse_plan(t[0]).ok for t in b.texts)
+
+
+def test_grammar_states(checkpoint):
+    m, _ = load_checkpoint(checkpoint[0])
+    g = PlanGrammar(m.tokenizer)
+    args = g.args(frozenset({"sink", "soapbar"}))
+    st = g.start()
+    text = "0.PutObject(soapbar,sink)"
+    for t in m.tokenizer.encode(text, add_special_tokens=False):
+        assert t in g.allowed(st, args)
+        st = g.advance(st, t, args)
+    assert set(g.allowed(st, args)) == {g.space, g.eos}
+    bad = m.tokenizer.encode("(", add_special_tokens=False)[0]
+    assert bad not in g.allowed(g.start(), args)
+
+
+def test_generate_cli_goals_and_constraints(checkpoint, tmp_path):
+    import json
+    from roblm.cli import main
+    checkpoint = checkpoint[0]
+    out = tmp_path / "plans.jsonl"
+    assert main(["generate", "--checkpoint", str(checkpoint), "--goal", "Put a clean apple in the fridge.",
+                 "--goal", "Look at the book under the lamp.", "--constrained", "--objects",
+                 "apple,fridge,sinkbasin,countertop,book,desklamp", "--out", str(out)]) == 0
+    lines = [json.loads(x) for x in out.read_text().splitlines()]
+    assert [x["goal"] for x in lines] == ["Put a clean apple in the fridge.", "Look at the book under the lamp."]
+    for x in lines:
+        p = parse_plan(x["plans"][0])
+        assert p.ok and p.plan.steps
+        assert {a for s in p.plan.steps for a in s.args} <= {"apple", "fridge", "sinkbasin", "countertop", "book",
+                                                             "desklamp"}
+    with pytest.raises(SystemExit, match="needs --objects"):
+        main(["generate", "--checkpoint", str(checkpoint), "--goal", "x", "--constrained"])
+
+
+def test_generate_cli_on_prepared_rows_matches_generate(prepared, checkpoint, tmp_path):
+    import json
+    from roblm.cli import main
+    out = tmp_path / "rows.jsonl"
+    assert main(["generate", "--checkpoint", str(checkpoint[0]), "--data", str(prepared), "--max-samples", "3",
+                 "--constrained", "--out", str(out)]) == 0
+    lines = [json.loads(x) for x in out.read_text().splitlines()]
+    rows = pd.read_parquet(prepared / "valid_unseen.parquet").head(3)
+    assert [(x["trial_id"], x["annotation"]) for x in lines] == list(zip(rows.trial_id, rows.annotation))
+    m, _ = load_checkpoint(checkpoint[0])
+    col = "context_scene_graph_symbols"
+    from roblm.dataset.samples import scene_words
+    direct = generate(m, list(zip(rows.goal, rows[col])), GenerationConfig(constrained=True),
+                      [scene_words(r) for r in rows.to_dict("records")])
+    assert [x["plans"] for x in lines] == direct.texts

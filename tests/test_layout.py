@@ -1,0 +1,74 @@
+"""The package reads like the pipeline: each folder imports only the folders before it, no module imports
+itself back through others, and the light commands load no torch."""
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import networkx as nx
+
+from tests.conftest import LAYOUTS, SAMPLE
+
+ROOT = Path(__file__).resolve().parents[1]
+ORDER = ["alfred", "dataset", "sim", "planners", "eval"]   # roblm/cli.py comes last
+
+
+def _imports() -> dict[str, set[str]]:
+    """roblm module -> the roblm modules it imports (at top level and inside functions)."""
+    out = {}
+    for f in (ROOT / "roblm").rglob("*.py"):
+        mod = ".".join(f.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")
+        deps = set()
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("roblm"):
+                deps.add(node.module)
+                deps.update(f"{node.module}.{a.name}" for a in node.names)   # `from roblm.alfred import camera`
+            elif isinstance(node, ast.Import):
+                deps.update(a.name for a in node.names if a.name.startswith("roblm"))
+        out[mod] = deps
+    return {m: {d for d in ds if d in out and d != m} for m, ds in out.items()}
+
+
+def _top_level(f: Path) -> set[str]:
+    return {n.module for n in ast.parse(f.read_text()).body if isinstance(n, ast.ImportFrom) and n.module
+            and n.module.startswith("roblm")}
+
+
+def test_folders_import_only_earlier_folders():
+    wrong = []
+    for mod, deps in _imports().items():
+        parts = mod.split(".")
+        if len(parts) < 3 or parts[1] not in ORDER:
+            continue
+        for d in deps:
+            dp = d.split(".")
+            if len(dp) >= 2 and dp[1] in ORDER and ORDER.index(dp[1]) > ORDER.index(parts[1]):
+                wrong.append(f"{mod} imports {d}")
+    assert not wrong, wrong
+
+
+def test_no_import_circles():
+    g = nx.DiGraph()
+    for f in (ROOT / "roblm").rglob("*.py"):
+        mod = ".".join(f.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")
+        g.add_edges_from((mod, d) for d in _top_level(f))
+    assert list(nx.simple_cycles(g)) == []
+
+
+def test_help_simulate_and_report_load_no_torch(tmp_path):
+    code = f"""
+import sys
+from roblm.cli import main
+try:
+    main(["--help"])
+except SystemExit:
+    pass
+run = {str(tmp_path / 'sim')!r}
+assert main(["simulate", "--alfred", {str(SAMPLE)!r}, "--layouts", {str(LAYOUTS)!r}, "--splits", "valid_seen",
+             "--out", run, "--no-progress", "--workers", "1"]) == 0
+assert main(["report", run]) == 0
+print("TORCH", "torch" in sys.modules, "transformers" in sys.modules)
+"""
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "TORCH False False" in r.stdout
