@@ -40,13 +40,15 @@ def norm(v):
     """A value as comparable text: arrays and lists element by element, floats rounded."""
     if hasattr(v, "tolist"):
         v = v.tolist()
+    if v is None or (isinstance(v, float) and v != v):
+        return "null"   # pandas reads a null string as NaN or None, depending on the column's Arrow type
     if isinstance(v, float):
-        return "nan" if v != v else f"{v:.6g}"
+        return f"{v:.6g}"
     if isinstance(v, (list, tuple)):
         return "[" + ",".join(norm(x) for x in v) + "]"
     if isinstance(v, dict):
         return "{" + ",".join(f"{k}:{norm(x)}" for k, x in sorted(v.items())) + "}"
-    return "None" if v is None else str(v)
+    return str(v)
 
 
 def compare(name: str, old: pd.DataFrame, new: pd.DataFrame, key: list[str], renames: dict[str, str]) -> dict:
@@ -91,6 +93,10 @@ def main() -> int:
     all_splits = ("train", "valid_seen", "valid_unseen")
     valid = ("valid_seen", "valid_unseen")
     results = []
+    import shutil
+    for d in ("sim", "fd", "eval", "job"):   # every run afresh; the prepared data and checkpoint are kept
+        for side in ("old", "new"):
+            shutil.rmtree(work / f"{side}_{d}", ignore_errors=True)
 
     # 1. the expert's plans from words, every trajectory of the sample
     roblm(old_tree, "simulate", *loc, "--out", str(work / "old_sim"), "--no-progress")

@@ -60,6 +60,8 @@ class EvalOptions:
     planner_actors: int = opt(1, "planner actors: roblm generation actors (each loads the model once), fd solver "
                               "actors (the expert plans inside the simulator actors)")
     simulator_actors: int = opt(1, "simulator actors (each caches trajectories and scenes)")
+    actor_start_timeout: float = opt(600.0, "seconds for every actor to be placed and ready; then the job stops "
+                                     "naming the resources it asked for and the cluster's")
     gpus_per_actor: float = opt(1.0, "GPUs per roblm planner actor, used where the cluster has GPUs")
     max_samples: int = opt(0, "only the first N annotations of each split (0: all)")
     seed: int = opt(0, "seed for sampling")
@@ -141,7 +143,7 @@ def main(argv=None) -> int:
                      num_cpus=None if address or not o.ray_num_cpus else o.ray_num_cpus)
             ray_init_s = time.perf_counter() - t_init
             plan = RayPlan(o.planner_actors, o.simulator_actors, o.gpus_per_actor, thor_gpus=o.thor_gpus,
-                           thor_memory_gb=o.thor_memory_gb)
+                           thor_memory_gb=o.thor_memory_gb, actor_start_timeout=o.actor_start_timeout)
             info = run_ray(cfg, o.out, o.run_id or None, o.resume, plan, commit=o.git_commit or None)
             info.timings = {"ray_init_s": round(ray_init_s, 2), **info.timings}
     except (RuntimeError, ValueError) as e:   # ThorUnavailable, a config clash: the cause, not a traceback

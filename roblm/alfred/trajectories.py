@@ -26,6 +26,9 @@ HIGH_ACTIONS = (
 )
 
 
+STATE_CHANGES = ("CleanObject", "HeatObject", "CoolObject")   # high-level steps on the object held
+
+
 class DataError(ValueError):
     """A trajectory file that cannot be read; names the file and the field."""
 
@@ -180,6 +183,7 @@ def parse_trajectory(raw: Any, split: str, source: str = "<memory>") -> Trajecto
 
     plan = r.get(raw, "plan", dict, "plan")
     steps = []
+    held = None
     for i, hp in enumerate(r.get(plan, "high_pddl", list, "plan.high_pddl")):
         p = f"plan.high_pddl[{i}]"
         da = r.get(hp, "discrete_action", dict, p + ".discrete_action")
@@ -189,6 +193,11 @@ def parse_trajectory(raw: Any, split: str, source: str = "<memory>") -> Trajecto
             continue
         if action not in HIGH_ACTIONS:
             raise DataError(source, p + ".discrete_action.action", f"unknown action {action!r}")
+        if action in STATE_CHANGES and not any(args) and held:
+            # 20 trajectories (19 train, 1 valid_seen) leave a clean/heat/cool step's argument empty; ALFRED's
+            # step acts on the object in hand, which its planner_action names
+            args = [held]
+        held = args[0] if action == "PickupObject" and args else None if action == "PutObject" else held
         pa = r.get(hp, "planner_action", dict, p + ".planner_action")
         loc = Pose.from_loc(pa["location"]) if action == "GotoLocation" and "location" in pa else None
         if action == "GotoLocation" and loc is None:

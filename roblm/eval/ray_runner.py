@@ -23,6 +23,7 @@ class RayPlan:
     thor_cpus: float = 1.0                   # per simulator actor with --simulator thor
     thor_gpus: float = 0.0
     thor_memory_gb: float = 4.0
+    actor_start_timeout: float = 600.0       # seconds for every actor to be placed and ready, else the job stops
 
 
 def _ray_shard(rows: list[dict], cfg: EvalConfig, planner, sim) -> list[dict]:
@@ -39,9 +40,9 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
     info = prepare_run(cfg, out, run_id, resume, commit)
     t0 = time.perf_counter()
     opts = dict(max_restarts=plan.retries, max_task_retries=plan.retries)
-    planners = []
+    planners, planner_res = [], {"num_cpus": 1}
     if not inline(cfg):
-        res = {"num_cpus": 1}
+        res = planner_res
         if cfg.planner == "roblm" and ray.cluster_resources().get("GPU", 0) > 0:
             res["num_gpus"] = plan.gpus_per_planner_actor
         Planner = ray.remote(PlannerWorker)
@@ -55,9 +56,16 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
     sims = [Sim.options(name=f"roblm-sim-{info.run_id}-{i}", **sim_res, **opts).remote(cfg)
             for i in range(plan.simulator_actors)]
     try:   # an actor that cannot start (THOR without a display, say) stops the job with its cause, not error rows
-        ray.get([a.ready.remote() for a in sims + planners])
+        ray.get([a.ready.remote() for a in sims + planners], timeout=plan.actor_start_timeout)
     except ray.exceptions.RayActorError as e:
         raise RuntimeError(f"actors could not start: {e}") from e
+    except ray.exceptions.GetTimeoutError as e:   # not placeable: asking for more than the cluster has, say
+        for a in sims + planners:
+            ray.kill(a)
+        asked = f"{len(planners)} planner actor(s) x {planner_res}, " if planners else ""
+        raise RuntimeError(f"actors not ready within {plan.actor_start_timeout:.0f} s: asked for {asked}"
+                           f"{len(sims)} simulator actor(s) x {sim_res}; the cluster has "
+                           f"{ray.cluster_resources()}") from e
     t1 = time.perf_counter()
     # Shard tasks only orchestrate (they wait on actors), so they hold no CPU.
     task = ray.remote(_ray_shard).options(num_cpus=0, max_retries=plan.retries, retry_exceptions=False)

@@ -94,9 +94,9 @@ def prepare_run(cfg: EvalConfig, out: str | Path, run_id: str | None, resume: bo
         old = yaml.safe_load((run_dir / "config.yaml").read_text())
         if old.get("config_hash") != h:
             raise ValueError(f"{run_dir} holds a run with another configuration ({old.get('config_hash')} != {h}: "
-                             f"other settings, checkpoint weights or data); choose another --run-id")
+                             f"other settings, checkpoint weights or data); choose another run folder (--out, --run-id)")
         if not resume and any(samples.glob("*.parquet")):
-            raise ValueError(f"{run_dir} already has results: pass --resume to finish it, or another --run-id")
+            raise ValueError(f"{run_dir} already has results: pass --resume to finish it, or choose another run folder")
     samples.mkdir(parents=True, exist_ok=True)
     info = RunInfo(run_id, run_dir, commit or git_commit(), h, provenance=provenance())
     (run_dir / "config.yaml").write_text(yaml.safe_dump({"run_id": run_id, "config_hash": h, "git_commit": info.commit,

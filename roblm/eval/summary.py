@@ -9,6 +9,7 @@ import pandas as pd
 
 from roblm.eval.rows import METRIC_COLUMNS
 
+FAILURES_LISTED = 200
 RUN_COLUMNS = ("run_id", "git_commit", "config_hash", "seed", "context", "symbols", "decoding", "constrained",
                "use_ids", "reach")
 
@@ -83,7 +84,9 @@ def summarize(df: pd.DataFrame, metrics: pd.DataFrame) -> dict:
     reasons = Counter(("error: " + r.error_kind) if r.is_error else str(r.failure_reason).split(": ")[-1]
                       for r in failed.itertuples())
     out["failure_reasons"] = dict(reasons.most_common())
+    # the first failures, for reading (the rows have them all): a large run's every failure would swamp the file
     out["failures"] = [{"split": r.split, "trial_id": r.trial_id, "annotation": int(r.annotation), "sample": int(r.sample),
                         "task": r.task, "reason": r.error if r.is_error else r.failure_reason}
-                       for r in failed.itertuples()]
+                       for r in failed.head(FAILURES_LISTED).itertuples()]
+    out["failures_total"] = len(failed)
     return out

@@ -7,7 +7,6 @@ from roblm.eval.rows import base_row, error_fields
 from roblm.eval.scoring import SymbolicBackend, score_sample, simulate_sample
 from roblm.planners import make_planner, planner_class
 from roblm.planners.base import Planned
-from roblm.sim.grounding import for_reach
 
 
 def world_for(cfg) -> World:
@@ -66,7 +65,6 @@ class SimulationWorker:
         """One result row per (sample row, generated plan); failures become rows with `error` set."""
         out = []
         for r, p in zip(rows, planned):
-            ids = for_reach(p.step_ids, self.cfg.reach) if p.step_ids else None
             for k, text in enumerate(p.texts or [""]):
                 row = base_row(r, k, self.cfg) | {"gen_seconds": p.seconds} | p.fields
                 try:
@@ -76,7 +74,7 @@ class SimulationWorker:
                     elif self.cfg.simulate:
                         traj = self.world.trajectory(r["split"], r["trial_id"])
                         row |= simulate_sample(self.world.scene(r["split"], r["trial_id"]), traj, text, r["plan"],
-                                               self.cfg.candidate_cap, self.backend, ids)
+                                               self.cfg.candidate_cap, self.backend, p.step_ids)
                 except Exception as e:  # a sample that fails is an error row, never a lost sample
                     row |= error_fields(e)
                 out.append(row)

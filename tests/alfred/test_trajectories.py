@@ -115,3 +115,16 @@ def test_broken_saved_record_names_file_and_line(tmp_path, trajectories):
     with pytest.raises(DataError, match="steps") as e:
         load_trajectories(path)
     assert e.value.source == f"{path}:2"
+
+
+def test_an_empty_state_change_argument_is_the_object_in_hand(tmp_path):
+    """ALFRED leaves a CoolObject/CleanObject/HeatObject argument empty in 20 trajectories: it is the held object."""
+    raw = _raw()
+    cool = next(hp for hp in raw["plan"]["high_pddl"] if hp["discrete_action"]["action"] == "CoolObject")
+    cool["discrete_action"]["args"] = [""]
+    f = tmp_path / "valid_seen" / "task" / "trial_x" / "traj_data.json"
+    f.parent.mkdir(parents=True)
+    f.write_text(json.dumps(raw))
+    t = load_trajectory(f)
+    step = next(s for s in t.steps if s.action == "CoolObject")
+    assert step.args == ("plate",)

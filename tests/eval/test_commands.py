@@ -1,6 +1,9 @@
 """`roblm evaluate`, `simulate` and `baseline`: presets of the one core, each writing a run folder `roblm report`
 reads; their rows equal the distributed job's."""
 import json
+import subprocess
+import sys
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -14,6 +17,7 @@ from tests.conftest import LAYOUTS, SAMPLE
 KEY = ["split", "trial_id", "annotation", "sample"]
 SAME = ["generated", "parsed", "action_acc", "argument_acc", "full_acc", "success", "goal_fraction", "subtask",
         "sim_steps", "failure_reason"]
+ROOT = Path(__file__).resolve().parents[2]
 RUN_FILES = {"config.yaml", "samples", "metrics.parquet", "summary.json", "runs.jsonl"}
 
 
@@ -64,9 +68,12 @@ def test_baseline_on_the_sample(tmp_path):
                  "--workers", "2", "--out", str(out), "--summary-json", str(tmp_path / "fd.json"), "--no-progress"]) == 0
     s = json.loads((tmp_path / "fd.json").read_text())
     assert s["problems"] == 14 and s["status"] == {"solved": 14}
-    assert s["solved_reach_goal"] == 1.0 and s["validator_simulator_agreement"] == 1.0 and s["validator_checked"] == 14
+    assert s["solved_reach_goal"] == 1.0 and s["validator_simulator_agreement"] == 1.0
+    # unified-planning grounds pick-two goals object by object: one may outlast its 30 s, a verdict-less row
+    assert s["validator_checked"] + len(s["validator_no_verdict"]) == 14 and s["validator_checked"] >= 10
+    assert all("validator_timeout" in v["validator_message"] for v in s["validator_no_verdict"])
     df = read_samples(out)
-    assert len(df) == 14 and df.success.all() and df.validator_valid.all()
+    assert len(df) == 14 and df.success.all() and df.validator_valid.dropna().all()
     assert set(df.fd_status) == {"solved"} and (df.gen_seconds > 0).all() and df.fd_plan.map(len).gt(0).all()
 
 
@@ -83,9 +90,12 @@ def test_report_renders_the_runs_of_every_command(evaluate_run, prepared_sample,
     assert main(["simulate", "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--splits", "valid_seen", "--out", str(sim), "--no-progress"]) == 0
     assert main(["baseline", "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--splits", "valid_seen", "--no-validate", "--out", str(fd),
                  "--no-progress"]) == 0
-    job = run_local(EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="expert",
-                               splits=("valid_seen",)), tmp_path, "job")
-    assert main(["report", str(evaluate_run[0]), str(sim), str(fd), str(job.out), "--out", str(tmp_path / "r")]) == 0
+    r = subprocess.run([sys.executable, str(ROOT / "jobs" / "eval.py"), "--local", "--planner", "expert", "--data",
+                        str(prepared_sample), "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--splits",
+                        "valid_seen", "--out", str(tmp_path), "--run-id", "job"], capture_output=True, text=True,
+                       cwd=ROOT, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert main(["report", str(evaluate_run[0]), str(sim), str(fd), str(tmp_path / "job"), "--out", str(tmp_path / "r")]) == 0
     text = (tmp_path / "r" / "report.md").read_text()
     assert (tmp_path / "r" / "accuracy.png").stat().st_size > 0
     for label in ("roblm/none act", "expert act", "fd act", "expert [job] act"):

@@ -193,3 +193,24 @@ def test_resume_after_killed_driver(ray_head, prepared_sample, tiny_checkpoint, 
     assert all(after[k] == v for k, v in before.items())     # finished shards untouched
     df = rows_of(tmp_path / "kill")
     assert len(df) == 84 and df.groupby(KEY).size().max() == 1
+
+
+def test_fast_downward_runs_in_its_own_actor_pool(ray_head, prepared_sample, tmp_path):
+    """FD solves in planner actors of its own (not in the simulator actors); the rows equal the in-process run's."""
+    import ray
+    from roblm.eval.ray_runner import RayPlan, run_ray
+    cfg = cfg_for(prepared_sample, planner="fd", splits=("valid_seen",), shard_size=4)
+    local = run_local(cfg, tmp_path, "local")
+    ray.init(address=ray_head["gcs"], log_to_driver=False)
+    try:
+        info = run_ray(cfg, tmp_path, "ray", plan=RayPlan(planner_actors=1, simulator_actors=1), progress=False)
+        # asking for more than the head's 2 CPUs stops the run with the resources named, it does not hang
+        with pytest.raises(RuntimeError, match=r"not ready within 20 s: asked for 2 planner actor\(s\)"):
+            run_ray(cfg, tmp_path, "too-many", plan=RayPlan(planner_actors=2, simulator_actors=1,
+                                                             actor_start_timeout=20), progress=False)
+    finally:
+        ray.shutdown()
+    df = rows_of(info.out)
+    assert len(df) == len(rows_of(local.out)) and (df.fd_status == "solved").all() and df.success.all()
+    pd.testing.assert_frame_equal(stable(df).drop(columns=["config_hash"]),
+                                  stable(rows_of(local.out)).drop(columns=["config_hash"]))

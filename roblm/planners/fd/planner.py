@@ -7,6 +7,7 @@ from roblm.planners.base import Planned, Planner
 from roblm.planners.fd.pddl import fd_domain
 from roblm.planners.fd.solver import find_domain, solve_trajectory
 from roblm.planners.fd.validate import validate_plan
+from roblm.sim.grounding import for_reach
 
 
 class FDPlanner(Planner):
@@ -42,7 +43,9 @@ class FDPlanner(Planner):
         if self.cfg.validate and row.get("validate", True):
             ok, msg = validate_plan(fd_domain(self.domain), res.problem, res.fd_plan)
             fields |= {"validator_valid": ok, "validator_message": msg}
-        return Planned([res.plan_text], res.seconds, res.step_ids, fields)
+        # FD's instances, with its GotoLocation poses dropped under `visible` (a PDDL location's one pose may not
+        # show the object; the grounding finds where to stand)
+        return Planned([res.plan_text], res.seconds, for_reach(res.step_ids, self.cfg.reach), fields)
 
     @staticmethod
     def summarize(df) -> dict:
