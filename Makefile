@@ -8,7 +8,7 @@ OUT ?= results/$(RUN)
 .PHONY: install demo prepare expert model test bench
 install:
 	$(PY) -m pip install -q torch==2.13.0
-	$(PY) -m pip install -q -e '.[test]'
+	$(PY) -m pip install -q -c cluster/constraints.txt -e '.[test]'
 
 prepare: install
 	roblm prepare --alfred $(ALFRED) --layouts $(LAYOUTS) --out $(OUT)/data --summary-json $(OUT)/prepare.json

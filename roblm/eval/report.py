@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from roblm.eval.summary import read_samples, scored
+from roblm.eval.summary import BOOTSTRAP, aggregate, intervals, read_samples, scored
 
 TASK_ORDER = ["pick_and_place_simple", "pick_two_obj_and_place", "look_at_obj_in_light",
               "pick_clean_then_place_in_recep", "pick_heat_then_place_in_recep", "pick_cool_then_place_in_recep",
@@ -55,6 +55,22 @@ def accuracy_table(runs: dict[str, pd.DataFrame], split: str) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def interval_table(runs: dict[str, pd.DataFrame], split: str) -> pd.DataFrame:
+    """Exact match, action and argument accuracy and success per sample (micro) and over task types (macro),
+    each with its 95% bootstrap interval (roblm.eval.summary.intervals, as summary.json has them)."""
+    rows = []
+    for label, df in runs.items():
+        d = df[(df.split == split) & df.task_type.notna()]
+        if d.empty:
+            continue
+        iv = intervals(d)
+        for kind in ("micro", "macro"):
+            rows.append({"run": label, "mean": kind, **{
+                c: (f"{iv[kind][c]['value']:.3f} [{iv[kind][c]['ci95'][0]:.3f}, {iv[kind][c]['ci95'][1]:.3f}]"
+                    if c in iv[kind] else "-") for c in BOOTSTRAP}})
+    return pd.DataFrame(rows)
+
+
 def subtask_table(runs: dict[str, pd.DataFrame]) -> pd.DataFrame:
     rows = []
     for label, df in runs.items():
@@ -78,22 +94,25 @@ def speed_table(runs: dict[str, pd.DataFrame]) -> pd.DataFrame:
 
 
 def plot(runs: dict[str, pd.DataFrame], path: Path) -> None:
+    """Exact match per task type and split, one bar per run, with 95% bootstrap intervals as error bars."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     splits = sorted({s for df in runs.values() for s in df.split.unique()})
+    metrics = {label: aggregate(df) for label, df in runs.items()}
     fig, axes = plt.subplots(len(splits), 1, figsize=(12, 3.8 * len(splits)), squeeze=False)
     width = 0.8 / max(1, len(runs))
     for ax, split in zip(axes[:, 0], splits):
-        for k, (label, df) in enumerate(runs.items()):
-            d = df[df.split == split]
-            vals = [d[d.task_type == t]["full_acc"].mean() for t in TASK_ORDER]
-            ax.bar([i + k * width for i in range(len(TASK_ORDER))], vals, width, label=label)
+        for k, (label, m) in enumerate(metrics.items()):
+            d = m[m.split == split].set_index("task_type").reindex(TASK_ORDER)
+            vals = d["full_acc"].to_numpy(dtype=float)
+            err = [vals - d["full_acc_ci_low"].to_numpy(dtype=float), d["full_acc_ci_high"].to_numpy(dtype=float) - vals]
+            ax.bar([i + k * width for i in range(len(TASK_ORDER))], vals, width, yerr=err, capsize=2, label=label)
         ax.set_xticks([i + width * (len(runs) - 1) / 2 for i in range(len(TASK_ORDER))])
         ax.set_xticklabels([t.replace("_", " ").replace("then place in recep", "& place") for t in TASK_ORDER],
                            rotation=15, fontsize=8)
         ax.set_ylim(0, 1.05)
-        ax.set_ylabel("full-plan accuracy")
+        ax.set_ylabel("full-plan accuracy (95% CI)")
         ax.set_title(split)
         ax.legend(fontsize=8, ncol=min(4, len(runs)))
     fig.tight_layout()
@@ -113,7 +132,10 @@ def report(run_dirs: list[str], out: str | None = None) -> Path:
     for split in sorted({s for df in runs.values() for s in df.split.unique()}):
         parts += [f"## Accuracy per task type, {split}", "",
                   "act / arg / full: action, argument and full-plan accuracy; SR: task success in simulation.", "",
-                  _md(accuracy_table(runs, split)), ""]
+                  _md(accuracy_table(runs, split)), "",
+                  f"### Per sample (micro) and over task types (macro), {split}", "",
+                  "Value [95% bootstrap interval, 1000 resamples within task types]; full_acc is the plan's exact match.",
+                  "", _md(interval_table(runs, split)), ""]
     parts += ["## Sub-task success per action type", "", _md(subtask_table(runs)), "",
               "## Speed", "", _md(speed_table(runs)), "", "![accuracy per task type](accuracy.png)", ""]
     plot(runs, out_dir / "accuracy.png")

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections import Counter, defaultdict
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from roblm.eval.rows import METRIC_COLUMNS
@@ -37,6 +38,37 @@ def scored(df: pd.DataFrame) -> pd.DataFrame:
     return df
 
 
+BOOTSTRAP = ("full_acc", "action_acc", "argument_acc", "success")   # full_acc: the plan's exact match
+RESAMPLES, SEED = 1000, 0
+
+
+def _resampled(v: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """RESAMPLES bootstrap means of `v` (rows drawn with replacement)."""
+    return v[rng.integers(0, len(v), size=(RESAMPLES, len(v)))].mean(axis=1)
+
+
+def _interval(means: np.ndarray) -> list[float]:
+    lo, hi = np.percentile(means, [2.5, 97.5])
+    return [round(float(lo), 4), round(float(hi), 4)]
+
+
+def intervals(g: pd.DataFrame) -> dict:
+    """Per sample (micro, as LLM-Planner counts) and mean over task types (macro, as the paper does): the value
+    and its 95% bootstrap interval (rows resampled within each task type, seeded), for each BOOTSTRAP metric."""
+    out = {"micro": {}, "macro": {}}
+    for c in BOOTSTRAP:
+        d = g[g[c].notna()]
+        if d.empty:
+            continue
+        rng = np.random.default_rng(SEED)
+        v = d[c].to_numpy(dtype=float)
+        out["micro"][c] = {"value": round(float(v.mean()), 4), "ci95": _interval(_resampled(v, rng))}
+        types = [x[c].to_numpy(dtype=float) for _, x in d.groupby("task_type")]
+        macro = np.mean([_resampled(x, rng) for x in types], axis=0)
+        out["macro"][c] = {"value": round(float(np.mean([x.mean() for x in types])), 4), "ci95": _interval(macro)}
+    return out
+
+
 def _means(g) -> dict:
     return {"n": len(g), "errors": int(g["is_error"].sum()),
             **{c: (round(float(g[c].mean()), 4) if g[c].notna().any() else None) for c in METRIC_COLUMNS}}
@@ -50,7 +82,10 @@ def aggregate(df: pd.DataFrame) -> pd.DataFrame:
     s["task_type"] = s["task_type"].fillna("(unknown)")   # a trajectory that could not be read has no type
     rows = []
     for (split, task_type, planner), g in s.groupby(["split", "task_type", "planner"], dropna=False):
+        ci = intervals(g)["micro"]
         rows.append({"split": split, "task_type": task_type, "planner": planner, **_means(g),
+                     **{f"{c}_{end}": (ci[c]["ci95"][k] if c in ci else None)
+                        for c in BOOTSTRAP for k, end in ((0, "ci_low"), (1, "ci_high"))},
                      "gen_seconds": float(g["gen_seconds"].mean()) if g["gen_seconds"].notna().any() else None})
     m = pd.DataFrame(rows)
     for col in RUN_COLUMNS:
@@ -71,8 +106,10 @@ def summarize(df: pd.DataFrame, metrics: pd.DataFrame) -> dict:
             for lst in g[col].dropna():
                 for x in lst:
                     acc[x["action"]].append(bool(x["ok"]))
+        typed_rows = g[g.task_type.notna()]
         out["by_split"][split] = {
             **_means(g),
+            **intervals(typed_rows),
             "mean_over_task_types": {c: (round(float(typed[c].mean()), 4) if typed[c].notna().any() else None)
                                      for c in METRIC_COLUMNS},
             "by_task_type": {r["task_type"]: {k: r[k] for k in ("n", "errors", *METRIC_COLUMNS)}

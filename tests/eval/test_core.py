@@ -147,3 +147,18 @@ def test_a_run_reads_as_one_table_in_pandas_pyarrow_polars_and_duckdb(prepared_s
     import polars
     assert polars.read_parquet(f"{samples}/*.parquet").height == 4
     assert duckdb.sql(f"select count(*) from '{samples}/*.parquet'").fetchall() == [(4,)]
+
+
+def test_micro_and_macro_means_with_bootstrap_intervals():
+    from roblm.eval.summary import intervals
+    # 90 samples of one type all right, 10 of another all wrong: micro 0.9, macro 0.5
+    g = pd.DataFrame({"task_type": ["a"] * 90 + ["b"] * 10, "full_acc": [1.0] * 90 + [0.0] * 10,
+                      "action_acc": [1.0] * 45 + [0.0] * 45 + [1.0] * 10, "argument_acc": [1.0] * 100,
+                      "success": [float("nan")] * 100})
+    iv = intervals(g)
+    assert iv["micro"]["full_acc"]["value"] == 0.9 and iv["macro"]["full_acc"]["value"] == 0.5
+    assert iv["macro"]["full_acc"]["ci95"] == [0.5, 0.5]       # within-type resampling of constant types
+    lo, hi = iv["micro"]["action_acc"]["ci95"]
+    assert lo < iv["micro"]["action_acc"]["value"] == 0.55 < hi and 0.4 < lo and hi < 0.7
+    assert "success" not in iv["micro"]                        # nothing simulated: no figure, not a zero
+    assert intervals(g) == iv                                  # seeded

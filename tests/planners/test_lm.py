@@ -59,6 +59,21 @@ def test_resume_equals_uninterrupted(prepared, tmp_path):
     assert all(torch.allclose(a[k], b[k], atol=1e-6) for k in a)
 
 
+def test_checkpoint_is_what_the_hf_ecosystem_expects(checkpoint):
+    """Auto classes load it; generation_config.json decodes greedily to <EOS>; a model card; no optimizer inside."""
+    from transformers import AutoModelForCausalLM, AutoTokenizer, GenerationConfig as HFGeneration
+    out = checkpoint[0]
+    model = AutoModelForCausalLM.from_pretrained(out, use_safetensors=True)
+    tok = AutoTokenizer.from_pretrained(out)
+    gen = HFGeneration.from_pretrained(out)
+    assert gen.eos_token_id == tok.eos_token_id and gen.do_sample is False and gen.num_beams == 1
+    card = (out / "README.md").read_text()
+    assert "library_name: transformers" in card and "scene_graph" in card and "valid_seen loss" in card
+    assert model.num_parameters() > 0
+    assert not list(out.glob("optimizer*")) and not (out / "resume").exists()
+    assert (out.parent / f"{out.name}.resume" / "optimizer.safetensors").is_file()   # beside it, for resuming
+
+
 def test_generation_modes_and_constraints(prepared, checkpoint):
     m, _ = load_checkpoint(checkpoint[0])
     df = pd.read_parquet(prepared / "valid_unseen.parquet")

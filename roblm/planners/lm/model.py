@@ -78,22 +78,71 @@ def load_pretrained(name: str, symbol_tokens: bool = False) -> LoadedModel:
 
 
 def save_checkpoint(m: LoadedModel, folder: str | Path, training: dict) -> None:
-    """`save_pretrained` folder: safetensors weights, tokenizer, and the training configuration."""
+    """`save_pretrained` folder as the HF ecosystem expects it: safetensors weights, tokenizer,
+    `generation_config.json` (greedy, stopping at `<EOS>`, the decoding `roblm evaluate` defaults to), a model
+    card (`README.md`) and the training configuration."""
+    from transformers import GenerationConfig
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
+    m.model.generation_config = GenerationConfig(
+        do_sample=False, num_beams=1, max_new_tokens=256, bos_token_id=m.tokenizer.bos_token_id,
+        eos_token_id=m.tokenizer.eos_token_id, pad_token_id=m.tokenizer.pad_token_id)
     m.model.save_pretrained(folder, safe_serialization=True)
     m.tokenizer.save_pretrained(folder)
     (folder / TRAINING_CONFIG).write_text(json.dumps(training, indent=2, sort_keys=True))
+    (folder / "README.md").write_text(model_card(m, training))
+
+
+def model_card(m: LoadedModel, training: dict) -> str:
+    """What the checkpoint is, what it reads and writes, how it was trained and what it measured."""
+    o = training
+    hist = training.get("history", [])
+    cfg = m.model.config
+    ctx = training.get("context", "none")
+    r4 = lambda v: f"{v:.4f}" if isinstance(v, float) else v
+    rows = "\n".join(f"| {h.get('epoch')} | {h.get('step')} | {r4(h.get('train_loss'))} | {r4(h.get('valid_seen_loss'))} |"
+                     for h in hist if isinstance(h, dict))
+    return f"""---
+library_name: transformers
+pipeline_tag: text-generation
+tags: [robotics, task-planning, alfred, roblm]
+---
+# RobLM checkpoint ({ctx} context)
+
+A GPT-2 causal language model ({cfg.n_layer} layers, {cfg.n_head} heads, {cfg.n_embd} dimensions,
+{m.model.num_parameters():,} parameters; from `{o.get("model") or o.get("model_config") or m.source}`) trained
+by `roblm train` to plan ALFRED tasks as in *Learning to Reason over Scene Graphs* (RobLM).
+
+- **Data**: ALFRED 2.1.0 trajectories, prepared by `roblm prepare`: one sample per annotation of the train
+  split ({training.get("train_samples", "?")} used), the valid_seen split for the validation loss.
+- **Input**: `Goal [<SEP> Context] <BOS>`; context `{ctx}`{" in 3-letter relation symbols" if training.get("symbols") else ""}
+  (Graph2NL: `none`, `scene_knowledge`, `scene_graph` or `full`).
+- **Output**: `0.GotoLocation(countertop) 1.PickupObject(soap) ... <EOS>`: ALFRED's high-level actions with
+  object-type words; `generation_config.json` decodes greedily up to `<EOS>`.
+- **Training**: loss on {o.get("loss", "plan")} tokens, {o.get("epochs")} epochs, learning rate {o.get("lr")},
+  batch {o.get("batch_size")}, seed {o.get("seed")}; {training.get("seconds", "?")} s.
+
+| epoch | step | train loss | valid_seen loss |
+| --- | --- | --- | --- |
+{rows}
+
+Task accuracy and task success are measured by `roblm evaluate --checkpoint <this folder> --simulate` (or
+`jobs/eval.py`), which writes them to its run folder; they are not part of the checkpoint.
+
+Load: `AutoModelForCausalLM.from_pretrained(folder)`, `AutoTokenizer.from_pretrained(folder)`
+(or `roblm.planners.lm.model.load_checkpoint`).
+"""
 
 
 def load_checkpoint(folder: str | Path) -> tuple[LoadedModel, dict]:
-    """A checkpoint written by `save_checkpoint` (safetensors only: nothing is unpickled)."""
+    """A checkpoint written by `save_checkpoint` (safetensors only: nothing is unpickled), through the Auto
+    classes, so any causal LM `roblm train --model` fine-tuned loads."""
     folder = Path(folder)
     if not (folder / "model.safetensors").is_file():
         raise FileNotFoundError(f"{folder}: no model.safetensors (a roblm checkpoint folder is expected)")
-    tok = PreTrainedTokenizerFast.from_pretrained(folder)
+    tok = AutoTokenizer.from_pretrained(folder)
     tok.padding_side = "left"
-    model = GPT2LMHeadModel.from_pretrained(folder, use_safetensors=True)
+    model = AutoModelForCausalLM.from_pretrained(folder, use_safetensors=True)
     training = json.loads((folder / TRAINING_CONFIG).read_text()) if (folder / TRAINING_CONFIG).is_file() else {}
     return LoadedModel(model, tok, str(folder)), training
 

@@ -18,7 +18,7 @@ from transformers import get_linear_schedule_with_warmup
 from roblm.planners.lm.model import LoadedModel, build_model, encode_sample, load_checkpoint, load_pretrained, save_checkpoint, train_tokenizer
 from roblm.dataset.samples import context_column
 
-RESUME = "resume"
+RESUME = ".resume"   # <ckpt>.resume/ beside the exported model: weights, optimizer, scheduler and RNG state
 
 
 @dataclass
@@ -116,7 +116,7 @@ def train(opts: TrainOptions) -> dict:
     train_texts, valid_texts = _texts(train_df, col), _texts(valid_df, col)[: opts.eval_samples]
 
     out = Path(opts.out)
-    resume_dir = out / RESUME
+    resume_dir = out.with_name(out.name + RESUME)   # beside the export, so the checkpoint folder is the model alone
     pretrained = opts.model is not None
     epochs = opts.epochs if opts.epochs is not None else (2.0 if pretrained else 4.0)
     lr = opts.lr if opts.lr is not None else (5e-5 if pretrained else 1e-3)
