@@ -31,7 +31,9 @@ class EvalOptions:
                        "training setting; none for fd and expert)",
                        choices=("", "none", "scene_knowledge", "scene_graph", "full"))
     symbols: bool = opt(None, "context as 3-letter relation symbols (default: the checkpoint's training setting)")
-    force_context: bool = opt(False, "allow --context/--symbols other than the checkpoint was trained with")
+    instructions: str = opt("", "goal, or steps (the goal and ALFRED's step descriptions); default: the "
+                            "checkpoint's training setting", choices=("", "goal", "steps"))
+    force_context: bool = opt(False, "allow --context/--symbols/--instructions other than the checkpoint was trained with")
     decoding: str = opt("greedy", "greedy, sample or beam", choices=("greedy", "sample", "beam"))
     num_samples: int = opt(1, "sample: plans per goal")
     constrained: bool = opt(False, "grammar- and scene-constrained decoding")
@@ -78,10 +80,10 @@ class EvalOptions:
         configuration's own checks (choices, ranges, paths made absolute) run in EvalConfig."""
         if self.planner == "roblm" and self.checkpoint:
             self.checkpoint = absolute(self.checkpoint, "--checkpoint")
-            self.context, self.symbols = resolve_context(self.checkpoint, self.context or None, self.symbols,
-                                                         self.force_context)
+            self.context, self.symbols, self.instructions = resolve_context(
+                self.checkpoint, self.context or None, self.symbols, self.force_context, self.instructions or None)
         else:
-            self.context, self.symbols = self.context or "none", bool(self.symbols)
+            self.context, self.symbols, self.instructions = self.context or "none", bool(self.symbols), "goal"
         if not 0 <= self.max_error_rate <= 1:
             raise OptionError(f"--max-error-rate {self.max_error_rate}: a share between 0 and 1")
         for name in ("planner_actors", "simulator_actors"):
@@ -90,7 +92,8 @@ class EvalOptions:
         self.config = EvalConfig(
             data=self.data, alfred=self.alfred, layouts=self.layouts or os.path.join(self.alfred, "layouts"),
             planner=self.planner, checkpoint=self.checkpoint or None, splits=tuple(self.splits.split(",")),
-            context=self.context, symbols=self.symbols, decoding=self.decoding, num_samples=self.num_samples,
+            context=self.context, symbols=self.symbols, instructions=self.instructions, decoding=self.decoding,
+            num_samples=self.num_samples,
             constrained=self.constrained, candidate_cap=self.candidate_cap, fd_time_limit=self.fd_time_limit,
             validate=self.fd_validate, use_ids=self.use_ids, per_trajectory=self.per_trajectory, seed=self.seed,
             shard_size=self.shard_size, max_samples=self.max_samples or None, simulator=self.simulator,

@@ -17,6 +17,30 @@ EVIDENCE = "evidence.json"
 TRAJECTORIES = "trajectories"    # <out>/trajectories/<split>.jsonl.gz: the parsed trajectories
 
 
+INSTRUCTIONS = ("goal", "steps")   # what the model reads: the goal, or the goal and ALFRED's step-by-step descriptions
+STEPS_COLUMN = "instructions_steps"
+
+
+def steps_text(descriptions) -> str:
+    """ALFRED's step descriptions (`high_descs`) as one text: each whitespace-folded, ended with a period, joined
+    by a space (`Turn left to the counter. Pick up the apple. ...`)."""
+    out = []
+    for d in descriptions:
+        d = " ".join(str(d).split()).rstrip(" .")
+        if d:
+            out.append(d + ".")
+    return " ".join(out)
+
+
+def prompt(row: dict, context_col: str | None, instructions: str = "goal") -> tuple[str, str, str]:
+    """(goal, context, steps) of a sample row as the model reads them: `Goal [<SEP> Steps] [<SEP> Context] <BOS>`."""
+    if instructions not in INSTRUCTIONS:
+        raise ValueError(f"instructions must be one of {', '.join(INSTRUCTIONS)}, not {instructions!r}")
+    if instructions == "steps" and STEPS_COLUMN not in row:
+        raise KeyError(f"the prepared data has no {STEPS_COLUMN!r} column: run roblm prepare again")
+    return row["goal"], row[context_col] if context_col else "", row[STEPS_COLUMN] if instructions == "steps" else ""
+
+
 def context_column(mode: str, symbols: bool = False) -> str | None:
     """Column of the prepared dataset holding a context mode's text (None for `none`)."""
     return None if mode == "none" else f"context_{mode}_{'symbols' if symbols else 'words'}"

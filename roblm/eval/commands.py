@@ -115,7 +115,10 @@ def register_evaluate(sub, common) -> None:
     p.add_argument("--data", required=True, help="output folder of `roblm prepare`")
     p.add_argument("--context", default=None, help="context mode (default: the checkpoint's)")
     p.add_argument("--symbols", action="store_true", default=None, help="symbol context (default: the checkpoint's)")
-    p.add_argument("--force-context", action="store_true", help="allow a context other than the checkpoint's")
+    p.add_argument("--instructions", default=None, choices=["goal", "steps"],
+                   help="goal, or goal and ALFRED's step descriptions (default: the checkpoint's)")
+    p.add_argument("--force-context", action="store_true",
+                   help="allow a context, symbols or instructions other than the checkpoint's")
     add_decoding_args(p)
     p.add_argument("--simulate", action="store_true", help="execute plans in the symbolic simulator")
     _run_options(p, 1)
@@ -125,13 +128,15 @@ def register_evaluate(sub, common) -> None:
             print(f"roblm evaluate: --checkpoint: {args.checkpoint} holds no model.safetensors", file=sys.stderr)
             return 2
         try:
-            context, symbols = resolve_context(args.checkpoint, args.context, args.symbols, args.force_context)
+            context, symbols, instructions = resolve_context(args.checkpoint, args.context, args.symbols,
+                                                             args.force_context, args.instructions)
         except OptionError as e:
             print(f"roblm evaluate: {e}", file=sys.stderr)
             return 2
         paths = _data_paths(args) if args.simulate else {"alfred": None, "layouts": args.data, "object_types": ""}
         kw = paths | dict(data=args.data, planner="roblm", checkpoint=args.checkpoint,
                           splits=tuple(args.splits.split(",")), context=context, symbols=symbols,
+                          instructions=instructions,
                           decoding=args.decoding, num_samples=args.num_samples, top_k=args.top_k, top_p=args.top_p,
                           num_beams=args.num_beams, batch_size=args.batch_size, max_new_tokens=args.max_new_tokens,
                           constrained=args.constrained, seed=args.seed, simulate=args.simulate,

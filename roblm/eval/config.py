@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from roblm.dataset.graph2nl import CONTEXT_MODES
+from roblm.dataset.samples import INSTRUCTIONS
 from roblm.sim.grounding import DEFAULT_CANDIDATE_CAP
 from roblm.sim.reach import REACH_MODES
 
@@ -37,6 +38,7 @@ class EvalConfig:
     splits: tuple[str, ...] = ("valid_seen", "valid_unseen")
     context: str = "none"
     symbols: bool = False
+    instructions: str = "goal"            # roblm.dataset.samples.INSTRUCTIONS: goal, or goal and step descriptions
     decoding: str = "greedy"
     num_samples: int = 1
     top_k: int = 10
@@ -66,6 +68,7 @@ class EvalConfig:
         """Choices, ranges and paths (made absolute, so a Ray job's copy of the working dir finds them)."""
         for name, value, choices in (("planner", self.planner, PLANNER_NAMES), ("decoding", self.decoding, DECODINGS),
                                      ("context", self.context, CONTEXT_MODES), ("simulator", self.simulator, SIMULATORS),
+                                     ("instructions", self.instructions, INSTRUCTIONS),
                                      ("reach", self.reach, REACH_MODES)):
             if value not in choices:
                 raise OptionError(f"--{name} {value!r}: one of {', '.join(choices)}")
@@ -127,14 +130,17 @@ def checkpoint_training(checkpoint: str) -> dict:
     return json.loads(f.read_text()) if f.is_file() else {}
 
 
-def resolve_context(checkpoint: str, context: str | None, symbols: bool | None, force: bool) -> tuple[str, bool]:
-    """The checkpoint's training context and symbols unless given; a mismatch is an OptionError unless forced."""
+def resolve_context(checkpoint: str, context: str | None, symbols: bool | None, force: bool,
+                    instructions: str | None = None) -> tuple[str, bool, str]:
+    """The checkpoint's training context, symbols and instructions unless given; a mismatch is an OptionError
+    unless forced."""
     trained = checkpoint_training(checkpoint)
-    want = (trained.get("context", "none"), bool(trained.get("symbols", False)))
-    got = (context or want[0], want[1] if symbols is None else bool(symbols))
+    want = (trained.get("context", "none"), bool(trained.get("symbols", False)), trained.get("instructions", "goal"))
+    got = (context or want[0], want[1] if symbols is None else bool(symbols), instructions or want[2])
     if got != want and not force:
-        raise OptionError(f"--context {got[0]} --symbols={got[1]}: the checkpoint was trained with context "
-                          f"{want[0]}, symbols={want[1]} (pass --force-context to evaluate it so anyway)")
+        raise OptionError(f"--context {got[0]} --symbols={got[1]} --instructions {got[2]}: the checkpoint was trained "
+                          f"with context {want[0]}, symbols={want[1]}, instructions {want[2]} (pass --force-context to "
+                          f"evaluate it so anyway)")
     return got
 
 

@@ -21,7 +21,8 @@ def load_run(run_dir: str | Path) -> tuple[str, pd.DataFrame]:
     df = scored(read_samples(run_dir))
     r = df.iloc[0]
     label = r["planner"] if r["planner"] != "roblm" else f"roblm/{r['context'] or 'none'}" + \
-        ("/sym" if r.get("symbols") else "") + (f"/{r['decoding']}" if r["decoding"] != "greedy" else "") + \
+        ("/sym" if r.get("symbols") else "") + ("/steps" if r.get("instructions") == "steps" else "") + \
+        (f"/{r['decoding']}" if r["decoding"] != "greedy" else "") + \
         ("/constrained" if r.get("constrained") else "")
     if r.get("use_ids"):
         label += "/ids"

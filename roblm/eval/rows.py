@@ -17,7 +17,7 @@ _ACTION_OK = pa.list_(pa.struct([("action", pa.string()), ("ok", pa.bool_())]))
 SAMPLE_SCHEMA = pa.schema([
     ("split", pa.string()), ("trial_id", pa.string()), ("annotation", pa.int32()), ("sample", pa.int32()),
     ("task", pa.string()), ("task_type", pa.string()), ("floor_plan", pa.string()), ("source", pa.string()),
-    ("planner", pa.string()), ("context", pa.string()), ("symbols", pa.bool_()),
+    ("planner", pa.string()), ("context", pa.string()), ("symbols", pa.bool_()), ("instructions", pa.string()),
     ("decoding", pa.string()), ("constrained", pa.bool_()), ("use_ids", pa.bool_()), ("reach", pa.string()),
     ("goal", pa.string()),
     ("target_plan", pa.string()), ("generated", pa.string()), ("parsed_plan", pa.string()), ("parsed", pa.bool_()),
@@ -42,6 +42,7 @@ def base_row(r: dict, sample: int, cfg) -> dict:
             "task": r.get("task"), "task_type": r.get("task_type"), "floor_plan": r.get("floor_plan"),
             "source": r.get("source"), "planner": cfg.planner,
             "context": cfg.context if cfg.planner == "roblm" else "", "symbols": cfg.symbols,
+            "instructions": cfg.instructions if cfg.planner == "roblm" else "",
             "decoding": cfg.decoding, "constrained": cfg.constrained, "use_ids": cfg.use_ids, "reach": cfg.reach,
             "goal": r.get("goal"), "target_plan": r.get("plan"), "simulated": False, "error": None, "error_kind": None}
 

@@ -11,7 +11,7 @@ import pandas as pd
 from roblm.eval.rows import METRIC_COLUMNS
 
 FAILURES_LISTED = 200
-RUN_COLUMNS = ("run_id", "git_commit", "config_hash", "seed", "context", "symbols", "decoding", "constrained",
+RUN_COLUMNS = ("run_id", "git_commit", "config_hash", "seed", "context", "symbols", "instructions", "decoding", "constrained",
                "use_ids", "reach")
 
 

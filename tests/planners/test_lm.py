@@ -141,3 +141,24 @@ def test_generate_cli_on_prepared_rows_matches_generate(prepared, checkpoint, tm
     direct = generate(m, list(zip(rows.goal, rows[col])), GenerationConfig(constrained=True),
                       [scene_words(r) for r in rows.to_dict("records")])
     assert [x["plans"] for x in lines] == direct.texts
+
+
+def test_steps_instructions_are_read_trained_on_and_read_back(prepared, tmp_path):
+    """`--instructions steps`: Goal <SEP> Steps <BOS> Plan, recorded in the checkpoint, the evaluation's default."""
+    from roblm.dataset.samples import STEPS_COLUMN, prompt
+    from roblm.eval.config import OptionError, resolve_context
+    from roblm.planners.lm.model import encode_sample
+    row = pd.read_parquet(prepared / "valid_seen.parquet").iloc[0].to_dict()
+    goal, context, steps = prompt(row, None, "steps")
+    assert steps == row[STEPS_COLUMN] and steps.count(".") >= 2 and context == ""
+    out = tmp_path / "steps"
+    rec = train(TrainOptions(str(prepared), str(out), instructions="steps", model_config="tiny", vocab_size=400,
+                             epochs=1, batch_size=16, progress=False, max_train_samples=32))
+    m, training = load_checkpoint(out)
+    assert training["instructions"] == "steps" and rec["instructions"] == "steps"
+    ids, n = encode_sample(m.tokenizer, goal, "", None, steps)
+    plain, _ = encode_sample(m.tokenizer, goal, "", None)
+    assert ids[len(plain) - 1] == m.tokenizer.sep_token_id and n > len(plain)   # the goal, <SEP>, then the steps
+    assert resolve_context(str(out), None, None, False) == ("none", False, "steps")
+    with pytest.raises(OptionError, match="instructions steps"):
+        resolve_context(str(out), None, None, False, "goal")

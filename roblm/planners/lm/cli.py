@@ -13,6 +13,9 @@ def register_train(sub) -> None:
     p.add_argument("--out", required=True, help="checkpoint folder (save_pretrained, safetensors)")
     p.add_argument("--context", default="none", choices=["none", "scene_knowledge", "scene_graph", "full"])
     p.add_argument("--symbols", action="store_true", help="context in 3-letter relation symbols instead of words")
+    p.add_argument("--instructions", default="goal", choices=["goal", "steps"],
+                   help="goal: the goal sentence; steps: the goal and ALFRED's step-by-step descriptions "
+                        "(Goal <SEP> Steps [<SEP> Context] <BOS> Plan)")
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--model", help="pretrained weights: HF id (gpt2) or local folder")
     src.add_argument("--model-config", help="build GPT-2 from a preset: tiny, small, medium, gpt2-124m")
@@ -32,7 +35,7 @@ def register_train(sub) -> None:
 
     def run(args) -> int:
         from roblm.planners.lm.train import TrainOptions, train
-        r = train(TrainOptions(args.data, args.out, args.context, args.symbols, args.model, args.model_config,
+        r = train(TrainOptions(args.data, args.out, args.context, args.symbols, args.instructions, args.model, args.model_config,
                                args.symbol_tokens, args.vocab_size, args.epochs, args.lr, args.batch_size,
                                args.max_length, args.loss, seed=args.seed, max_train_samples=args.max_train_samples,
                                max_minutes=args.max_minutes, threads=args.threads, device=args.device,
@@ -66,7 +69,7 @@ def register_generate(sub) -> None:
             col = context_column(training.get("context", "none"), training.get("symbols", False))
             rows = [r for rs in load_samples(args.data, tuple(args.splits.split(",")), args.max_samples).values()
                     for r in rs]
-            texts, seconds = generate_for(m, rows, col, cfg, domain_words(rows))
+            texts, seconds = generate_for(m, rows, col, cfg, domain_words(rows), training.get("instructions", "goal"))
             keys = [{"split": r["split"], "trial_id": r["trial_id"], "annotation": int(r["annotation"])} for r in rows]
         elif args.goal:
             allowed = frozenset(w.strip().lower() for w in args.objects.split(",") if w.strip())

@@ -14,7 +14,7 @@ from roblm.alfred.trajectories import HIGH_ACTIONS
 from roblm.planners.lm.model import LoadedModel, encode_sample
 from roblm.dataset.plan import ARITY
 from roblm.planners.lm.options import DECODINGS, GenerationConfig
-from roblm.dataset.samples import domain_words, scene_words
+from roblm.dataset.samples import prompt, scene_words
 
 MAX_STEPS = 20             # ALFRED plans have at most 17 steps (NoOp dropped)
 
@@ -139,16 +139,16 @@ class Generation:
 
 
 @torch.no_grad()
-def generate(m: LoadedModel, prompts: list[tuple[str, str]], cfg: GenerationConfig,
+def generate(m: LoadedModel, prompts: list[tuple[str, ...]], cfg: GenerationConfig,
              words: list[frozenset[str]] | None = None, progress: bool = False) -> Generation:
-    """Plans for (goal, context) prompts, in input order; batched by prompt length with left padding."""
+    """Plans for (goal, context[, steps]) prompts, in input order; batched by prompt length with left padding."""
     if cfg.decoding not in DECODINGS:
         raise ValueError(f"decoding must be one of {DECODINGS}, not {cfg.decoding!r}")
     if cfg.constrained and words is None:
         raise ValueError("constrained decoding needs the allowed argument words of each sample")
     tok, model = m.tokenizer, m.model
     model.eval()
-    enc = [encode_sample(tok, g, c, None)[0] for g, c in prompts]
+    enc = [encode_sample(tok, p[0], p[1], None, p[2] if len(p) > 2 else "")[0] for p in prompts]
     order = sorted(range(len(enc)), key=lambda i: (len(enc[i]), i))
     n_ret = cfg.num_samples if cfg.decoding == "sample" else 1
     out: list[list[str]] = [[] for _ in prompts]
@@ -187,9 +187,9 @@ def generate(m: LoadedModel, prompts: list[tuple[str, str]], cfg: GenerationConf
 
 
 def generate_for(m: LoadedModel, rows: list[dict], col: str | None, cfg: GenerationConfig,
-                 domain: frozenset[str]) -> tuple[list[list[str]], float]:
+                 domain: frozenset[str], instructions: str = "goal") -> tuple[list[list[str]], float]:
     """Generations for prepared rows: constrained arguments are the scene's words with context, the domain's without."""
-    prompts = [(r["goal"], r[col] if col else "") for r in rows]
+    prompts = [prompt(r, col, instructions) for r in rows]
     words = [scene_words(r) if col else domain for r in rows] if cfg.constrained else None
     g = generate(m, prompts, cfg, words)
     return g.texts, g.seconds

@@ -115,7 +115,9 @@ by `roblm train` to plan ALFRED tasks as in *Learning to Reason over Scene Graph
 
 - **Data**: ALFRED 2.1.0 trajectories, prepared by `roblm prepare`: one sample per annotation of the train
   split ({training.get("train_samples", "?")} used), the valid_seen split for the validation loss.
-- **Input**: `Goal [<SEP> Context] <BOS>`; context `{ctx}`{" in 3-letter relation symbols" if training.get("symbols") else ""}
+- **Input**: `Goal [<SEP> Steps] [<SEP> Context] <BOS>`; instructions `{training.get("instructions", "goal")}`
+  (`steps`: ALFRED's step-by-step descriptions after the goal); context
+  `{ctx}`{" in 3-letter relation symbols" if training.get("symbols") else ""}
   (Graph2NL: `none`, `scene_knowledge`, `scene_graph` or `full`).
 - **Output**: `0.GotoLocation(countertop) 1.PickupObject(soap) ... <EOS>`: ALFRED's high-level actions with
   object-type words; `generation_config.json` decodes greedily up to `<EOS>`.
@@ -147,10 +149,13 @@ def load_checkpoint(folder: str | Path) -> tuple[LoadedModel, dict]:
     return LoadedModel(model, tok, str(folder)), training
 
 
-def encode_sample(tok: PreTrainedTokenizerFast, goal: str, context: str, plan: str | None) -> tuple[list[int], int]:
-    """Token ids of `Goal [<SEP> Context] <BOS> [Plan <EOS>]` and the prompt's length; specials are joined as ids
-    so that no stray space token sits before them."""
+def encode_sample(tok: PreTrainedTokenizerFast, goal: str, context: str, plan: str | None, steps: str = ""
+                  ) -> tuple[list[int], int]:
+    """Token ids of `Goal [<SEP> Steps] [<SEP> Context] <BOS> [Plan <EOS>]` and the prompt's length; specials are
+    joined as ids so that no stray space token sits before them."""
     ids = tok.encode(" ".join(goal.split()), add_special_tokens=False)
+    if steps:
+        ids += [tok.sep_token_id] + tok.encode(steps, add_special_tokens=False)
     if context:
         ids += [tok.sep_token_id] + tok.encode(context, add_special_tokens=False)
     ids.append(tok.bos_token_id)

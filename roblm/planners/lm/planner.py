@@ -36,6 +36,6 @@ class RobLMPlanner(Planner):
 
     def plan(self, rows: list[dict]) -> list[Planned]:
         from roblm.planners.lm.generate import generate_for
-        texts, seconds = generate_for(self.m, rows, self.col, self.gen, self.domain)
+        texts, seconds = generate_for(self.m, rows, self.col, self.gen, self.domain, self.cfg.instructions)
         per = seconds / max(1, sum(len(t) for t in texts))
         return [Planned(list(t), per) for t in texts]

@@ -16,7 +16,7 @@ from tqdm import tqdm
 from transformers import get_linear_schedule_with_warmup
 
 from roblm.planners.lm.model import LoadedModel, build_model, encode_sample, load_checkpoint, load_pretrained, save_checkpoint, train_tokenizer
-from roblm.dataset.samples import context_column
+from roblm.dataset.samples import INSTRUCTIONS, context_column, prompt
 
 RESUME = ".resume"   # <ckpt>.resume/ beside the exported model: weights, optimizer, scheduler and RNG state
 
@@ -27,6 +27,7 @@ class TrainOptions:
     out: str                           # checkpoint folder
     context: str = "none"              # none | scene_knowledge | scene_graph | full
     symbols: bool = False              # condensed relation symbols instead of words
+    instructions: str = "goal"         # goal | steps: also ALFRED's step-by-step descriptions (roblm.dataset.samples)
     model: str | None = None           # pretrained: hub id or local folder (the paper: gpt2)
     model_config: str | None = None    # from scratch: a preset of roblm.planners.lm.model.PRESETS
     symbol_tokens: bool = False        # the 64 relation symbols as single tokens
@@ -48,9 +49,13 @@ class TrainOptions:
     progress: bool = True
 
 
-def _texts(df: pd.DataFrame, col: str | None) -> list[tuple[str, str, str]]:
-    ctx = df[col].tolist() if col else [""] * len(df)
-    return list(zip(df["goal"].tolist(), ctx, df["plan"].tolist()))
+def _texts(df: pd.DataFrame, col: str | None, instructions: str) -> list[tuple[str, str, str, str]]:
+    """(goal, context, plan, steps) per row, as the model reads and writes them."""
+    out = []
+    for r in df.to_dict("records"):
+        goal, context, steps = prompt(r, col, instructions)
+        out.append((goal, context, r["plan"], steps))
+    return out
 
 
 def _batches(lengths: list[int], batch_size: int, rng: random.Random) -> list[list[int]]:
@@ -101,6 +106,8 @@ def train(opts: TrainOptions) -> dict:
         raise ValueError("give exactly one of --model (pretrained) or --model-config (preset)")
     if opts.loss not in ("plan", "all"):
         raise ValueError(f"--loss must be plan or all, not {opts.loss!r}")
+    if opts.instructions not in INSTRUCTIONS:
+        raise ValueError(f"--instructions must be one of {', '.join(INSTRUCTIONS)}, not {opts.instructions!r}")
     if opts.threads:
         torch.set_num_threads(opts.threads)
     random.seed(opts.seed)
@@ -113,7 +120,7 @@ def train(opts: TrainOptions) -> dict:
     if opts.max_train_samples:
         train_df = train_df.sample(n=min(opts.max_train_samples, len(train_df)), random_state=opts.seed)
     valid_df = pd.read_parquet(data / "valid_seen.parquet") if (data / "valid_seen.parquet").is_file() else train_df[:0]
-    train_texts, valid_texts = _texts(train_df, col), _texts(valid_df, col)[: opts.eval_samples]
+    train_texts, valid_texts = _texts(train_df, col, opts.instructions), _texts(valid_df, col, opts.instructions)[: opts.eval_samples]
 
     out = Path(opts.out)
     resume_dir = out.with_name(out.name + RESUME)   # beside the export, so the checkpoint folder is the model alone
@@ -125,11 +132,11 @@ def train(opts: TrainOptions) -> dict:
     elif pretrained:
         m = load_pretrained(opts.model, opts.symbol_tokens)
     else:
-        tok = train_tokenizer((f"{g} {c} {p}" for g, c, p in train_texts), opts.vocab_size, opts.symbol_tokens)
+        tok = train_tokenizer((f"{g} {s} {c} {p}" for g, c, p, s in train_texts), opts.vocab_size, opts.symbol_tokens)
         m = LoadedModel(build_model(opts.model_config, tok, n_positions=max(opts.max_length, 64), seed=opts.seed),
                         tok, opts.model_config)
     tok = m.tokenizer
-    enc = lambda texts: [encode_sample(tok, g, c, p) for g, c, p in texts]
+    enc = lambda texts: [encode_sample(tok, g, c, p, s) for g, c, p, s in texts]
     train_s = [s for s in enc(train_texts) if len(s[0]) <= opts.max_length]
     dropped = len(train_texts) - len(train_s)
     valid_s = [s for s in enc(valid_texts) if len(s[0]) <= opts.max_length]
