@@ -47,9 +47,11 @@ def job(out: Path, run_id: str, cores: str, extra: list[str], env: dict | None =
     wall = time.perf_counter() - t0
     s = json.loads((out / run_id / "summary.json").read_text())
     df = pd.concat([pd.read_parquet(f) for f in sorted((out / run_id / "samples").glob("*.parquet"))])
-    return {"wall_s": round(wall, 1), "job_s": s["seconds"], **s.get("timings", {}), "rows": s["rows"],
+    timings = s["provenance"]["timings"]
+    return {"wall_s": round(wall, 1), "job_s": round(sum(timings.values()), 2), **timings, "rows": s["rows"],
             "error_rows": int(df["error"].notna().sum()), "plans_per_s": round(s["rows"] / wall, 1),
-            **{k: s[k] for k in ("valid_seen", "valid_unseen") if k in s}}
+            **{k: {m: v[m] for m in ("action_acc", "argument_acc", "full_acc", "success")}
+               for k, v in s["by_split"].items()}}
 
 
 def on_cluster(out: Path, run_id: str, cores: str, cpus: int, extra: list[str]) -> dict:
@@ -130,7 +132,7 @@ def main() -> None:
         "identical_rows_all_runs": same, "without_ray": ceiling, "fd_two_workers": fd,
         "paper_plans_per_s": PAPER_PLANS_PER_S,
         "paper_minutes_for_1641": round(one["rows"] / PAPER_PLANS_PER_S / 60, 1),
-        "note": "wall_s: job process start to exit; job_s: from option parsing to exit; ray_init_s, actors_s "
+        "note": "wall_s: job process start to exit; job_s: the job's phases summed (ray.init, actors, shards); ray_init_s, actors_s "
                 "(actors created until all have loaded model / trajectories), shards_s (all shards written).",
     })
     shutil.rmtree(out, ignore_errors=True)

@@ -9,33 +9,42 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks.common import ALFRED, save  # noqa: E402
-from roblm.eval.baseline import BaselineOptions, baseline  # noqa: E402
+from roblm.eval.config import EvalConfig  # noqa: E402
+from roblm.eval.run import run_local  # noqa: E402
 
 PAPER_PROBLEMS_PER_S = 2.9
 
 
 def main() -> None:
     workers = int(os.environ.get("FD_WORKERS", os.cpu_count() or 1))
-    out = os.environ.get("FD_OUT") or tempfile.mkdtemp(prefix="fd-bench-")
+    out = Path(os.environ.get("FD_OUT") or tempfile.mkdtemp(prefix="fd-bench-"))
     per_type = int(os.environ.get("FD_VALIDATE_PER_TYPE", 10))   # the validator takes seconds a problem
-    s = baseline(BaselineOptions(str(ALFRED), str(ALFRED / "layouts"), out, workers=workers, time_limit=30.0,
-                                 validate_per_type=per_type or None, progress=True))
+    # `roblm baseline`'s preset of the evaluation core
+    cfg = EvalConfig(data=os.environ.get("ROBLM_DATA"), alfred=str(ALFRED), layouts=str(ALFRED / "layouts"),
+                     planner="fd", per_trajectory=True, fd_time_limit=30.0, validate=True,
+                     validate_per_type=per_type or None, shard_size=8)
+    info = run_local(cfg, out.parent, out.name, workers=workers, progress=True)
+    s = info.summary
+    solve_s = s["provenance"]["timings"]["shards_s"]   # solving, validating and simulating; not loading
     solved = s["status"].get("solved", 0)
     result = {
-        "splits": ["valid_seen", "valid_unseen"], "problems": s["problems"], "workers": workers,
-        "time_limit_s": 30.0, "search": s["search"], "validated_per_task_type": per_type or "all",
-        "validator_checked": s["validator_checked"], "validator_no_verdict": s["validator_no_verdict"], "status": s["status"], "solved_rate": s["solved_rate"],
-        "solved_reach_goal": s["solved_reach_goal"], "validator_simulator_agreement": s["validator_simulator_agreement"],
+        "splits": list(cfg.splits), "problems": s["problems"], "workers": workers,
+        "time_limit_s": cfg.fd_time_limit, "search": cfg.fd_search, "validated_per_task_type": per_type or "all",
+        "validator_checked": s["validator_checked"], "validator_no_verdict": s["validator_no_verdict"],
+        "status": s["status"], "solved_rate": s["solved_rate"], "solved_reach_goal": s["solved_reach_goal"],
+        "validator_simulator_agreement": s["validator_simulator_agreement"],
         "seconds_per_problem_mean": s["seconds_mean"], "seconds_per_problem_p95": s["seconds_p95"],
         # end to end: FD, plan conversion, the validator and the simulator, over `workers` processes
-        "problems_per_s_pipeline": s["problems_per_s"],
-        "solved_per_s_pipeline": round(solved / s["solve_seconds"], 3) if s["solve_seconds"] else None,
+        "problems_per_s_pipeline": round(s["problems"] / solve_s, 3) if solve_s else None,
+        "solved_per_s_pipeline": round(solved / solve_s, 3) if solve_s else None,
         # FD alone (translate + search), as the paper times it
         "problems_per_s_fd_only": round(workers / s["seconds_mean"], 3) if s["seconds_mean"] else None,
         "paper_problems_per_s": PAPER_PROBLEMS_PER_S,
         "ratio_fd_only_to_paper": round(workers / s["seconds_mean"] / PAPER_PROBLEMS_PER_S, 2) if s["seconds_mean"] else None,
-        "by_task_type": s["by_task_type"], "not_solved": s["not_solved"], "sim_failures": s["sim_failures"],
-        "disagreements": s["disagreements"], "results": out,
+        "by_split": {k: {m: v[m] for m in ("n", "action_acc", "argument_acc", "full_acc", "success")}
+                     for k, v in s["by_split"].items()},
+        "not_solved": s["not_solved"], "sim_failures": s["sim_failures"], "disagreements": s["disagreements"],
+        "results": str(out),
     }
     save("fd", result)
 

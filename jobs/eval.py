@@ -147,8 +147,8 @@ def main(argv=None) -> int:
             ray_init_s = time.perf_counter() - t_init
             plan = RayPlan(o.planner_actors, o.simulator_actors, o.gpus_per_actor, thor_gpus=o.thor_gpus,
                            thor_memory_gb=o.thor_memory_gb, actor_start_timeout=o.actor_start_timeout)
-            info = run_ray(cfg, o.out, o.run_id or None, o.resume, plan, commit=o.git_commit or None)
-            info.timings = {"ray_init_s": round(ray_init_s, 2), **info.timings}
+            info = run_ray(cfg, o.out, o.run_id or None, o.resume, plan, commit=o.git_commit or None,
+                           timings={"ray_init_s": round(ray_init_s, 2)})
     except (RuntimeError, ValueError) as e:   # ThorUnavailable, a config clash: the cause, not a traceback
         sys.exit(f"jobs/eval.py: {e}")
     s = info.summary

@@ -133,7 +133,7 @@ def register_evaluate(sub, common) -> None:
         except OptionError as e:
             print(f"roblm evaluate: {e}", file=sys.stderr)
             return 2
-        paths = _data_paths(args) if args.simulate else {"alfred": None, "layouts": args.data, "object_types": ""}
+        paths = _data_paths(args) if args.simulate else {"alfred": None, "layouts": None, "object_types": ""}
         kw = paths | dict(data=args.data, planner="roblm", checkpoint=args.checkpoint,
                           splits=tuple(args.splits.split(",")), context=context, symbols=symbols,
                           instructions=instructions,

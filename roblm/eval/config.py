@@ -32,7 +32,7 @@ class EvalConfig:
 
     data: str | None                      # `roblm prepare`'s folder (None: per-trajectory runs read `alfred`)
     alfred: str | None
-    layouts: str
+    layouts: str | None                   # needed wherever scenes are built (simulation, fd, ids, per-trajectory)
     planner: str = "roblm"
     checkpoint: str | None = None
     splits: tuple[str, ...] = ("valid_seen", "valid_unseen")
@@ -79,7 +79,9 @@ class EvalConfig:
             raise OptionError(f"--fd-time-limit {self.fd_time_limit}: seconds, more than 0")
         self.splits = tuple(self.splits)
         self.alfred = absolute(self.alfred, "--alfred") if self.alfred else None
-        self.layouts = absolute(self.layouts, "--layouts")
+        self.layouts = absolute(self.layouts, "--layouts") if self.layouts else None
+        if not self.layouts and (self.simulate or self.planner == "fd" or self.use_ids or self.per_trajectory):
+            raise OptionError("--layouts: the scenes need ALFRED's layouts folder (default: <alfred>/layouts)")
         self.data = absolute(self.data, "--data") if self.data else None
         if self.data and not self.per_trajectory:
             for split in self.splits:
@@ -112,7 +114,7 @@ class EvalConfig:
         else:
             d["data_digest"] = content_digest(self.alfred, ("json_2.1.0.tar.xz", "json_2.1.0/*/*/*/traj_data.json",
                                                             "*/*/*/traj_data.json"))
-        d["layouts_digest"] = content_digest(self.layouts, ("*.npy", "*.json"))
+        d["layouts_digest"] = content_digest(self.layouts, ("*.npy", "*.json")) if self.layouts else None
         if self.planner == "fd" and self.fd_domain:
             d["domain_digest"] = content_digest(Path(self.fd_domain).parent, (Path(self.fd_domain).name,))
         return hashlib.sha1(json.dumps(d, sort_keys=True, default=list).encode()).hexdigest()[:12]

@@ -32,8 +32,10 @@ def _ray_shard(rows: list[dict], cfg: EvalConfig, planner, sim) -> list[dict]:
 
 
 def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume: bool = False,
-            plan: RayPlan | None = None, progress: bool = True, commit: str | None = None) -> RunInfo:
-    """Shard tasks on the connected Ray cluster; finished shards are written as they complete."""
+            plan: RayPlan | None = None, progress: bool = True, commit: str | None = None,
+            timings: dict | None = None) -> RunInfo:
+    """Shard tasks on the connected Ray cluster; finished shards are written as they complete. `timings`: phases
+    the caller measured before (ray.init), recorded with the run's."""
     import ray
     from tqdm import tqdm
     plan = plan or RayPlan()
@@ -98,6 +100,6 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
             write_shard(info.out / "samples" / f"{name}.parquet", result, info, cfg)
             bar.update(1)
     bar.close()
-    info.timings = {"actors_s": round(t1 - t0, 2), "shards_s": round(time.perf_counter() - t1, 2)}
+    info.timings = {**(timings or {}), "actors_s": round(t1 - t0, 2), "shards_s": round(time.perf_counter() - t1, 2)}
     finish_run(info, cfg)
     return info
