@@ -11,6 +11,7 @@ import pandas as pd
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks.common import ALFRED, save  # noqa: E402
 from roblm.dataset.prepare import CONTEXT_COLUMNS, PrepareOptions, prepare  # noqa: E402
+from roblm.dataset.samples import STEPS_COLUMN  # noqa: E402
 
 
 def main() -> None:
@@ -20,7 +21,7 @@ def main() -> None:
         seconds = time.perf_counter() - t0
         df = pd.concat([pd.read_parquet(Path(out) / f"{s}.parquet") for s in ("train", "valid_seen", "valid_unseen")])
     lengths = {}
-    for col in ("goal", "plan", *CONTEXT_COLUMNS):
+    for col in ("goal", STEPS_COLUMN, "plan", *CONTEXT_COLUMNS):
         words = df[col].str.split().str.len()
         lengths[col] = {"whitespace_tokens_mean": round(float(words.mean()), 1),
                         "whitespace_tokens_p95": float(words.quantile(0.95)),

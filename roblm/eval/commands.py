@@ -120,6 +120,10 @@ def register_evaluate(sub, common) -> None:
     p.add_argument("--force-context", action="store_true",
                    help="allow a context, symbols or instructions other than the checkpoint's")
     add_decoding_args(p)
+    p.add_argument("--select", default="first", choices=["first", "feasible"],
+                   help="first: a row per generated plan; feasible: per sample the first candidate the simulator can "
+                        "execute step by step (never checking the goal), else the one with most executable steps")
+    p.add_argument("--candidates", type=int, default=None, help="with --select feasible: N candidates (--num-samples)")
     p.add_argument("--simulate", action="store_true", help="execute plans in the symbolic simulator")
     _run_options(p, 1)
 
@@ -137,7 +141,8 @@ def register_evaluate(sub, common) -> None:
         kw = paths | dict(data=args.data, planner="roblm", checkpoint=args.checkpoint,
                           splits=tuple(args.splits.split(",")), context=context, symbols=symbols,
                           instructions=instructions,
-                          decoding=args.decoding, num_samples=args.num_samples, top_k=args.top_k, top_p=args.top_p,
+                          decoding=args.decoding, num_samples=args.candidates or args.num_samples, top_k=args.top_k,
+                          top_p=args.top_p, select=args.select,
                           num_beams=args.num_beams, batch_size=args.batch_size, max_new_tokens=args.max_new_tokens,
                           constrained=args.constrained, seed=args.seed, simulate=args.simulate,
                           candidate_cap=args.candidate_cap, reach=args.reach, max_samples=args.max_samples)

@@ -19,6 +19,7 @@ from roblm.sim.reach import REACH_MODES
 PLANNER_NAMES = ("roblm", "fd", "expert")   # roblm.planners.PLANNERS, without importing any planner
 DECODINGS = ("greedy", "sample", "beam")
 SIMULATORS = ("symbolic", "thor")
+SELECTS = ("first", "feasible")
 FD_SEARCH = "lazy_greedy([ff()], preferred=[ff()])"
 
 
@@ -47,6 +48,7 @@ class EvalConfig:
     batch_size: int = 64
     max_new_tokens: int = 256
     constrained: bool = False
+    select: str = "first"                 # first: every generated plan is a row; feasible: the first executable one
     candidate_cap: int = DEFAULT_CANDIDATE_CAP
     fd_time_limit: float = 30.0
     fd_search: str = FD_SEARCH
@@ -68,13 +70,16 @@ class EvalConfig:
         """Choices, ranges and paths (made absolute, so a Ray job's copy of the working dir finds them)."""
         for name, value, choices in (("planner", self.planner, PLANNER_NAMES), ("decoding", self.decoding, DECODINGS),
                                      ("context", self.context, CONTEXT_MODES), ("simulator", self.simulator, SIMULATORS),
-                                     ("instructions", self.instructions, INSTRUCTIONS),
+                                     ("instructions", self.instructions, INSTRUCTIONS), ("select", self.select, SELECTS),
                                      ("reach", self.reach, REACH_MODES)):
             if value not in choices:
                 raise OptionError(f"--{name} {value!r}: one of {', '.join(choices)}")
         for name in ("num_samples", "shard_size", "candidate_cap", "batch_size", "max_new_tokens", "num_beams"):
             if getattr(self, name) < 1:
                 raise OptionError(f"--{name.replace('_', '-')} {getattr(self, name)}: at least 1")
+        if self.select == "feasible" and (not self.simulate or self.decoding == "greedy" or self.num_samples < 2):
+            raise OptionError("--select feasible: needs simulation and several candidates "
+                              "(--decoding sample or beam, --num-samples / --candidates N >= 2)")
         if self.fd_time_limit <= 0:
             raise OptionError(f"--fd-time-limit {self.fd_time_limit}: seconds, more than 0")
         self.splits = tuple(self.splits)

@@ -19,6 +19,8 @@ SAMPLE_SCHEMA = pa.schema([
     ("task", pa.string()), ("task_type", pa.string()), ("floor_plan", pa.string()), ("source", pa.string()),
     ("planner", pa.string()), ("context", pa.string()), ("symbols", pa.bool_()), ("instructions", pa.string()),
     ("decoding", pa.string()), ("constrained", pa.bool_()), ("use_ids", pa.bool_()), ("reach", pa.string()),
+    ("select", pa.string()), ("candidates", pa.int32()), ("chosen_rank", pa.int32()),
+    ("candidate_steps_ok", pa.list_(pa.int32())), ("select_seconds", pa.float64()),
     ("goal", pa.string()),
     ("target_plan", pa.string()), ("generated", pa.string()), ("parsed_plan", pa.string()), ("parsed", pa.bool_()),
     ("args_in_scene", pa.bool_()), ("parse_errors", pa.list_(pa.string())), ("n_steps_pred", pa.int32()),
@@ -44,6 +46,7 @@ def base_row(r: dict, sample: int, cfg) -> dict:
             "context": cfg.context if cfg.planner == "roblm" else "", "symbols": cfg.symbols,
             "instructions": cfg.instructions if cfg.planner == "roblm" else "",
             "decoding": cfg.decoding, "constrained": cfg.constrained, "use_ids": cfg.use_ids, "reach": cfg.reach,
+            "select": cfg.select,
             "goal": r.get("goal"), "target_plan": r.get("plan"), "simulated": False, "error": None, "error_kind": None}
 
 

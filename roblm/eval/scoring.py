@@ -55,6 +55,26 @@ def simulate_sample(scene: Scene, traj: Trajectory, text: str, truth_text: str,
             "sim_seconds": ex.seconds}
 
 
+def select_feasible(scene: Scene, traj: Trajectory, texts: list[str], candidate_cap: int = DEFAULT_CANDIDATE_CAP,
+                    backend=None) -> tuple[int, list[int]]:
+    """Feasibility-checked decoding: the first candidate (in the planner's order) that parses and whose every step
+    the simulator can execute, else the one with the most executable steps (ties: the higher ranked); and each
+    candidate's executable-step count. It checks only what a robot can check, that its actions are possible:
+    no task type is given, so the goal conditions are never evaluated."""
+    backend = backend or SymbolicBackend()
+    oks, best = [], None
+    for rank, text in enumerate(texts):
+        parsed = parse_plan(text)
+        ex = Executor(backend(scene, traj), candidate_cap).run(parsed.plan)
+        ok = sum(s.ok for s in ex.steps)
+        oks.append(ok)
+        if best is None and parsed.ok and parsed.plan.steps and ok == len(parsed.plan.steps):
+            best = rank
+    if best is None:
+        best = max(range(len(texts)), key=lambda r: (oks[r], -r))
+    return best, oks
+
+
 @dataclass(frozen=True)
 class PlanAccuracy:
     action: bool      # the whole sequence of action names is right

@@ -2,9 +2,11 @@
 simulators. Each works on one batch of sample rows and is tested so, without Ray."""
 from __future__ import annotations
 
+import time
+
 from roblm.dataset.samples import World
 from roblm.eval.rows import base_row, error_fields
-from roblm.eval.scoring import SymbolicBackend, score_sample, simulate_sample
+from roblm.eval.scoring import SymbolicBackend, score_sample, select_feasible, simulate_sample
 from roblm.planners import make_planner, planner_class
 from roblm.planners.base import Planned
 
@@ -65,8 +67,22 @@ class SimulationWorker:
         """One result row per (sample row, generated plan); failures become rows with `error` set."""
         out = []
         for r, p in zip(rows, planned):
-            for k, text in enumerate(p.texts or [""]):
-                row = base_row(r, k, self.cfg) | {"gen_seconds": p.seconds} | p.fields
+            texts, chosen = p.texts or [""], {}
+            if self.cfg.select == "feasible" and len(texts) > 1:
+                t0 = time.perf_counter()
+                try:   # the selector executes each candidate, never checking the goal
+                    rank, oks = select_feasible(self.world.scene(r["split"], r["trial_id"]),
+                                                self.world.trajectory(r["split"], r["trial_id"]), texts,
+                                                self.cfg.candidate_cap, self.backend)
+                    # one row per sample: its planner time is that of all its candidates
+                    chosen = {"candidates": len(texts), "chosen_rank": rank, "candidate_steps_ok": oks,
+                              "select_seconds": time.perf_counter() - t0, "gen_seconds": p.seconds * len(texts)}
+                    texts = [texts[rank]]
+                except Exception as e:  # the sample stays a row: an error row
+                    out.append(base_row(r, 0, self.cfg) | {"gen_seconds": p.seconds} | error_fields(e))
+                    continue
+            for k, text in enumerate(texts):
+                row = base_row(r, k, self.cfg) | {"gen_seconds": p.seconds} | p.fields | chosen
                 try:
                     row |= score_sample(r, text)
                     if p.failure:   # no plan to execute: a failure, not an error

@@ -6,7 +6,8 @@ from typing import Any
 from dataclasses import dataclass
 
 from roblm.alfred import camera as view
-from roblm.alfred.scene import Scene
+from roblm.alfred.scene import Scene, SceneObject
+from roblm.alfred.trajectories import Pose
 
 
 def holders(sim: "Simulator", oid: str) -> list[str]:

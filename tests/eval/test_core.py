@@ -162,3 +162,41 @@ def test_micro_and_macro_means_with_bootstrap_intervals():
     assert lo < iv["micro"]["action_acc"]["value"] == 0.55 < hi and 0.4 < lo and hi < 0.7
     assert "success" not in iv["micro"]                        # nothing simulated: no figure, not a zero
     assert intervals(g) == iv                                  # seeded
+
+
+def test_feasible_selection_never_checks_the_goal(prepared_sample, monkeypatch):
+    """The selector executes candidates step by step; the goal conditions raise if it ever evaluated them."""
+    from roblm.eval.scoring import select_feasible
+    from roblm.sim import grounding
+    cfg = EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="expert",
+                     splits=("valid_seen",))
+    sim = SimulationWorker(cfg)
+    r = pd.read_parquet(prepared_sample / "valid_seen.parquet").iloc[0].to_dict()
+    truth = r["plan"]
+    no_goto = " ".join(s for s in truth.split() if "GotoLocation" not in s)
+    bad = "0.PickupObject(((("
+
+    def goal_check(*a, **k):
+        raise AssertionError("the selector read the goal")
+    monkeypatch.setattr(grounding, "goal_conditions", goal_check)
+    scene, traj = sim.world.scene(r["split"], r["trial_id"]), sim.world.trajectory(r["split"], r["trial_id"])
+    rank, oks = select_feasible(scene, traj, [bad, no_goto, truth, truth], backend=sim.backend)
+    assert rank == 2 and oks[2] == len(truth.split()) and oks[1] < len(no_goto.split())
+    n = len(truth.split())
+    impossible = f"{truth} {n}.SliceObject(sofa)"   # every step of the truth, then one no robot could do
+    rank, oks = select_feasible(scene, traj, [bad, impossible], backend=sim.backend)   # none feasible: most steps
+    assert rank == 1 and oks == [0, n]
+
+
+def test_feasible_rows_record_candidates_rank_and_steps(prepared_sample, tmp_path):
+    cfg = EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="expert",
+                     splits=("valid_seen",), decoding="sample", num_samples=3, select="feasible")
+    sim = SimulationWorker(cfg)
+    rows = pd.read_parquet(prepared_sample / "valid_seen.parquet").head(2).to_dict("records")
+    planned = [Planned(["0.GotoLocation(sofa)", r["plan"], r["plan"]], 0.01) for r in rows]
+    out = sim.score(rows, planned)
+    assert len(out) == 2 and all(o["chosen_rank"] == 1 and o["candidates"] == 3 and o["success"] for o in out)
+    assert all(len(o["candidate_steps_ok"]) == 3 and o["gen_seconds"] == pytest.approx(0.03) for o in out)
+    with pytest.raises(ValueError, match="--select feasible"):
+        EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="expert",
+                   select="feasible")

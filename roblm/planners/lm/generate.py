@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Sequence
 
 import torch
@@ -150,7 +149,9 @@ def generate(m: LoadedModel, prompts: list[tuple[str, ...]], cfg: GenerationConf
     model.eval()
     enc = [encode_sample(tok, p[0], p[1], None, p[2] if len(p) > 2 else "")[0] for p in prompts]
     order = sorted(range(len(enc)), key=lambda i: (len(enc[i]), i))
-    n_ret = cfg.num_samples if cfg.decoding == "sample" else 1
+    # plans returned per prompt: sampling and beam search give num_samples each (beam: the best of its beams)
+    n_ret = cfg.num_samples if cfg.decoding in ("sample", "beam") else 1
+    beams = max(cfg.num_beams, cfg.num_samples)
     out: list[list[str]] = [[] for _ in prompts]
     grammar = PlanGrammar(tok) if cfg.constrained else None
     torch.manual_seed(cfg.seed)
@@ -170,8 +171,8 @@ def generate(m: LoadedModel, prompts: list[tuple[str, ...]], cfg: GenerationConf
         elif cfg.decoding == "sample":
             kw |= dict(do_sample=True, top_k=cfg.top_k, top_p=cfg.top_p, num_return_sequences=n_ret)
         else:
-            kw |= dict(do_sample=False, num_beams=cfg.num_beams)
-        rows_per = n_ret if cfg.decoding == "sample" else (cfg.num_beams if cfg.decoding == "beam" else 1)
+            kw |= dict(do_sample=False, num_beams=beams, num_return_sequences=n_ret)
+        rows_per = n_ret if cfg.decoding == "sample" else (beams if cfg.decoding == "beam" else 1)
         if grammar is not None:
             kw["logits_processor"] = LogitsProcessorList([ConstrainedPlans(grammar, [words[i] for i in idx], rows_per)])
         # the model may sit on a GPU (generation actors move it there): inputs go where it is
