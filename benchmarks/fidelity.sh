@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Task success under both reach modes: expert replay, corrupted plans, Fast Downward, RobLM models (issue 11).
 # Usage: ROBLM_DATA=<roblm prepare out> CKPT_NONE=<no-context ckpt> CKPT_SG=<scene-graph ckpt> bash benchmarks/fidelity.sh
+# (PARTS="check expert fd models" and REACHES="visible location" choose what runs).
 # Writes benchmarks/results/fidelity/*.json (summaries) and *.md (corruption tables); run outputs go to $WORK.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -9,8 +10,9 @@ D=${ROBLM_DATA:?set ROBLM_DATA to a roblm prepare output folder}
 OUT=benchmarks/results/fidelity
 WORK=${WORK:-/tmp/roblm-fidelity}
 PARTS=${PARTS:-check expert fd models}
+REACHES=${REACHES:-visible location}
 mkdir -p "$OUT" "$WORK"
-for reach in visible location; do
+for reach in $REACHES; do
   if [[ " $PARTS " == *" check "* ]]; then
     roblm check-simulator --alfred "$A" --data "$D" --reach $reach --no-progress \
       --summary-json "$OUT/check_$reach.json" > "$OUT/check_$reach.md" || true   # exit 1: a bound exceeded
