@@ -30,7 +30,9 @@ EVAL = $(PY) jobs/eval.py --data $(OUT)/data --alfred $(ALFRED) --layouts $(LAYO
 # expert on both validation splits (local Ray), and the report. Reruns reuse what is finished.
 demo: model expert
 	$(EVAL) --planner roblm --checkpoint $(MODEL) --run-id $(RUN)-roblm --planner-actors 1 --simulator-actors 1
-	$(EVAL) --planner fd --run-id $(RUN)-fd --planner-actors 2 --shard-size 16
+	@# two Fast Downward actors busy on the two cores; the simulator actor between their solves takes a third
+	@# logical CPU (it mostly waits)
+	$(EVAL) --planner fd --run-id $(RUN)-fd --planner-actors 2 --simulator-actors 1 --ray-num-cpus 3 --shard-size 16
 	$(EVAL) --planner expert --run-id $(RUN)-expert
 	roblm report results/$(RUN)-roblm results/$(RUN)-fd results/$(RUN)-expert --out $(OUT)
 

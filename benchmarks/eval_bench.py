@@ -28,7 +28,7 @@ from benchmarks.common import ALFRED, ROOT, save  # noqa: E402
 DATA = os.environ.get("ROBLM_DATA", str(ROOT / "results" / "demo" / "data"))
 CKPT = os.environ.get("ROBLM_CHECKPOINT", str(ROOT / "results" / "demo" / "model-none"))
 PAPER_PLANS_PER_S = 1.0
-FD = ["--planner", "fd", "--simulator-actors", "2", "--shard-size", "16", "--ray-num-cpus", "2"]
+FD = ["--planner", "fd", "--planner-actors", "2", "--simulator-actors", "1", "--shard-size", "16", "--ray-num-cpus", "3"]
 ROBLM = ["--planner", "roblm", "--checkpoint", CKPT, "--shard-size", "64"]
 WORKERS = {1: ("0", ["--planner-actors", "1", "--simulator-actors", "1"]),
            2: ("0,1", ["--planner-actors", "2", "--simulator-actors", "2"])}
