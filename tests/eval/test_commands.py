@@ -55,11 +55,16 @@ def test_simulate_writes_a_run_with_a_row_per_trajectory(tmp_path):
     assert len(df) == 28 and df.success.all() and (df.goal_fraction == 1.0).all() and df.use_ids.all()
     assert df.sim_steps.iloc[0][0]["action"] == "GotoLocation" and (df.steps_ok == df.n_steps_true).all()
     assert df.groupby(["split", "trial_id"]).size().max() == 1
+    prov = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+    assert len(prov) == 1 and prov[0]["cores"] and prov[0]["start"] <= prov[0]["end"] and "gpu" in prov[0]
+    assert {"torch", "transformers", "ray", "pyarrow", "up-fast-downward"} <= set(prov[0]["packages"])
+    assert prov[0]["git_dirty"] in (True, False, None) and prov[0]["shards_run"] == 2
     # a second run into the folder refuses to mix, --resume finishes it (nothing left to do)
     assert main(["simulate", "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--splits", "valid_seen,valid_unseen", "--use-ids",
                  "--out", str(out), "--no-progress"]) == 2
     assert main(["simulate", "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--splits", "valid_seen,valid_unseen", "--use-ids",
                  "--out", str(out), "--no-progress", "--resume"]) == 0
+    assert len((out / "runs.jsonl").read_text().splitlines()) == 2   # every attempt recorded
 
 
 def test_baseline_on_the_sample(tmp_path):
