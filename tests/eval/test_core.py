@@ -31,16 +31,22 @@ def _rows(cfg, prepared):
     return error + good + unparseable + missing
 
 
-def test_every_row_kind_writes_the_full_schema_and_reads_as_one_table(prepared_sample, tmp_path):
-    cfg = EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="expert",
+def _mixed_run(prepared, tmp_path, name: str, first_shard: int) -> Path:
+    """A run folder of every row kind in two shards, the first beginning with the error row."""
+    cfg = EvalConfig(data=str(prepared), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="expert",
                      splits=("valid_seen",))
-    info = prepare_run(cfg, tmp_path, "mixed", False)
-    rows = _rows(cfg, prepared_sample)
-    write_shard(info.out / "samples" / "valid_seen-0000.parquet", rows[:2], info, cfg)   # first row an error
-    write_shard(info.out / "samples" / "valid_seen-0001.parquet", rows[2:], info, cfg)
-    df = pd.read_parquet(info.out / "samples")
+    info = prepare_run(cfg, tmp_path, name, False)
+    rows = _rows(cfg, prepared)
+    write_shard(info.out / "samples" / "valid_seen-0000.parquet", rows[:first_shard], info, cfg)
+    write_shard(info.out / "samples" / "valid_seen-0001.parquet", rows[first_shard:], info, cfg)
+    return info.out / "samples"
+
+
+def test_every_row_kind_writes_the_full_schema_and_reads_as_one_table(prepared_sample, tmp_path):
+    samples = _mixed_run(prepared_sample, tmp_path, "mixed", 2)
+    df = pd.read_parquet(samples)
     assert list(df.columns) == SAMPLE_SCHEMA.names and len(df) == 4
-    table = ds.dataset(info.out / "samples", format="parquet").to_table()
+    table = ds.dataset(samples, format="parquet").to_table()
     assert table.schema.equals(SAMPLE_SCHEMA) and table.num_rows == 4
     good = df[df["error"].isna() & df["parsed"].astype(bool)].iloc[0]
     assert good["success"] and len(good["sim_steps"]) > 0
@@ -134,13 +140,7 @@ def test_planner_timeouts_and_unreadable_trajectories_are_rows_of_the_full_schem
 
 
 def test_a_run_reads_as_one_table_in_pandas_pyarrow_polars_and_duckdb(prepared_sample, tmp_path):
-    cfg = EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="expert",
-                     splits=("valid_seen",))
-    info = prepare_run(cfg, tmp_path, "read", False)
-    rows = _rows(cfg, prepared_sample)
-    write_shard(info.out / "samples" / "valid_seen-0000.parquet", rows[:1], info, cfg)   # an error row alone
-    write_shard(info.out / "samples" / "valid_seen-0001.parquet", rows[1:], info, cfg)
-    samples = info.out / "samples"
+    samples = _mixed_run(prepared_sample, tmp_path, "read", 1)   # a shard of an error row alone
     assert len(pd.read_parquet(samples)) == 4
     assert ds.dataset(samples, format="parquet").to_table().num_rows == 4
     import duckdb
