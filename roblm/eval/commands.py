@@ -14,11 +14,13 @@ from roblm.sim.reach import REACH_MODES
 REACH_HELP = "visible: in the camera's view within 1.5 m (AI2-THOR); location: ALFRED's PDDL locations"
 
 
-def _run_options(p, workers_default: int) -> None:
+def _run_options(p, workers_default: int | None) -> None:
+    """The options every preset shares; `--workers` where the planner can fork (not RobLM: it decodes on threads)."""
     p.add_argument("--reach", default="visible", choices=REACH_MODES, help=REACH_HELP)
     p.add_argument("--candidate-cap", type=int, default=DEFAULT_CANDIDATE_CAP, help="most candidates tried per step")
     p.add_argument("--max-samples", type=int, default=None, help="only the first N samples of each split")
-    p.add_argument("--workers", type=int, default=workers_default, help="processes (forked; share the loaded scenes)")
+    if workers_default is not None:
+        p.add_argument("--workers", type=int, default=workers_default, help="processes (forked; share the loaded scenes)")
     p.add_argument("--out", required=True, help="the run folder to write")
     p.add_argument("--resume", action="store_true", help="finish an interrupted run in --out: finished shards are kept")
 
@@ -125,7 +127,7 @@ def register_evaluate(sub, common) -> None:
                         "execute step by step (never checking the goal), else the one with most executable steps")
     p.add_argument("--candidates", type=int, default=None, help="with --select feasible: N candidates (--num-samples)")
     p.add_argument("--simulate", action="store_true", help="execute plans in the symbolic simulator")
-    _run_options(p, 1)
+    _run_options(p, None)
 
     def run(args) -> int:
         if not (Path(args.checkpoint) / "model.safetensors").is_file():
@@ -146,7 +148,7 @@ def register_evaluate(sub, common) -> None:
                           num_beams=args.num_beams, batch_size=args.batch_size, max_new_tokens=args.max_new_tokens,
                           constrained=args.constrained, seed=args.seed, simulate=args.simulate,
                           candidate_cap=args.candidate_cap, reach=args.reach, max_samples=args.max_samples)
-        args.workers = 1   # the model decodes on threads; one process
+        args.workers = 1   # one process: the model decodes on threads
         return run_preset(kw, args, lambda s: {
             "mean_over_task_types": {sp: v["mean_over_task_types"] for sp, v in s["by_split"].items()},
             "rows": s["rows"], "errors": s["errors"], "seconds": s["provenance"]["timings"]})
