@@ -24,17 +24,13 @@ def read_samples(run_dir: str | Path) -> pd.DataFrame:
 
 
 def scored(df: pd.DataFrame) -> pd.DataFrame:
-    """The metric columns as floats under the rule; success and goal fraction stay NaN where nothing was simulated."""
+    """The metric columns as floats under the rule: 0 in error rows. Where a figure does not exist (nothing
+    simulated, no scene context to check arguments against) it stays NaN, so it is left out, not counted as 0."""
     df = df.copy()
-    err = df["error"].notna()
-    df["is_error"] = err
+    df["is_error"] = df["error"].notna()
     for c in METRIC_COLUMNS:
-        v = df[c].astype("float64")
-        if c in ("success", "goal_fraction"):
-            v = v.where(~err, 0.0)   # nothing simulated and no errors: NaN (a scoring-only run)
-        else:
-            v = v.where(~err, 0.0).fillna(0.0) if c != "args_in_scene" else v.where(~err, 0.0)
-        df[c] = v
+        v = df[c].astype("float64").where(~df["is_error"], 0.0)
+        df[c] = v if c in ("success", "goal_fraction", "args_in_scene") else v.fillna(0.0)
     return df
 
 

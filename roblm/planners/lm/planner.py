@@ -32,7 +32,8 @@ class RobLMPlanner(Planner):
         # what a constrained no-context model may name: the object words of every scene of the run's splits
         col = ["context_scene_knowledge_words"]
         self.domain = domain_words([r for s in cfg.splits for r in
-                                    pd.read_parquet(Path(cfg.data) / f"{s}.parquet", columns=col).to_dict("records")])
+                                    pd.read_parquet(Path(cfg.data) / f"{s}.parquet", columns=col).to_dict("records")]
+                                   ) if cfg.constrained else frozenset()
 
     def plan(self, rows: list[dict]) -> list[Planned]:
         from roblm.planners.lm.generate import generate_for
