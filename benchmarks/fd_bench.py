@@ -18,18 +18,19 @@ PAPER_PROBLEMS_PER_S = 2.9
 def main() -> None:
     workers = int(os.environ.get("FD_WORKERS", os.cpu_count() or 1))
     out = Path(os.environ.get("FD_OUT") or tempfile.mkdtemp(prefix="fd-bench-"))
-    per_type = int(os.environ.get("FD_VALIDATE_PER_TYPE", 10))   # the validator takes seconds a problem
+    # the validator takes seconds a problem: 0 leaves it out (the speed figure), N checks N plans per task type
+    per_type = int(os.environ.get("FD_VALIDATE_PER_TYPE", 10))
     # `roblm baseline`'s preset of the evaluation core
     cfg = EvalConfig(data=os.environ.get("ROBLM_DATA"), alfred=str(ALFRED), layouts=str(ALFRED / "layouts"),
-                     planner="fd", per_trajectory=True, fd_time_limit=30.0, validate=True,
-                     validate_per_type=per_type or None, shard_size=8)
+                     planner="fd", per_trajectory=True, fd_time_limit=30.0, validate=per_type > 0,
+                     validate_per_type=per_type or None, shard_size=8, reach=os.environ.get("FD_REACH", "visible"))
     info = run_local(cfg, out.parent, out.name, workers=workers, progress=True)
     s = info.summary
     solve_s = s["provenance"]["timings"]["shards_s"]   # solving, validating and simulating; not loading
     solved = s["status"].get("solved", 0)
     result = {
-        "splits": list(cfg.splits), "problems": s["problems"], "workers": workers,
-        "time_limit_s": cfg.fd_time_limit, "search": cfg.fd_search, "validated_per_task_type": per_type or "all",
+        "reach": cfg.reach, "splits": list(cfg.splits), "problems": s["problems"], "workers": workers,
+        "time_limit_s": cfg.fd_time_limit, "search": cfg.fd_search, "validated_per_task_type": per_type or "off",
         "validator_checked": s["validator_checked"], "validator_no_verdict": s["validator_no_verdict"],
         "status": s["status"], "solved_rate": s["solved_rate"], "solved_reach_goal": s["solved_reach_goal"],
         "validator_simulator_agreement": s["validator_simulator_agreement"],
@@ -46,7 +47,7 @@ def main() -> None:
         "not_solved": s["not_solved"], "sim_failures": s["sim_failures"], "disagreements": s["disagreements"],
         "results": str(out),
     }
-    save("fd", result)
+    save("fd" if cfg.reach == "visible" else f"fd_{cfg.reach}", result)
 
 
 if __name__ == "__main__":

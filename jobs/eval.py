@@ -67,7 +67,8 @@ class EvalOptions:
     simulator_actors: int = opt(1, "simulator actors (each caches trajectories and scenes)")
     actor_start_timeout: float = opt(600.0, "seconds for every actor to be placed and ready; then the job stops "
                                      "naming the resources it asked for and the cluster's")
-    gpus_per_actor: float = opt(1.0, "GPUs per roblm planner actor, used where the cluster has GPUs")
+    gpus_per_actor: float = opt(0.0, "GPUs each roblm planner actor asks Ray for, whatever the cluster holds at "
+                                "start (an autoscaler adds GPU nodes for it); 0: generation on CPUs")
     max_samples: int = opt(0, "only the first N annotations of each split (0: all)")
     seed: int = opt(0, "seed for sampling")
     out: str = opt(os.environ.get("ROBLM_RESULTS", "results"), "results folder; the run goes to <out>/<run-id>/")
@@ -89,6 +90,9 @@ class EvalOptions:
             self.context, self.symbols, self.instructions = self.context or "none", bool(self.symbols), "goal"
         if not 0 <= self.max_error_rate <= 1:
             raise OptionError(f"--max-error-rate {self.max_error_rate}: a share between 0 and 1")
+        for name in ("gpus_per_actor", "thor_gpus", "thor_memory_gb"):
+            if getattr(self, name) < 0:
+                raise OptionError(f"--{name.replace('_', '-')} {getattr(self, name)}: not negative")
         for name in ("planner_actors", "simulator_actors"):
             if getattr(self, name) < 1:
                 raise OptionError(f"--{name.replace('_', '-')} {getattr(self, name)}: at least 1")

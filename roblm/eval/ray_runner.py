@@ -16,7 +16,8 @@ from roblm.eval.workers import PlannerWorker, SimulationWorker, inline
 class RayPlan:
     planner_actors: int = 1                  # RobLM: generation actors (each loads the model); fd: solver actors
     simulator_actors: int = 1
-    gpus_per_planner_actor: float = 1.0      # RobLM, used only where the cluster has GPUs
+    gpus_per_planner_actor: float = 0.0      # RobLM: GPUs each generation actor asks for (0: it runs on CPUs)
+    cpus_per_planner_actor: float = 1.0
     generation_threads: int = 1
     max_in_flight: int | None = None         # shards submitted at once (default: 2 per actor)
     retries: int = 3
@@ -31,6 +32,35 @@ def _ray_shard(rows: list[dict], cfg: EvalConfig, planner, sim) -> list[dict]:
     return process_shard(rows, cfg, planner, sim, lambda method, *a: ray.get(method.remote(*a)))
 
 
+def _start_actors(cfg: EvalConfig, plan: RayPlan, run_id: str) -> tuple[list, list, dict, dict]:
+    """The planner and simulator actors, created (not yet ready), with the resources each asks for: what the
+    plan states, never what the cluster happens to hold now (an autoscaler adds nodes for what is asked)."""
+    import ray
+    opts = dict(max_restarts=plan.retries, max_task_retries=plan.retries)
+    planners, planner_res = [], {"num_cpus": plan.cpus_per_planner_actor}
+    if not inline(cfg):
+        if cfg.planner == "roblm" and plan.gpus_per_planner_actor > 0:
+            planner_res["num_gpus"] = plan.gpus_per_planner_actor
+        Planner = ray.remote(PlannerWorker)
+        # Named, so that operators (and the fault tests) can find them: `ray.get_actor("roblm-sim-<run>-0")`.
+        planners = [Planner.options(name=f"roblm-{cfg.planner}-{run_id}-{i}", **planner_res, **opts)
+                    .remote(cfg, plan.generation_threads) for i in range(plan.planner_actors)]
+    sim_res: dict = {"num_cpus": 1}
+    if cfg.simulator == "thor":   # a THOR actor renders: it asks for its GPU share and memory
+        sim_res = {"num_cpus": plan.thor_cpus, "num_gpus": plan.thor_gpus, "memory": int(plan.thor_memory_gb * 2**30)}
+        sim_res = {k: v for k, v in sim_res.items() if v}
+    Sim = ray.remote(SimulationWorker)
+    sims = [Sim.options(name=f"roblm-sim-{run_id}-{i}", **sim_res, **opts).remote(cfg)
+            for i in range(plan.simulator_actors)]
+    return planners, sims, planner_res, sim_res
+
+
+def _kill(actors: list) -> None:
+    import ray
+    for a in actors:
+        ray.kill(a)
+
+
 def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume: bool = False,
             plan: RayPlan | None = None, progress: bool = True, commit: str | None = None,
             timings: dict | None = None) -> RunInfo:
@@ -39,35 +69,26 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
     import ray
     from tqdm import tqdm
     plan = plan or RayPlan()
-    info = prepare_run(cfg, out, run_id, resume, commit)
+    run_id = run_id or f"{cfg.planner}-{cfg.hash()}"
     t0 = time.perf_counter()
-    opts = dict(max_restarts=plan.retries, max_task_retries=plan.retries)
-    planners, planner_res = [], {"num_cpus": 1}
-    if not inline(cfg):
-        res = planner_res
-        if cfg.planner == "roblm" and ray.cluster_resources().get("GPU", 0) > 0:
-            res["num_gpus"] = plan.gpus_per_planner_actor
-        Planner = ray.remote(PlannerWorker)
-        # Named, so that operators (and the fault tests) can find them: `ray.get_actor("roblm-sim-<run>-0")`.
-        planners = [Planner.options(name=f"roblm-{cfg.planner}-{info.run_id}-{i}", **res, **opts)
-                    .remote(cfg, plan.generation_threads) for i in range(plan.planner_actors)]
-    Sim = ray.remote(SimulationWorker)
-    sim_res: dict = {"num_cpus": 1}
-    if cfg.simulator == "thor":   # a THOR actor renders: it asks for its GPU share and memory
-        sim_res = {"num_cpus": plan.thor_cpus, "num_gpus": plan.thor_gpus, "memory": int(plan.thor_memory_gb * 2**30)}
-    sims = [Sim.options(name=f"roblm-sim-{info.run_id}-{i}", **sim_res, **opts).remote(cfg)
-            for i in range(plan.simulator_actors)]
-    try:   # an actor that cannot start (THOR without a display, say) stops the job with its cause, not error rows
+    # Actors start first: they import and load (the model, the trajectories) while this process cuts the shards.
+    planners, sims, planner_res, sim_res = _start_actors(cfg, plan, run_id)
+    try:
+        info = prepare_run(cfg, out, run_id, resume, commit)
+        t_cut = time.perf_counter() - t0
         ray.get([a.ready.remote() for a in sims + planners], timeout=plan.actor_start_timeout)
-    except ray.exceptions.RayActorError as e:
+    except ray.exceptions.RayActorError as e:   # an actor that cannot start (THOR without a display, say)
+        _kill(sims + planners)
         raise RuntimeError(f"actors could not start: {e}") from e
     except ray.exceptions.GetTimeoutError as e:   # not placeable: asking for more than the cluster has, say
-        for a in sims + planners:
-            ray.kill(a)
+        _kill(sims + planners)
         asked = f"{len(planners)} planner actor(s) x {planner_res}, " if planners else ""
         raise RuntimeError(f"actors not ready within {plan.actor_start_timeout:.0f} s: asked for {asked}"
                            f"{len(sims)} simulator actor(s) x {sim_res}; the cluster has "
                            f"{ray.cluster_resources()}") from e
+    except BaseException:   # a run folder that refuses this run: no actor outlives it
+        _kill(sims + planners)
+        raise
     t1 = time.perf_counter()
     # Shard tasks only orchestrate (they wait on actors), so they hold no CPU.
     task = ray.remote(_ray_shard).options(num_cpus=0, max_retries=plan.retries, retry_exceptions=False)
@@ -100,6 +121,7 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
             write_shard(info.out / "samples" / f"{name}.parquet", result, info, cfg)
             bar.update(1)
     bar.close()
-    info.timings = {**(timings or {}), "actors_s": round(t1 - t0, 2), "shards_s": round(time.perf_counter() - t1, 2)}
+    info.timings = {**(timings or {}), "actors_s": round(t1 - t0, 2), "cut_s": round(t_cut, 2),
+                    "shards_s": round(time.perf_counter() - t1, 2)}
     finish_run(info, cfg)
     return info

@@ -103,7 +103,8 @@ def ray_head(tmp_path_factory):
     os.environ["RAY_AUTH_TOKEN_PATH"] = str(token)   # for ray.init in this process
     env = {**os.environ, "RAY_TMPDIR": str(tmp)}
     subprocess.run(["ray", "start", "--head", f"--port={port}", "--dashboard-host=127.0.0.1", f"--dashboard-port={dash}",
-                    "--num-cpus=2", "--include-dashboard=true", "--disable-usage-stats", f"--temp-dir={tmp}"],
+                    # one fake GPU: a resource Ray schedules by, for the GPU-request test (nothing runs on it)
+                    "--num-cpus=2", "--num-gpus=1", "--include-dashboard=true", "--disable-usage-stats", f"--temp-dir={tmp}"],
                    check=True, capture_output=True, env=env)
     try:
         yield {"gcs": f"127.0.0.1:{port}", "dashboard": f"http://127.0.0.1:{dash}", "env": env}
@@ -214,3 +215,26 @@ def test_fast_downward_runs_in_its_own_actor_pool(ray_head, prepared_sample, tmp
     assert len(df) == len(rows_of(local.out)) and (df.fd_status == "solved").all() and df.success.all()
     pd.testing.assert_frame_equal(stable(df).drop(columns=["config_hash"]),
                                   stable(rows_of(local.out)).drop(columns=["config_hash"]))
+
+
+def test_generation_actors_ask_for_the_gpus_stated(ray_head, prepared_sample, tiny_checkpoint, tmp_path):
+    """--gpus-per-actor is each generation actor's request, whatever the cluster holds: more actors than the
+    head's one (fake) GPU stop the job within the time-out, naming what was asked and what the cluster has."""
+    import ray
+    from roblm.eval.ray_runner import RayPlan, run_ray
+    cfg = cfg_for(prepared_sample, tiny_checkpoint, splits=("valid_seen",), max_samples=8)
+    ray.init(address=ray_head["gcs"], log_to_driver=False)
+    try:
+        t0 = time.time()
+        with pytest.raises(RuntimeError, match=r"not ready within 15 s: asked for 2 planner actor\(s\) x "
+                                               r"\{'num_cpus': 0.5, 'num_gpus': 1.0\}.*'GPU': 1.0"):
+            run_ray(cfg, tmp_path, "two-gpus", progress=False,
+                    plan=RayPlan(planner_actors=2, simulator_actors=1, gpus_per_planner_actor=1.0,
+                                 cpus_per_planner_actor=0.5, actor_start_timeout=15))
+        assert time.time() - t0 < 60
+        info = run_ray(cfg, tmp_path, "one-gpu", progress=False,   # one actor fits the one GPU and runs
+                       plan=RayPlan(planner_actors=1, simulator_actors=1, gpus_per_planner_actor=1.0,
+                                    cpus_per_planner_actor=0.5))
+    finally:
+        ray.shutdown()
+    assert info.summary["rows"] == 8 and info.summary["errors"] == 0

@@ -52,6 +52,24 @@ def test_solve_convert_and_execute_with_fd_instances(builder, plate_traj):
     assert bad is False
 
 
+def test_pruned_problem_keeps_what_the_goal_needs(builder, plate_traj):
+    scene = builder.build(plate_traj)
+    full, pruned = problem(scene, plate_traj, builder.types, prune=False), problem(scene, plate_traj, builder.types)
+    kinds = lambda prob: {scene.objects[o].type for o in prob.names.values() if o in scene.objects}
+    assert kinds(pruned) < kinds(full) and len(pruned.locations) < len(full.locations)
+    # the plate's table, the goal's cabinets and the fridge the task cools in stay
+    assert {"Plate", "DiningTable", "Cabinet", "Fridge"} <= kinds(pruned)
+    assert "Microwave" not in kinds(pruned) and "Microwave" in kinds(full)
+
+
+def test_unsolvable_pruned_problem_falls_back_to_the_full_one(builder, plate_traj, monkeypatch):
+    import roblm.planners.fd.pddl as pddl
+    monkeypatch.setattr(pddl, "_usable", lambda scene, traj, keep, fixed, lamps: ([], []))   # prunes every receptacle
+    res = solve_trajectory(builder.build(plate_traj), plate_traj, builder.types, DOMAIN, time_limit=30)
+    assert res.status == "solved" and res.message.startswith("pruned problem unsolvable")
+    assert "Fridge" in res.problem or "fridge" in res.problem
+
+
 def test_failures_are_results_not_exceptions(builder, plate_traj):
     prob = problem(builder.build(plate_traj), plate_traj, builder.types)
     dom = fd_domain(DOMAIN)

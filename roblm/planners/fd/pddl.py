@@ -65,8 +65,20 @@ class Problem:
     locations: dict[str, Pose] = field(default_factory=dict)
 
 
-def problem(scene: Scene, traj: Trajectory, types: ObjectTypes) -> Problem:
-    """The PDDL problem of a trajectory: its scene's objects, receptacles, locations, initial facts and goal."""
+# The appliance each state change needs (ALFRED's domain: CleanObject at a SinkBasin, HeatObject at a Microwave,
+# CoolObject at a Fridge).
+APPLIANCE = {"pick_clean_then_place_in_recep": "SinkBasin", "pick_heat_then_place_in_recep": "Microwave",
+             "pick_cool_then_place_in_recep": "Fridge"}
+
+
+def problem(scene: Scene, traj: Trajectory, types: ObjectTypes, prune: bool = True) -> Problem:
+    """The PDDL problem of a trajectory: its scene's objects, receptacles, locations, initial facts and goal.
+
+    `prune` keeps only the fixed receptacles a plan for this goal can use (those holding the goal's objects, the
+    goal's receptacle type, the task's appliance) and the lamps of the goal's type: every operator FD grounds is
+    multiplied by the locations, so this is where the translator's time goes. A plan of the pruned problem is a
+    plan of the full one (it names only objects both have, with the same facts); the solver falls back to the
+    full problem when the pruned one is unsolvable."""
     # Only the goal's object types (and knives for slicing) and whatever holds them: the other movable objects
     # never need to move, and leaving them out shrinks the grounded task about tenfold (translation dominated).
     relevant = set(_goal_types(traj)) | ({"Knife", "ButterKnife"} if traj.pddl_params.get("object_sliced") else set())
@@ -80,6 +92,8 @@ def problem(scene: Scene, traj: Trajectory, types: ObjectTypes) -> Problem:
     fixed = [o for o in scene.objects.values() if not o.movable and o.receptacle and o.pose is not None]
     # Toggleable fixed objects (lamps) are PDDL objects too: ToggleObject takes an object.
     lamps = [o for o in scene.objects.values() if not o.movable and not o.receptacle and o.toggleable and o.pose]
+    if prune:
+        fixed, lamps = _usable(scene, traj, keep, fixed, lamps)
     names, words, locs = {}, {}, {}
     for o in movable + fixed + lamps:
         n = pddl_name(o.object_id)
@@ -137,6 +151,23 @@ def problem(scene: Scene, traj: Trajectory, types: ObjectTypes) -> Problem:
     text = (f"(define (problem {pddl_name(traj.trial_id)})\n (:domain put_task)\n (:objects\n  "
             + "\n  ".join(objects) + "\n )\n (:init\n  " + "\n  ".join(init) + "\n )\n (:goal " + goal(traj) + ")\n)\n")
     return Problem(text, names, words, locs)
+
+
+def _usable(scene: Scene, traj: Trajectory, keep: set[str], fixed: list, lamps: list) -> tuple[list, list]:
+    """The fixed receptacles and lamps a plan for the trajectory's goal can touch."""
+    p = traj.pddl_params
+    parent = p.get("parent_target", "")
+    types = {parent} | ({"SinkBasin"} if parent == "Sink" else set()) | ({"BathtubBasin"} if parent == "Bathtub" else set())
+    types |= {APPLIANCE[traj.task_type]} if traj.task_type in APPLIANCE else set()
+    holders = set()
+    for oid in keep:     # the fixed receptacle around each kept object (through a movable receptacle)
+        h = scene.containment.get(oid)
+        while h in scene.objects and scene.objects[h].movable:
+            h = scene.containment.get(h)
+        holders.add(h)
+    lamp = p.get("toggle_target")
+    return ([o for o in fixed if o.type in types or o.object_id in holders],
+            [o for o in lamps if lamp and o.type == lamp])
 
 
 def _own_location(scene: Scene, o, receptacle) -> Pose | None:

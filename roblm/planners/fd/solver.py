@@ -144,6 +144,13 @@ def solve_trajectory(scene: Scene, traj: Trajectory, types: ObjectTypes, domain_
     except (ValueError, KeyError, OSError) as e:
         return PlanResult("problem_error", time.perf_counter() - t0, message=f"{type(e).__name__}: {e}")
     res = solve(dom, prob.text, time_limit, memory_mb, search)
+    if res.status == "unsolvable":   # the pruned problem left out a receptacle the plan needs: solve the full one
+        left = max(1.0, time_limit - res.seconds)
+        prob = problem(scene, traj, types, prune=False)
+        full = solve(dom, prob.text, left, memory_mb, search)
+        full.seconds += res.seconds
+        full.message = ("pruned problem unsolvable; solved the full problem. " + full.message).strip()
+        res = full
     res.problem = prob.text
     if res.solved:
         try:
