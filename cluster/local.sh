@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # Start a local Ray head (dashboard on 127.0.0.1 only) and optional extra workers, then submit jobs/eval.py.
-#   cluster/local.sh start [--workers N]        start the head (+ N worker nodes on this machine)
+#   cluster/local.sh start [--workers N]        start the head (+ N worker nodes on this machine, each a raylet
+#                                               with its own RAY_WORKER_CPUS CPUs; the head then keeps
+#                                               RAY_HEAD_CPUS, default 0, so that actors run on the workers)
 #   cluster/local.sh submit -- <eval.py options>  ray job submit --working-dir . -- python jobs/eval.py ...
+#   cluster/local.sh kill-worker K               stop worker node K (0-based) as a failing machine would (SIGKILL)
 #   cluster/local.sh stop
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -9,6 +12,7 @@ PORT="${RAY_PORT:-6379}"
 DASH="${RAY_DASHBOARD_PORT:-8265}"
 HOST="${RAY_DASHBOARD_HOST:-127.0.0.1}"   # only this machine reaches the dashboard unless you change it
 CPUS="${RAY_NUM_CPUS:-$(nproc)}"
+WORKER_PORT0="${RAY_WORKER_PORT0:-$((PORT + 100))}"   # worker node K's node-manager port: WORKER_PORT0 + K
 export RAY_ADDRESS_JOBS="http://127.0.0.1:${DASH}"
 
 case "${1:-}" in
@@ -16,14 +20,27 @@ case "${1:-}" in
     shift
     # Ray >= 2.61 requires token authentication: make this machine's token once (~/.ray/auth_token, or the file
     # RAY_AUTH_TOKEN_PATH names); clients on this machine (ray job submit, jobs/eval.py) read it from there.
-    ray get-auth-token --generate >/dev/null
+    if [[ -n "${RAY_AUTH_TOKEN_PATH:-}" && ! -s "$RAY_AUTH_TOKEN_PATH" ]]; then   # ray does not create that file
+      (umask 077; python3 -c "import secrets; print(secrets.token_hex(32), end='')" > "$RAY_AUTH_TOKEN_PATH")
+    else
+      ray get-auth-token --generate >/dev/null
+    fi
     workers=0
     [[ "${1:-}" == "--workers" ]] && workers="$2"
-    ray start --head --port "$PORT" --dashboard-host "$HOST" --dashboard-port "$DASH" --num-cpus "$CPUS" \
+    head_cpus="$CPUS"
+    (( workers > 0 )) && head_cpus="${RAY_HEAD_CPUS:-0}"
+    ray start --head --port "$PORT" --dashboard-host "$HOST" --dashboard-port "$DASH" --num-cpus "$head_cpus" \
       --include-dashboard true --disable-usage-stats
     for ((i = 0; i < workers; i++)); do
-      ray start --address "127.0.0.1:${PORT}" --num-cpus 1 --disable-usage-stats
+      # a fixed node-manager port per worker names its raylet, for kill-worker
+      ray start --address "127.0.0.1:${PORT}" --num-cpus "${RAY_WORKER_CPUS:-1}" --disable-usage-stats \
+        --node-manager-port "$((WORKER_PORT0 + i))"
     done
+    ;;
+  kill-worker)
+    pid="$(pgrep -f -- "raylet.*--node_manager_port=$((WORKER_PORT0 + ${2:?worker index}))( |$)" || true)"
+    [[ -n "$pid" ]] || { echo "no worker node $2 (node manager port $((WORKER_PORT0 + $2)))" >&2; exit 1; }
+    kill -9 $pid
     ;;
   submit)
     shift
@@ -40,7 +57,7 @@ case "${1:-}" in
     ray stop --force
     ;;
   *)
-    echo "usage: $0 start [--workers N] | submit -- <jobs/eval.py options> | stop" >&2
+    echo "usage: $0 start [--workers N] | submit -- <jobs/eval.py options> | kill-worker K | stop" >&2
     exit 2
     ;;
 esac

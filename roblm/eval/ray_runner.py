@@ -36,7 +36,9 @@ def _start_actors(cfg: EvalConfig, plan: RayPlan, run_id: str) -> tuple[list, li
     """The planner and simulator actors, created (not yet ready), with the resources each asks for: what the
     plan states, never what the cluster happens to hold now (an autoscaler adds nodes for what is asked)."""
     import ray
-    opts = dict(max_restarts=plan.retries, max_task_retries=plan.retries)
+    # A call to an actor being restarted (its node lost, say) waits for the new one (-1: retried for as long as the
+    # actor can restart, which `retries` bounds); a fixed count is spent in the seconds a lost node takes to notice.
+    opts = dict(max_restarts=plan.retries, max_task_retries=-1)
     planners, planner_res = [], {"num_cpus": plan.cpus_per_planner_actor}
     if not inline(cfg):
         if cfg.planner == "roblm" and plan.gpus_per_planner_actor > 0:
