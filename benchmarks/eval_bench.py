@@ -48,7 +48,7 @@ def job(out: Path, run_id: str, cores: str, extra: list[str], env: dict | None =
     s = json.loads((out / run_id / "summary.json").read_text())
     df = pd.concat([pd.read_parquet(f) for f in sorted((out / run_id / "samples").glob("*.parquet"))])
     timings = s["provenance"]["timings"]
-    return {"wall_s": round(wall, 1), "job_s": round(sum(timings.values()), 2), **timings, "rows": s["rows"],
+    return {"wall_s": round(wall, 1), "job_s": round(sum(timings.get(k, 0) for k in ("ray_init_s", "actors_s", "shards_s")), 2), **timings, "rows": s["rows"],
             "error_rows": int(df["error"].notna().sum()), "plans_per_s": round(s["rows"] / wall, 1),
             **{k: {m: v[m] for m in ("action_acc", "argument_acc", "full_acc", "success")}
                for k, v in s["by_split"].items()}}

@@ -11,6 +11,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the working dir Ray ships holds roblm/
 
+from roblm import storage  # noqa: E402
 from roblm.eval.config import EvalConfig, OptionError, absolute, resolve_context  # noqa: E402
 
 
@@ -71,7 +72,8 @@ class EvalOptions:
                                 "start (an autoscaler adds GPU nodes for it); 0: generation on CPUs")
     max_samples: int = opt(0, "only the first N annotations of each split (0: all)")
     seed: int = opt(0, "seed for sampling")
-    out: str = opt(os.environ.get("ROBLM_RESULTS", "results"), "results folder; the run goes to <out>/<run-id>/")
+    out: str = opt(os.environ.get("ROBLM_RESULTS", "results"), "results folder, local or s3:// / gs://; the run goes to "
+                   "<out>/<run-id>/ (absolute under `ray job submit`)")
     run_id: str = opt("", "run name (default: <planner>-<config hash>)")
     resume: bool = opt(False, "finish an interrupted run: finished shards are kept, only missing ones run")
     local: bool = opt(False, "no Ray: the same per-shard work in this process")
@@ -88,6 +90,11 @@ class EvalOptions:
                 self.checkpoint, self.context or None, self.symbols, self.force_context, self.instructions or None)
         else:
             self.context, self.symbols, self.instructions = self.context or "none", bool(self.symbols), "goal"
+        job = submitted_job_dir()
+        if job and not storage.is_uri(self.out) and not os.path.isabs(self.out):
+            raise OptionError(f"--out {self.out}: a relative path under `ray job submit` lands in the job's temporary "
+                              f"working directory ({job}), which is deleted with the job; give an absolute path on "
+                              f"storage the cluster keeps, or s3://bucket/prefix (gs://...)")
         if not 0 <= self.max_error_rate <= 1:
             raise OptionError(f"--max-error-rate {self.max_error_rate}: a share between 0 and 1")
         for name in ("gpus_per_actor", "thor_gpus", "thor_memory_gb"):
@@ -105,6 +112,18 @@ class EvalOptions:
             validate=self.fd_validate, use_ids=self.use_ids, per_trajectory=self.per_trajectory, seed=self.seed,
             shard_size=self.shard_size, max_samples=self.max_samples or None, simulator=self.simulator,
             reach=self.reach, thor=thor_options(self) if self.simulator == "thor" else {})
+
+
+def submitted_job_dir() -> str | None:
+    """The working directory Ray unpacked this job into, when it runs as `ray job submit --working-dir ...`."""
+    cfg = os.environ.get("RAY_JOB_CONFIG_JSON_ENV_VAR")   # set by Ray's job manager for the entrypoint
+    if not cfg:
+        return None
+    try:
+        working_dir = json.loads(cfg).get("runtime_env", {}).get("working_dir")
+    except (ValueError, AttributeError):
+        working_dir = None
+    return os.getcwd() if working_dir else None
 
 
 def parse(argv=None) -> EvalOptions:

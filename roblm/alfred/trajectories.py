@@ -4,8 +4,10 @@ from __future__ import annotations
 import gzip
 import json
 import os
+import re
 import tarfile
 from collections import Counter
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Iterator
@@ -258,16 +260,56 @@ def save_trajectories(path: str | os.PathLike, trajs: Iterator[Trajectory] | lis
     tmp.replace(path)
 
 
+class TrajectoryStore(Mapping):
+    """The trajectories of `save_trajectories` files keyed (split, trial_id), each parsed on first use: an actor
+    that simulates a part of a large split parses only that part (reading the files takes a tenth of parsing them).
+    DataError names the file and line of a broken record."""
+
+    # save_trajectories writes `asdict` of a Trajectory, whose first fields are trial_id and split
+    _KEY = re.compile(r'\{"trial_id":\s*"([^"\\]*)",\s*"split":\s*"([^"\\]*)"')
+
+    def __init__(self, paths):
+        self._raw: dict[tuple[str, str], tuple[str, int, str]] = {}
+        self._parsed: dict[tuple[str, str], Trajectory] = {}
+        for path in [paths] if isinstance(paths, (str, os.PathLike)) else paths:
+            with gzip.open(path, "rt", encoding="utf-8") as f:
+                for n, line in enumerate(f, 1):
+                    m = self._KEY.match(line)
+                    if m is None:   # another writer's key order: read the record for its key
+                        rec = self._record(path, n, line)
+                        key = (rec.get("split"), rec.get("trial_id"))
+                    else:
+                        key = (m.group(2), m.group(1))
+                    self._raw[key] = (str(path), n, line)
+
+    @staticmethod
+    def _record(path, n: int, line: str) -> dict:
+        try:
+            return json.loads(line)
+        except json.JSONDecodeError as e:
+            raise DataError(f"{path}:{n}", "<record>", f"{type(e).__name__}: {e}") from None
+
+    def __getitem__(self, key: tuple[str, str]) -> Trajectory:
+        t = self._parsed.get(key)
+        if t is None:
+            path, n, line = self._raw[key]
+            try:
+                t = trajectory_from_record(self._record(path, n, line))
+            except (KeyError, TypeError, IndexError) as e:
+                raise DataError(f"{path}:{n}", "<record>", f"{type(e).__name__}: {e}") from None
+            self._parsed[key] = t
+        return t
+
+    def __iter__(self):
+        return iter(self._raw)
+
+    def __len__(self) -> int:
+        return len(self._raw)
+
+
 def load_trajectories(path: str | os.PathLike) -> list[Trajectory]:
     """The trajectories `save_trajectories` wrote; DataError names the file and line of a broken record."""
-    out = []
-    with gzip.open(path, "rt", encoding="utf-8") as f:
-        for n, line in enumerate(f, 1):
-            try:
-                out.append(trajectory_from_record(json.loads(line)))
-            except (json.JSONDecodeError, KeyError, TypeError, IndexError) as e:
-                raise DataError(f"{path}:{n}", "<record>", f"{type(e).__name__}: {e}") from None
-    return out
+    return list(TrajectoryStore(path).values())
 
 
 @dataclass

@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import pandas as pd
 
+from roblm import storage
 from roblm.alfred.scene import Scene, SceneBuilder
-from roblm.alfred.trajectories import DataError, SkipReport, Trajectory, iter_trajectories, load_trajectories
+from roblm.alfred.trajectories import DataError, SkipReport, Trajectory, TrajectoryStore, iter_trajectories
 from roblm.dataset.plan import Plan
 
 EVIDENCE = "evidence.json"
@@ -68,15 +70,22 @@ def evaluation_trajectories(alfred: str | os.PathLike | None, data: str | os.Pat
                             report: SkipReport | None = None) -> list[Trajectory]:
     """The splits' trajectories: from `roblm prepare`'s copy in `data` where it has every split (a fraction of a
     second, where streaming the archive takes seconds in every simulator actor), else read from `alfred`."""
+    return list(evaluation_store(alfred, data, splits, report).values())
+
+
+def evaluation_store(alfred: str | os.PathLike | None, data: str | os.PathLike | None, splits,
+                     report: SkipReport | None = None) -> Mapping[tuple[str, str], Trajectory]:
+    """The splits' trajectories keyed (split, trial_id): prepare's copy, each parsed when first used, else read
+    from `alfred` now."""
     files = [Path(data) / TRAJECTORIES / f"{s}.jsonl.gz" for s in splits] if data else []
     if files and all(f.is_file() for f in files):
-        found = [t for f in files for t in load_trajectories(f)]
+        store = TrajectoryStore(files)
         if report is not None:
-            report.loaded.update(t.split for t in found)
-        return found
+            report.loaded.update(split for split, _ in store)
+        return store
     if alfred is None:
         raise FileNotFoundError(f"no prepared trajectories for {','.join(splits)} under {data} and no ALFRED folder")
-    return list(iter_trajectories(alfred, splits, report))
+    return {(t.split, t.trial_id): t for t in iter_trajectories(alfred, splits, report)}
 
 
 def scene_words(row: dict) -> frozenset[str]:
@@ -120,9 +129,10 @@ class World:
     report: SkipReport = field(default_factory=SkipReport)
 
     def __post_init__(self):
-        found = evaluation_trajectories(self.alfred, self.data, self.splits, self.report)
-        self.trajectories = {(t.split, t.trial_id): t for t in found}
-        self.builder = evaluation_builder(self.layouts, self.object_types, found, self.data)
+        data = storage.local(self.data)
+        self.trajectories = evaluation_store(self.alfred, data, self.splits, self.report)
+        # the trajectories are read for evidence only where prepare saved none
+        self.builder = evaluation_builder(self.layouts, self.object_types, self.trajectories.values(), data)
         self.scenes: dict = {}
 
     def trajectory(self, split: str, trial_id: str) -> Trajectory:
@@ -151,5 +161,5 @@ def load_samples(data: str | None, splits, max_samples: int | None = None, world
             out.setdefault(r["split"], []).append(r)
     else:
         for s in splits:
-            out[s] = pd.read_parquet(Path(data) / f"{s}.parquet").to_dict("records")
+            out[s] = pd.read_parquet(Path(storage.local(data)) / f"{s}.parquet").to_dict("records")
     return {s: rows[:max_samples] if max_samples else rows for s, rows in out.items()}

@@ -36,9 +36,11 @@ def run_preset(cfg_kw: dict, args, brief) -> int:
     if args.workers < 1:
         print(f"roblm {args.command}: --workers {args.workers}: at least 1", file=sys.stderr)
         return 2
-    out = Path(args.out).resolve()
+    from roblm import storage
+    parent, name = (str(args.out).rstrip("/").rsplit("/", 1) if storage.is_uri(args.out)
+                    else (Path(args.out).resolve().parent, Path(args.out).resolve().name))
     try:
-        info = run_local(cfg, out.parent, out.name, args.resume, args.workers, not args.no_progress)
+        info = run_local(cfg, parent, name, args.resume, args.workers, not args.no_progress)
     except ValueError as e:   # a run folder of another configuration, or results without --resume
         print(f"roblm {args.command}: {e}", file=sys.stderr)
         return 2

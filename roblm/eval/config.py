@@ -14,6 +14,7 @@ from pathlib import Path
 from roblm.dataset.graph2nl import CONTEXT_MODES
 from roblm.dataset.samples import INSTRUCTIONS
 from roblm.sim.grounding import DEFAULT_CANDIDATE_CAP
+from roblm import storage
 from roblm.sim.reach import REACH_MODES
 
 PLANNER_NAMES = ("roblm", "fd", "expert")   # roblm.planners.PLANNERS, without importing any planner
@@ -90,7 +91,7 @@ class EvalConfig:
         self.data = absolute(self.data, "--data") if self.data else None
         if self.data and not self.per_trajectory:
             for split in self.splits:
-                if not (Path(self.data) / f"{split}.parquet").is_file():
+                if not storage.is_file(storage.join(self.data, f"{split}.parquet")):
                     raise OptionError(f"--data: {self.data}/{split}.parquet not found (run roblm prepare, or check --splits)")
         if not self.data and not self.per_trajectory:
             raise OptionError("--data: a `roblm prepare` folder is needed to evaluate annotations")
@@ -100,7 +101,7 @@ class EvalConfig:
             if not self.checkpoint:
                 raise OptionError("--planner roblm needs --checkpoint")
             self.checkpoint = absolute(self.checkpoint, "--checkpoint")
-            if not (Path(self.checkpoint) / "model.safetensors").is_file():
+            if not storage.is_file(storage.join(self.checkpoint, "model.safetensors")):
                 raise OptionError(f"--checkpoint: {self.checkpoint} holds no model.safetensors")
         if self.fd_domain:
             self.fd_domain = absolute(self.fd_domain, "--domain")
@@ -111,10 +112,10 @@ class EvalConfig:
         d = asdict(self)
         for k in ("data", "alfred", "layouts", "checkpoint", "object_types", "fd_domain"):
             d.pop(k)
-        d["checkpoint_digest"] = content_digest(self.checkpoint, ("*.safetensors", "tokenizer.json")) \
+        d["checkpoint_digest"] = content_digest(storage.local(self.checkpoint), ("*.safetensors", "tokenizer.json")) \
             if self.checkpoint else None
         if self.data:
-            d["data_digest"] = content_digest(self.data, [f"{s}.parquet" for s in self.splits] + [
+            d["data_digest"] = content_digest(storage.local(self.data), [f"{s}.parquet" for s in self.splits] + [
                 "evidence.json"] + [f"trajectories/{s}.jsonl.gz" for s in self.splits])
         else:
             d["data_digest"] = content_digest(self.alfred, ("json_2.1.0.tar.xz", "json_2.1.0/*/*/*/traj_data.json",
@@ -126,6 +127,11 @@ class EvalConfig:
 
 
 def absolute(path: str, option: str) -> str:
+    """A local path made absolute, or a store's URI (s3://, gs://) kept as it is; either must exist."""
+    if storage.is_uri(path):
+        if not storage.exists(path):
+            raise OptionError(f"{option}: {path} not found")
+        return path
     p = Path(path).expanduser().resolve()
     if not p.exists():
         raise OptionError(f"{option}: {path} not found (resolved to {p})")
@@ -133,7 +139,7 @@ def absolute(path: str, option: str) -> str:
 
 
 def checkpoint_training(checkpoint: str) -> dict:
-    f = Path(checkpoint) / "roblm_training.json"
+    f = Path(storage.local(checkpoint)) / "roblm_training.json"
     return json.loads(f.read_text()) if f.is_file() else {}
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from roblm.eval.config import EvalConfig
 from roblm.eval.rows import base_row, error_fields
-from roblm.eval.run import RunInfo, finish_run, prepare_run, process_shard, write_shard
+from roblm.eval.run import RunInfo, finish_run, prepare_run, process_shard, shard_path, write_shard
 from roblm.eval.workers import PlannerWorker, SimulationWorker, inline
 
 
@@ -72,13 +72,13 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
     from tqdm import tqdm
     plan = plan or RayPlan()
     run_id = run_id or f"{cfg.planner}-{cfg.hash()}"
-    t0 = time.perf_counter()
+    t0, created = time.perf_counter(), time.time()
     # Actors start first: they import and load (the model, the trajectories) while this process cuts the shards.
     planners, sims, planner_res, sim_res = _start_actors(cfg, plan, run_id)
     try:
         info = prepare_run(cfg, out, run_id, resume, commit)
         t_cut = time.perf_counter() - t0
-        ray.get([a.ready.remote() for a in sims + planners], timeout=plan.actor_start_timeout)
+        starts = ray.get([a.ready.remote() for a in sims + planners], timeout=plan.actor_start_timeout)
     except ray.exceptions.RayActorError as e:   # an actor that cannot start (THOR without a display, say)
         _kill(sims + planners)
         raise RuntimeError(f"actors could not start: {e}") from e
@@ -120,10 +120,14 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
                 result = ray.get(ref)
             except Exception as e:   # retries spent: the shard's samples become error rows, none is lost
                 result = [base_row(r, 0, cfg) | error_fields(e, with_traceback=False) for r in rows]
-            write_shard(info.out / "samples" / f"{name}.parquet", result, info, cfg)
+            write_shard(shard_path(info, name), result, info, cfg)
             bar.update(1)
     bar.close()
+    # start-up apart: until the slowest actor's construction began (placement, a worker process) and its longest
+    # construction (imports, the model, the trajectories)
     info.timings = {**(timings or {}), "actors_s": round(t1 - t0, 2), "cut_s": round(t_cut, 2),
+                    "actor_wait_s": round(max(r["started"] for r in starts) - created, 2),
+                    "actor_init_s": round(max(r["init_s"] for r in starts), 2),
                     "shards_s": round(time.perf_counter() - t1, 2)}
     finish_run(info, cfg)
     return info

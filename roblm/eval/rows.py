@@ -2,11 +2,12 @@
 from __future__ import annotations
 
 import traceback
-import uuid
 from pathlib import Path
 
 import pyarrow as pa
 import pyarrow.parquet as pq
+
+from roblm import storage
 
 _STEP = pa.struct([("index", pa.int32()), ("action", pa.string()), ("args", pa.list_(pa.string())),
                    ("ok", pa.bool_()), ("reason", pa.string()), ("instance", pa.string()),
@@ -64,9 +65,9 @@ def sample_table(rows: list[dict]) -> pa.Table:
     return pa.Table.from_pylist([{k: r.get(k) for k in SAMPLE_SCHEMA.names} for r in rows], schema=SAMPLE_SCHEMA)
 
 
-def write_atomic(table: pa.Table, path: Path) -> None:
-    """A temporary file, then rename: a finished file is never half written (resume trusts that)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.tmp")
-    pq.write_table(table, tmp)
-    tmp.replace(path)
+def write_atomic(table: pa.Table, path: str | Path) -> None:
+    """A finished file is never half written (resume trusts that): a temporary file then rename, or one upload
+    to a store."""
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink)
+    storage.write_bytes(path, sink.getvalue().to_pybytes())

@@ -12,6 +12,7 @@ from pathlib import Path
 import pandas as pd
 import pyarrow as pa
 
+from roblm import storage
 from roblm.dataset.samples import World, load_samples
 from roblm.eval.config import EvalConfig, git_commit, now, provenance
 from roblm.eval.rows import base_row, error_fields, sample_table, write_atomic
@@ -23,7 +24,7 @@ from roblm.planners import planner_class
 @dataclass
 class RunInfo:
     run_id: str
-    out: Path
+    out: Path | str                            # the run folder: a local Path, or a store's URI
     commit: str
     config_hash: str
     shards: list[tuple[str, list[dict]]] = field(default_factory=list)
@@ -76,7 +77,7 @@ def process_shard(rows: list[dict], cfg: EvalConfig, planner, sim, call=lambda f
     return out
 
 
-def write_shard(path: Path, rows: list[dict], info: RunInfo, cfg: EvalConfig) -> None:
+def write_shard(path: str | Path, rows: list[dict], info: RunInfo, cfg: EvalConfig) -> None:
     for r in rows:
         r.update(run_id=info.run_id, git_commit=info.commit, config_hash=info.config_hash, seed=cfg.seed)
     write_atomic(sample_table(rows), path)
@@ -84,26 +85,32 @@ def write_shard(path: Path, rows: list[dict], info: RunInfo, cfg: EvalConfig) ->
 
 def prepare_run(cfg: EvalConfig, out: str | Path, run_id: str | None, resume: bool, commit: str | None = None,
                 world: World | None = None) -> RunInfo:
-    """The run folder `<out>/<run_id>` with config.yaml; with resume, only shards without a finished file remain."""
+    """The run folder `<out>/<run_id>` (a local folder or a store's prefix, s3://...) with config.yaml; with
+    resume, only shards without a finished file remain."""
     import yaml
     h = cfg.hash()
     run_id = run_id or f"{cfg.planner}-{h}"
-    run_dir = Path(out) / run_id
-    samples = run_dir / "samples"
-    if (run_dir / "config.yaml").is_file():
-        old = yaml.safe_load((run_dir / "config.yaml").read_text())
+    run_dir = storage.join(out, run_id)
+    samples = storage.join(run_dir, "samples")
+    if storage.is_file(storage.join(run_dir, "config.yaml")):
+        old = yaml.safe_load(storage.read_bytes(storage.join(run_dir, "config.yaml")))
         if old.get("config_hash") != h:
             raise ValueError(f"{run_dir} holds a run with another configuration ({old.get('config_hash')} != {h}: "
                              f"other settings, checkpoint weights or data); choose another run folder (--out, --run-id)")
-        if not resume and any(samples.glob("*.parquet")):
+        if not resume and storage.list_names(samples, ".parquet"):
             raise ValueError(f"{run_dir} already has results: pass --resume to finish it, or choose another run folder")
-    samples.mkdir(parents=True, exist_ok=True)
+    storage.make_dirs(samples)
     info = RunInfo(run_id, run_dir, commit or git_commit(), h, provenance=provenance())
-    (run_dir / "config.yaml").write_text(yaml.safe_dump({"run_id": run_id, "config_hash": h, "git_commit": info.commit,
-                                                         "config": json.loads(json.dumps(asdict(cfg)))}, sort_keys=True))
-    done = {p.stem for p in samples.glob("*.parquet")}
+    storage.write_bytes(storage.join(run_dir, "config.yaml"), yaml.safe_dump(
+        {"run_id": run_id, "config_hash": h, "git_commit": info.commit,
+         "config": json.loads(json.dumps(asdict(cfg)))}, sort_keys=True).encode())
+    done = {n.removesuffix(".parquet") for n in storage.list_names(samples, ".parquet")}
     info.shards = [(name, rows) for name, rows in plan_shards(cfg, world) if name not in done]
     return info
+
+
+def shard_path(info: RunInfo, name: str):
+    return storage.join(info.out, "samples", f"{name}.parquet")
 
 
 def finish_run(info: RunInfo, cfg: EvalConfig) -> dict:
@@ -111,14 +118,15 @@ def finish_run(info: RunInfo, cfg: EvalConfig) -> dict:
     provenance appended to runs.jsonl."""
     df = read_samples(info.out)
     info.metrics = aggregate(df)
-    write_atomic(pa.Table.from_pandas(info.metrics, preserve_index=False), info.out / "metrics.parquet")
+    write_atomic(pa.Table.from_pandas(info.metrics, preserve_index=False), storage.join(info.out, "metrics.parquet"))
     prov = info.provenance | {"end": now(), "shards_run": len(info.shards), "timings": info.timings}
     summary = {"run_id": info.run_id, "run_dir": str(info.out), "planner": cfg.planner, "config_hash": info.config_hash,
                "reach": cfg.reach, **summarize(df, info.metrics), **planner_class(cfg.planner).summarize(df),
                "provenance": prov}
-    (info.out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
-    with open(info.out / "runs.jsonl", "a") as f:
-        f.write(json.dumps(prov, default=str) + "\n")
+    storage.write_bytes(storage.join(info.out, "summary.json"), json.dumps(summary, indent=2, default=str).encode())
+    runs = storage.join(info.out, "runs.jsonl")   # one line per attempt (rewritten whole: stores cannot append)
+    before = storage.read_bytes(runs) if storage.is_file(runs) else b""
+    storage.write_bytes(runs, before + (json.dumps(prov, default=str) + "\n").encode())
     info.summary = summary
     return summary
 
@@ -147,12 +155,12 @@ def run_local(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resum
         _LOCAL.update(cfg=cfg, planner=planner, sim=sim)   # inherited by the forked workers, not pickled
         with ProcessPoolExecutor(workers, mp_context=mp.get_context("fork")) as pool:
             for (name, _), rows in zip(info.shards, pool.map(_fork_shard, [r for _, r in info.shards])):
-                write_shard(info.out / "samples" / f"{name}.parquet", rows, info, cfg)
+                write_shard(shard_path(info, name), rows, info, cfg)
                 bar.update(1)
         _LOCAL.clear()
     else:
         for name, rows in info.shards:
-            write_shard(info.out / "samples" / f"{name}.parquet", process_shard(rows, cfg, planner, sim), info, cfg)
+            write_shard(shard_path(info, name), process_shard(rows, cfg, planner, sim), info, cfg)
             bar.update(1)
     bar.close()
     info.timings = {"load_s": round(t1 - t0, 2), "shards_s": round(time.perf_counter() - t1, 2)}

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from roblm import storage
 from roblm.eval.rows import METRIC_COLUMNS
 
 FAILURES_LISTED = 200
@@ -17,10 +18,15 @@ RUN_COLUMNS = ("run_id", "git_commit", "config_hash", "seed", "context", "symbol
 
 def read_samples(run_dir: str | Path) -> pd.DataFrame:
     """A run's sample rows as one table (the same as `pandas.read_parquet(<run>/samples)`)."""
-    samples = Path(run_dir) / "samples"
-    if not any(samples.glob("*.parquet")):
+    samples = storage.join(run_dir, "samples")
+    names = storage.list_names(samples, ".parquet")
+    if not names:
         raise FileNotFoundError(f"{run_dir}: no samples/*.parquet (not a roblm run folder?)")
-    return pd.read_parquet(samples)
+    if not storage.is_uri(samples):
+        return pd.read_parquet(samples)
+    import pyarrow.dataset as pads
+    fs, path = storage.filesystem(str(samples))
+    return pads.dataset([f"{path}/{n}" for n in names], filesystem=fs, format="parquet").to_table().to_pandas()
 
 
 def scored(df: pd.DataFrame) -> pd.DataFrame:

@@ -28,14 +28,17 @@ class PlannerWorker:
     """A planner of the run's kind (model loaded, or trajectories and scenes cached): a Ray actor's class."""
 
     def __init__(self, cfg, threads: int | None = None, world: World | None = None):
+        self.started = time.time()
         if cfg.planner == "roblm":
             from roblm.planners.lm.planner import RobLMPlanner
             self.planner = RobLMPlanner(cfg, threads=threads)
         else:
             self.planner = make_planner(cfg, world or (world_for(cfg) if needs_world(cfg) else None))
+        self.init_seconds = time.time() - self.started
 
-    def ready(self) -> bool:
-        return True
+    def ready(self) -> dict:
+        """When construction began (wall clock) and how long it took: the actor's part of a run's start-up."""
+        return {"started": self.started, "init_s": self.init_seconds}
 
     def plan(self, rows: list[dict]) -> list[Planned]:
         return self.planner.plan(rows)
@@ -45,6 +48,7 @@ class SimulationWorker:
     """Keeps trajectories and scenes of the splits cached; scores and executes plans (a Ray actor's class)."""
 
     def __init__(self, cfg, world: World | None = None):
+        self.started = time.time()
         self.cfg = cfg
         self.world = world or (world_for(cfg) if cfg.simulate or (inline(cfg) and needs_world(cfg)) else None)
         self.backend = SymbolicBackend(cfg.reach)
@@ -52,10 +56,12 @@ class SimulationWorker:
         if cfg.simulator == "thor":   # starts THOR once per actor; ThorUnavailable names the cause if it cannot
             from roblm.sim.thor import ThorBackend, ThorOptions
             self.backend = ThorBackend(ThorOptions(**cfg.thor, reach=cfg.reach))
+        self.init_seconds = time.time() - self.started
 
-    def ready(self) -> bool:
-        """Returns once the actor is constructed (a THOR actor has started its controller)."""
-        return True
+    def ready(self) -> dict:
+        """Once the actor is constructed (a THOR actor has started its controller): when construction began and
+        how long it took."""
+        return {"started": self.started, "init_s": self.init_seconds}
 
     def plan_and_score(self, rows: list[dict]) -> list[dict]:
         """For planners that run beside the simulator (`inline`)."""

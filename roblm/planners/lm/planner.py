@@ -5,6 +5,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from roblm import storage
 from roblm.dataset.samples import context_column, domain_words
 from roblm.planners.base import Planned, Planner
 from roblm.planners.lm.options import GenerationConfig
@@ -23,7 +24,7 @@ class RobLMPlanner(Planner):
         from roblm.planners.lm.model import load_checkpoint
         if threads:
             torch.set_num_threads(threads)
-        self.m, _ = load_checkpoint(cfg.checkpoint)
+        self.m, _ = load_checkpoint(storage.local(cfg.checkpoint))
         self.device = device or ("cuda" if torch.cuda.is_available() else "cpu")
         self.m.model.to(self.device)
         self.col = context_column(cfg.context, cfg.symbols)
@@ -32,7 +33,7 @@ class RobLMPlanner(Planner):
         # what a constrained no-context model may name: the object words of every scene of the run's splits
         col = ["context_scene_knowledge_words"]
         self.domain = domain_words([r for s in cfg.splits for r in
-                                    pd.read_parquet(Path(cfg.data) / f"{s}.parquet", columns=col).to_dict("records")]
+                                    pd.read_parquet(Path(storage.local(cfg.data)) / f"{s}.parquet", columns=col).to_dict("records")]
                                    ) if cfg.constrained else frozenset()
 
     def plan(self, rows: list[dict]) -> list[Planned]:

@@ -1,0 +1,122 @@
+"""Where runs read and write: local paths, or object stores (`s3://`, `gs://`, any URI pyarrow's filesystems take).
+
+Inputs (prepared data, checkpoints) on a store are copied once per machine into a cache folder and read there;
+outputs (a run folder) are written straight to the store, each file complete or absent, as local files are."""
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+import shutil
+import uuid
+from pathlib import Path
+
+_SCHEME = re.compile(r"^[a-zA-Z][a-zA-Z0-9+.-]+://")
+
+
+def is_uri(path: str | os.PathLike | None) -> bool:
+    """A URI with a scheme other than file:// (s3://bucket/key, gs://bucket/key, ...)."""
+    return path is not None and bool(_SCHEME.match(str(path))) and not str(path).startswith("file://")
+
+
+def filesystem(uri: str):
+    """pyarrow's filesystem for `uri` and the path inside it (credentials and endpoint from the usual places:
+    AWS_* variables, ~/.aws, AWS_ENDPOINT_URL; GOOGLE_APPLICATION_CREDENTIALS)."""
+    import pyarrow.fs as pafs
+    return pafs.FileSystem.from_uri(str(uri))
+
+
+def join(base: str | os.PathLike, *parts: str) -> str | Path:
+    """`base/part/...` as a Path for local folders, as a URI for stores."""
+    if is_uri(base):
+        return "/".join([str(base).rstrip("/"), *parts])
+    return Path(base).joinpath(*parts)
+
+
+def exists(path: str | os.PathLike) -> bool:
+    if not is_uri(path):
+        return Path(path).exists()
+    import pyarrow.fs as pafs
+    fs, p = filesystem(str(path))
+    return fs.get_file_info(p).type != pafs.FileType.NotFound
+
+
+def is_file(path: str | os.PathLike) -> bool:
+    if not is_uri(path):
+        return Path(path).is_file()
+    import pyarrow.fs as pafs
+    fs, p = filesystem(str(path))
+    return fs.get_file_info(p).type == pafs.FileType.File
+
+
+def read_bytes(path: str | os.PathLike) -> bytes:
+    if not is_uri(path):
+        return Path(path).read_bytes()
+    fs, p = filesystem(str(path))
+    with fs.open_input_stream(p) as f:
+        return f.read()
+
+
+def write_bytes(path: str | os.PathLike, data: bytes) -> None:
+    """Complete or absent, never half written: a temporary file then rename locally; one upload on a store
+    (an object appears only once its upload completes)."""
+    if is_uri(path):
+        fs, p = filesystem(str(path))
+        with fs.open_output_stream(p) as f:
+            f.write(data)
+        return
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.tmp")
+    tmp.write_bytes(data)
+    tmp.replace(path)
+
+
+def list_names(folder: str | os.PathLike, suffix: str = "") -> list[str]:
+    """Names of the files directly in `folder` ending in `suffix` (none if it does not exist)."""
+    if not is_uri(folder):
+        f = Path(folder)
+        return sorted(p.name for p in f.iterdir() if p.is_file() and p.name.endswith(suffix)) if f.is_dir() else []
+    import pyarrow.fs as pafs
+    fs, p = filesystem(str(folder))
+    infos = fs.get_file_info(pafs.FileSelector(p, allow_not_found=True))
+    return sorted(i.base_name for i in infos if i.type == pafs.FileType.File and i.base_name.endswith(suffix))
+
+
+def make_dirs(folder: str | os.PathLike) -> None:
+    if is_uri(folder):   # stores have no folders: a key's prefix is enough
+        return
+    Path(folder).mkdir(parents=True, exist_ok=True)
+
+
+def cache_root() -> Path:
+    return Path(os.environ.get("ROBLM_CACHE") or Path.home() / ".cache" / "roblm")
+
+
+def local(path: str | os.PathLike | None) -> str | None:
+    """A local folder holding `path`'s files: `path` itself when local; a store's folder copied once into
+    `<cache>/remote/<digest of the URI>` (ROBLM_CACHE, default ~/.cache/roblm), complete before it is used."""
+    if path is None or not is_uri(path):
+        return None if path is None else str(path)
+    uri = str(path).rstrip("/")
+    dest = cache_root() / "remote" / hashlib.sha256(uri.encode()).hexdigest()[:16]
+    done = dest / ".roblm-complete"
+    if done.is_file():
+        return str(dest)
+    import pyarrow.fs as pafs
+    fs, p = filesystem(uri)
+    if fs.get_file_info(p).type == pafs.FileType.NotFound:
+        raise FileNotFoundError(f"{uri}: not found")
+    tmp = dest.with_name(f"{dest.name}.{uuid.uuid4().hex[:8]}.part")
+    tmp.mkdir(parents=True)
+    try:
+        pafs.copy_files(p, str(tmp), source_filesystem=fs, destination_filesystem=pafs.LocalFileSystem())
+        (tmp / ".roblm-complete").write_text(uri + "\n")
+        if dest.exists():   # another process on this machine finished first
+            shutil.rmtree(tmp)
+        else:
+            tmp.rename(dest)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return str(dest)
