@@ -126,7 +126,8 @@ def submitted_job_dir() -> str | None:
     return os.getcwd() if working_dir else None
 
 
-def parse(argv=None) -> EvalOptions:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of EvalOptions (names, types, choices; the checks that read files run in EvalOptions)."""
     ap = argparse.ArgumentParser(description=__doc__)
     for f in fields(EvalOptions):
         name = "--" + f.name.replace("_", "-")
@@ -137,6 +138,11 @@ def parse(argv=None) -> EvalOptions:
             h = f.metadata["help"]
             ap.add_argument(name, type=typ, default=f.default, choices=f.metadata.get("choices"),
                             help=h if "default" in h else f"{h} (default: {f.default})")
+    return ap
+
+
+def parse(argv=None) -> EvalOptions:
+    ap = build_parser()
     args = ap.parse_args(argv)
     try:
         return EvalOptions(**vars(args))

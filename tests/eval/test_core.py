@@ -1,6 +1,7 @@
 """The evaluation core's contracts: one row schema, errors as failures, options checked before work, provenance."""
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -91,6 +92,15 @@ def test_bad_options_exit_2_before_ray_starts(prepared_sample, args, says):
     r = _job(*base, *args)
     # RAY_ADDRESS points nowhere: had the job reached ray.init it would fail differently, after a time-out
     assert r.returncode == 2 and says in r.stderr, r.stderr[-2000:]
+
+
+def test_relative_out_is_refused_under_ray_job_submit(prepared_sample):
+    """Under `ray job submit --working-dir`, a relative --out would land in the job's temporary copy (lost with it)."""
+    base = ["--data", str(prepared_sample), "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--planner", "expert"]
+    job_env = {"RAY_JOB_CONFIG_JSON_ENV_VAR": json.dumps({"runtime_env": {"working_dir": "gcs://_ray_pkg_x.zip"}})}
+    r = subprocess.run([sys.executable, str(ROOT / "jobs" / "eval.py"), *base, "--out", "results"], capture_output=True,
+                       text=True, timeout=120, env={"PATH": "/usr/bin:/bin", "RAY_ADDRESS": "127.0.0.1:1", **job_env})
+    assert r.returncode == 2 and "--out results: a relative path under `ray job submit`" in r.stderr, r.stderr[-2000:]
 
 
 def test_context_comes_from_the_checkpoint_and_a_mismatch_is_refused(prepared_sample, tiny_checkpoint):
