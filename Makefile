@@ -1,16 +1,25 @@
 # roblm: the two quick-start commands are `make demo` and `make test`.
 PY ?= python3
-ALFRED ?= $(abspath $(or $(ROBLM_ALFRED),../shared/alfred))
+# ALFRED's files: ROBLM_ALFRED, else ../shared/alfred where it exists, else a cache folder the `data` step fills
+CACHE ?= $(or $(ROBLM_CACHE),$(HOME)/.cache/roblm)
+ALFRED ?= $(abspath $(or $(ROBLM_ALFRED),$(wildcard ../shared/alfred),$(CACHE)/alfred))
 LAYOUTS ?= $(or $(ROBLM_LAYOUTS),$(ALFRED)/layouts)
 RUN ?= demo
 OUT ?= results/$(RUN)
 
-.PHONY: install demo prepare expert model test bench
+.PHONY: install data demo prepare expert model test bench
 install:
 	$(PY) -m pip install -q torch==2.13.0
 	$(PY) -m pip install -q -c cluster/constraints.txt -e '.[test]'
 
-prepare: install
+# No ALFRED data found: download the official files (resumable, progress bar, sha256 recorded) and say where.
+data: install
+	@if [ -e "$(ALFRED)/json_2.1.0.tar.xz" ] || [ -d "$(ALFRED)/json_2.1.0" ]; then echo "ALFRED data: $(ALFRED)"; \
+	else echo "No ALFRED data in $(ALFRED): fetching the official files there"; roblm data fetch --dest "$(ALFRED)"; \
+	test -f "$(ALFRED)/ai2thor_object_types.csv" || echo "Also put AI2-THOR's object-type table (ObjectType, \
+	Actionable Properties, Default Compatible Receptacles columns) at $(ALFRED)/ai2thor_object_types.csv"; fi
+
+prepare: data
 	roblm prepare --alfred $(ALFRED) --layouts $(LAYOUTS) --out $(OUT)/data --summary-json $(OUT)/prepare.json
 
 expert: prepare

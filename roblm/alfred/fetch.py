@@ -27,17 +27,33 @@ class FetchResult:
     sha256: dict[str, str]
 
 
-def download(url: str, dest: Path) -> Path:
-    """Fetch `url` (http(s) or file://) to `dest`, via a temporary file."""
+def download(url: str, dest: Path, progress: bool = True) -> Path:
+    """Fetch `url` (http(s) or file://) to `dest` through `dest.part`: a download cut off resumes where it
+    stopped (an HTTP Range request; a server that ignores it sends the whole file again); a finished `dest` is
+    kept. A progress bar on stderr."""
+    from tqdm import tqdm
+    if dest.is_file():
+        return dest
     dest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = dest.with_suffix(dest.suffix + ".part")
+    part = dest.with_suffix(dest.suffix + ".part")
+    have = part.stat().st_size if part.is_file() else 0
+    req = urllib.request.Request(url, headers={"Range": f"bytes={have}-"} if have else {})
     try:
-        with urllib.request.urlopen(url, timeout=60) as r, open(tmp, "wb") as f:
-            shutil.copyfileobj(r, f, 1 << 20)
-    except OSError as e:
-        tmp.unlink(missing_ok=True)
-        raise FetchError(f"{url}: download failed: {e}") from None
-    tmp.replace(dest)
+        with urllib.request.urlopen(req, timeout=60) as r:
+            resumed = have and getattr(r, "status", None) == 206
+            size = r.headers.get("Content-Length")
+            total = (int(size) + (have if resumed else 0)) if size else None
+            with open(part, "ab" if resumed else "wb") as f, tqdm(
+                    total=total, initial=have if resumed else 0, unit="B", unit_scale=True,
+                    desc=dest.name, disable=not progress) as bar:
+                for chunk in iter(lambda: r.read(1 << 20), b""):
+                    f.write(chunk)
+                    bar.update(len(chunk))
+    except OSError as e:   # the part stays: the next call resumes from it
+        raise FetchError(f"{url}: download failed: {e} (run again to resume; {part} holds what arrived)") from None
+    if total is not None and part.stat().st_size != total:
+        raise FetchError(f"{url}: got {part.stat().st_size} of {total} bytes (run again to resume)")
+    part.replace(dest)
     return dest
 
 
@@ -90,21 +106,25 @@ def sha256(path: Path) -> str:
 
 
 def fetch(dest: str | Path, json_url: str = ALFRED_JSON_TAR_URL, layouts_url: str = LAYOUTS_URL,
-          expected_sha256: str | None = None) -> FetchResult:
+          expected_sha256: str | None = None, progress: bool = True) -> FetchResult:
     """Download, verify and unpack the trajectories into `dest/json_2.1.0` and the layouts into `dest/layouts`."""
     dest = Path(dest)
-    archive = download(json_url, dest / "downloads" / PurePosixPath(json_url.split("?")[0]).name)
+    archive = download(json_url, dest / "downloads" / PurePosixPath(json_url.split("?")[0]).name, progress)
     digest = sha256(archive)
     if expected_sha256 and digest != expected_sha256:
+        archive.unlink()   # a wrong file is not kept for the next try to trust
         raise FetchError(f"{json_url}: sha256 {digest} does not match expected {expected_sha256}")
+    (archive.parent / f"{archive.name}.sha256").write_text(f"{digest}  {archive.name}\n")
     n = safe_extract_tar(archive, dest)
     json_root = dest / "json_2.1.0"
     if not json_root.is_dir() or not any(json_root.glob("*/*/*/traj_data.json")):
         raise FetchError(f"{json_url}: archive holds no json_2.1.0/<split>/<task>/<trial>/traj_data.json")
-    lay = download(layouts_url, dest / "downloads" / PurePosixPath(layouts_url.split("?")[0]).name)
+    lay = download(layouts_url, dest / "downloads" / PurePosixPath(layouts_url.split("?")[0]).name, progress)
     layouts = dest / "layouts"
     if zipfile.is_zipfile(lay):
         safe_extract_zip(lay, layouts, prefix="gen/layouts/")
+        # ALFRED's PDDL domain (the Fast Downward baseline reads <alfred>/pddl/) is in the same repository
+        safe_extract_zip(lay, dest / "pddl", prefix="gen/planner/domains/")
     else:
         tmp = dest / "downloads" / "layouts_unpacked"
         safe_extract_tar(lay, tmp)

@@ -93,3 +93,19 @@ def prompt(goal: str, context: str = "") -> str:
 def sample_text(goal: str, plan: Plan, context: str = "") -> str:
     """A training sample: `Goal [<SEP> Context] <BOS> Plan <EOS>`."""
     return f"{prompt(goal, context)} {plan.text()} {EOS}"
+
+
+@dataclass(frozen=True)
+class PlanAccuracy:
+    action: bool      # the whole sequence of action names is right
+    argument: bool    # the whole sequence of arguments is right
+    full: bool        # both
+    step_action: tuple[tuple[str, bool], ...]   # per ground-truth step: (action, predicted step equals it)
+
+
+def plan_accuracy(pred: Plan, truth: Plan) -> PlanAccuracy:
+    """The paper's accuracies of a predicted plan against the ground truth."""
+    a = pred.actions == truth.actions
+    g = pred.arguments == truth.arguments
+    steps = tuple((t.action, i < len(pred.steps) and pred.steps[i] == t) for i, t in enumerate(truth.steps))
+    return PlanAccuracy(a, g, a and g, steps)

@@ -5,7 +5,7 @@ from dataclasses import asdict, dataclass
 
 from roblm.alfred.trajectories import Trajectory
 from roblm.sim.grounding import DEFAULT_CANDIDATE_CAP, Executor, subtask_success
-from roblm.dataset.plan import Plan, parse_plan
+from roblm.dataset.plan import parse_plan, plan_accuracy
 from roblm.dataset.samples import scene_words
 from roblm.alfred.scene import Scene
 from roblm.sim.symbolic import SymbolicSimulator
@@ -73,19 +73,3 @@ def select_feasible(scene: Scene, traj: Trajectory, texts: list[str], candidate_
     if best is None:
         best = max(range(len(texts)), key=lambda r: (oks[r], -r))
     return best, oks
-
-
-@dataclass(frozen=True)
-class PlanAccuracy:
-    action: bool      # the whole sequence of action names is right
-    argument: bool    # the whole sequence of arguments is right
-    full: bool        # both
-    step_action: tuple[tuple[str, bool], ...]   # per ground-truth step: (action, predicted step equals it)
-
-
-def plan_accuracy(pred: Plan, truth: Plan) -> PlanAccuracy:
-    """The paper's accuracies of a predicted plan against the ground truth."""
-    a = pred.actions == truth.actions
-    g = pred.arguments == truth.arguments
-    steps = tuple((t.action, i < len(pred.steps) and pred.steps[i] == t) for i, t in enumerate(truth.steps))
-    return PlanAccuracy(a, g, a and g, steps)

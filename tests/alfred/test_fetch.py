@@ -24,6 +24,8 @@ def _archives(tmp_path, evil: str | None = None):
     with zipfile.ZipFile(lay, "w") as zf:
         for suffix in ("-layout.npy", "-openable.json", "-objects.json"):
             zf.write(LAYOUTS / f"FloorPlan7{suffix}", f"alfred-master/gen/layouts/FloorPlan7{suffix}")
+        zf.write(LAYOUTS.parent / "pddl" / "PutTaskExtended_domain.pddl",
+                 "alfred-master/gen/planner/domains/PutTaskExtended_domain.pddl")
     return tar, lay
 
 
@@ -33,6 +35,8 @@ def test_fetch_from_local_archive(tmp_path):
     assert (r.json_root / PLATE_TRIAL / "traj_data.json").is_file()
     assert np.load(r.layouts / "FloorPlan7-layout.npy").shape == (268, 2)
     assert len(r.sha256["json_2.1.0.tar.xz"]) == 64
+    assert (tmp_path / "data" / "pddl" / "PutTaskExtended_domain.pddl").is_file()   # the FD baseline's domain
+    assert (tmp_path / "data" / "downloads" / "json_2.1.0.tar.xz.sha256").read_text().startswith(r.sha256["json_2.1.0.tar.xz"])
     with pytest.raises(FetchError, match="does not match"):
         fetch(tmp_path / "data2", tar.as_uri(), lay.as_uri(), expected_sha256="0" * 64)
     # The fetched folder works as --alfred for prepare.
@@ -52,3 +56,35 @@ def test_unsafe_members_rejected(tmp_path, evil):
 def test_bad_url(tmp_path):
     with pytest.raises(FetchError, match="download failed"):
         fetch(tmp_path, (tmp_path / "missing.tar.xz").as_uri())
+
+
+def test_cut_download_resumes_from_what_arrived(tmp_path):
+    """A server that honours Range: the second call asks for the rest only and the file is whole."""
+    import http.server
+    import threading
+    from roblm.alfred.fetch import download
+    payload = bytes(range(256)) * 4000
+    asked = []
+
+    class Handler(http.server.BaseHTTPRequestHandler):
+        def do_GET(self):
+            rng = self.headers.get("Range")
+            asked.append(rng)
+            start = int(rng.split("=")[1].rstrip("-")) if rng else 0
+            self.send_response(206 if rng else 200)
+            self.send_header("Content-Length", str(len(payload) - start))
+            self.end_headers()
+            self.wfile.write(payload[start:])
+
+        def log_message(self, *a):
+            pass
+
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    try:
+        dest = tmp_path / "a.bin"
+        (tmp_path / "a.bin.part").write_bytes(payload[:1000])    # what an interrupted download left
+        download(f"http://127.0.0.1:{server.server_port}/a.bin", dest, progress=False)
+    finally:
+        server.shutdown()
+    assert asked == ["bytes=1000-"] and dest.read_bytes() == payload and not (tmp_path / "a.bin.part").exists()

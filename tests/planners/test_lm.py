@@ -1,4 +1,6 @@
 """Tokenizer, model, training (resume), generation and constrained decoding on the sample, offline."""
+import json
+
 import pandas as pd
 import pytest
 import torch
@@ -69,6 +71,9 @@ def test_checkpoint_is_what_the_hf_ecosystem_expects(checkpoint):
     assert gen.eos_token_id == tok.eos_token_id and gen.do_sample is False and gen.num_beams == 1
     card = (out / "README.md").read_text()
     assert "library_name: transformers" in card and "scene_graph" in card and "valid_seen loss" in card
+    measured = json.loads((out / "roblm_training.json").read_text())["measured"]   # accuracy decoded at the end
+    assert measured["samples"] > 0 and 0 <= measured["full_acc"] <= measured["action_acc"] <= 1
+    assert f"| {measured['action_acc']:.4f} | {measured['argument_acc']:.4f} | {measured['full_acc']:.4f} |" in card
     assert model.num_parameters() > 0
     assert not list(out.glob("optimizer*")) and not (out / "resume").exists()
     assert (out.parent / f"{out.name}.resume" / "optimizer.safetensors").is_file()   # beside it, for resuming

@@ -128,12 +128,23 @@ by `roblm train` to plan ALFRED tasks as in *Learning to Reason over Scene Graph
 | --- | --- | --- | --- |
 {rows}
 
-Task accuracy and task success are measured by `roblm evaluate --checkpoint <this folder> --simulate` (or
-`jobs/eval.py`), which writes them to its run folder; they are not part of the checkpoint.
+{_measured(training.get("measured"))}
+
+Full evaluations (both validation splits, task success in the simulator) come from `roblm evaluate
+--checkpoint <this folder> --simulate` or `jobs/eval.py`, which write them to their run folder.
 
 Load: `AutoModelForCausalLM.from_pretrained(folder)`, `AutoTokenizer.from_pretrained(folder)`
 (or `roblm.planners.lm.model.load_checkpoint`).
 """
+
+
+def _measured(m: dict | None) -> str:
+    if not m:
+        return "Measured accuracy: not measured at training time (`roblm train --card-samples 0`, or no valid_seen)."
+    return (f"Measured at the end of training, {m['decoding']} decoding of the first {m['samples']} {m['split']} "
+            f"samples (the paper's accuracies, share of plans right as a whole):\n\n"
+            f"| action accuracy | argument accuracy | full-plan accuracy |\n| --- | --- | --- |\n"
+            f"| {m['action_acc']:.4f} | {m['argument_acc']:.4f} | {m['full_acc']:.4f} |")
 
 
 def load_checkpoint(folder: str | Path) -> tuple[LoadedModel, dict]:

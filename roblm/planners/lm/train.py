@@ -44,6 +44,7 @@ class TrainOptions:
     max_minutes: float | None = None   # stop (and checkpoint) after this long
     max_steps: int | None = None       # stop (and checkpoint) once this many steps are done in all
     eval_samples: int = 400            # valid_seen samples for the evaluation loss
+    card_samples: int = 200            # valid_seen samples decoded greedily at the end: the model card's accuracy
     threads: int | None = None
     device: str | None = None          # default: cuda where available, else cpu
     progress: bool = True
@@ -194,8 +195,27 @@ def train(opts: TrainOptions) -> dict:
     bar.close()
     training |= {"steps_done": step, "history": history, "stopped_early": stopped_early,
                  "seconds": round(time.perf_counter() - t0, 1)}
+    if opts.card_samples and len(valid_df):
+        training["measured"] = measured_accuracy(m, valid_df.head(opts.card_samples).to_dict("records"), col,
+                                                 opts.instructions)
     save_checkpoint(m, out, training)
     return training
+
+
+def measured_accuracy(m: LoadedModel, rows: list[dict], col: str | None, instructions: str) -> dict:
+    """The paper's accuracies of greedy plans on valid_seen rows (the first N, so every checkpoint is measured
+    on the same ones), for the model card."""
+    from roblm.dataset.plan import parse_plan, plan_accuracy
+    from roblm.planners.lm.generate import generate_for
+    from roblm.planners.lm.options import GenerationConfig
+    was_training = m.model.training
+    m.model.eval()
+    texts, seconds = generate_for(m, rows, col, GenerationConfig(), frozenset(), instructions)
+    m.model.train(was_training)
+    acc = [plan_accuracy(parse_plan(t[0]).plan, parse_plan(r["plan"]).plan) for t, r in zip(texts, rows)]
+    mean = lambda k: round(sum(getattr(a, k) for a in acc) / len(acc), 4)
+    return {"split": "valid_seen", "samples": len(acc), "decoding": "greedy", "action_acc": mean("action"),
+            "argument_acc": mean("argument"), "full_acc": mean("full"), "seconds": round(seconds, 1)}
 
 
 def _save_resume(m: LoadedModel, optim, sched, step: int, history: list, folder: Path, training: dict) -> None:
