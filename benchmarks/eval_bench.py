@@ -29,6 +29,8 @@ DATA = os.environ.get("ROBLM_DATA", str(ROOT / "results" / "demo" / "data"))
 CKPT = os.environ.get("ROBLM_CHECKPOINT", str(ROOT / "results" / "demo" / "model-none"))
 PAPER_PLANS_PER_S = 1.0
 FD = ["--planner", "fd", "--planner-actors", "2", "--simulator-actors", "1", "--shard-size", "16", "--ray-num-cpus", "3"]
+FD_ONE = ["--planner", "fd", "--planner-actors", "1", "--simulator-actors", "1", "--shard-size", "16", "--ray-num-cpus", "2"]
+FD_PROBLEMS = 506   # trajectories of valid_seen + valid_unseen: one problem each, its annotations share the plan
 ROBLM = ["--planner", "roblm", "--checkpoint", CKPT, "--shard-size", "64"]
 WORKERS = {1: ("0", ["--planner-actors", "1", "--simulator-actors", "1"]),
            2: ("0,1", ["--planner-actors", "2", "--simulator-actors", "2"])}
@@ -108,9 +110,15 @@ def main() -> None:
     out = Path(tempfile.mkdtemp(prefix="eval-bench-"))
     parts = os.environ.get("BENCH_PARTS", "roblm,fd").split(",")
     previous = ROOT / "benchmarks" / "results" / "eval.json"
-    if "roblm" not in parts:   # only the FD run: keep the RobLM figures of the last full run
+    if "roblm" not in parts:   # only the FD runs: keep the RobLM figures of the last full run
         old = json.loads(previous.read_text())
         old["fd_two_workers"] = job(out, "fd", "0,1", FD)
+        # FD's scaling: one solver actor on one core against two on two (a simulator actor beside them)
+        old["fd_one_worker"] = job(out, "fd1", "0", FD_ONE)
+        for k in ("fd_one_worker", "fd_two_workers"):
+            old[k]["problems_per_s_shards"] = round(FD_PROBLEMS / old[k]["shards_s"], 2)
+        old["fd_speedup_1_to_2"] = {"wall": ratio(old["fd_one_worker"], old["fd_two_workers"], "wall_s"),
+                                    "shards": ratio(old["fd_one_worker"], old["fd_two_workers"], "shards_s")}
         old.pop("machine", None)
         save("eval", old)
         return

@@ -97,6 +97,69 @@ def safe_extract_zip(archive: Path, dest: Path, prefix: str = "") -> int:
     return n
 
 
+OBJECT_TYPES_COLUMNS = ("ObjectType", "Scenes", "Actionable Properties", "Material Properties",
+                        "Default Compatible Receptacles", "Contextual Interactions")
+
+
+def _constants(text: str) -> dict:
+    """The literal assignments of ALFRED's `gen/constants.py`, read without running it (ast: literals, and the
+    `X['a'] = X['b']` / `del X['b']` edits the file makes to them)."""
+    import ast
+    env: dict = {}
+    for node in ast.parse(text).body:
+        try:
+            if isinstance(node, ast.Assign) and len(node.targets) == 1:
+                t = node.targets[0]
+                if isinstance(t, ast.Name):
+                    env[t.id] = ast.literal_eval(node.value)
+                elif isinstance(t, ast.Subscript) and isinstance(t.value, ast.Name) and t.value.id in env:
+                    v = node.value
+                    src = (env[v.value.id][ast.literal_eval(v.slice)] if isinstance(v, ast.Subscript)
+                           and isinstance(v.value, ast.Name) and v.value.id in env else ast.literal_eval(v))
+                    env[t.value.id][ast.literal_eval(t.slice)] = src
+            elif isinstance(node, ast.Delete):
+                for t in node.targets:
+                    if isinstance(t, ast.Subscript) and isinstance(t.value, ast.Name) and t.value.id in env:
+                        env[t.value.id].pop(ast.literal_eval(t.slice), None)
+        except (ValueError, TypeError, KeyError, SyntaxError):
+            continue   # not a literal (computed from other names): not needed here
+    return env
+
+
+def object_types_from_alfred(constants_py: str) -> list[dict]:
+    """An object-type table (the columns of AI2-THOR's `ai2thor_object_types.csv`) from ALFRED's own constants:
+    receptacles and what each may hold (VAL_RECEPTACLE_OBJECTS), what can be picked up (whatever some receptacle
+    may hold), openable classes, toggleable and sliceable types (VAL_ACTION_OBJECTS). For users without
+    AI2-THOR's table: it names the types ALFRED's tasks use, with ALFRED's rules."""
+    c = _constants(constants_py)
+    holds: dict = c.get("VAL_RECEPTACLE_OBJECTS") or {}
+    actions: dict = c.get("VAL_ACTION_OBJECTS") or {}
+    if not holds or not c.get("OBJECTS"):
+        raise FetchError("gen/constants.py: no OBJECTS / VAL_RECEPTACLE_OBJECTS (not ALFRED's constants?)")
+    receptacles = set(holds) | set(c.get("RECEPTACLES", ()))
+    held = set().union(*holds.values())
+    openable = set(c.get("OPENABLE_CLASS_LIST", ()))
+    rows = []
+    for t in sorted(set(c["OBJECTS"]) | held | receptacles):
+        props = [p for p, yes in (("Openable", t in openable), ("Pickupable", t in held),
+                                  ("Receptacle", t in receptacles), ("Sliceable", t in actions.get("Sliceable", ())),
+                                  ("Toggleable", t in actions.get("Toggleable", ()))) if yes]
+        rows.append({"ObjectType": t, "Scenes": "", "Actionable Properties": ", ".join(props),
+                     "Material Properties": "", "Contextual Interactions": "",
+                     "Default Compatible Receptacles": ", ".join(sorted(r for r, objs in holds.items() if t in objs))})
+    return rows
+
+
+def write_object_types(rows: list[dict], path: Path) -> Path:
+    import csv
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=OBJECT_TYPES_COLUMNS)
+        w.writeheader()
+        w.writerows(rows)
+    return path
+
+
 def sha256(path: Path) -> str:
     h = hashlib.sha256()
     with open(path, "rb") as f:
@@ -125,6 +188,12 @@ def fetch(dest: str | Path, json_url: str = ALFRED_JSON_TAR_URL, layouts_url: st
         safe_extract_zip(lay, layouts, prefix="gen/layouts/")
         # ALFRED's PDDL domain (the Fast Downward baseline reads <alfred>/pddl/) is in the same repository
         safe_extract_zip(lay, dest / "pddl", prefix="gen/planner/domains/")
+        types = dest / "ai2thor_object_types.csv"
+        if not types.is_file():   # AI2-THOR's own table is not downloadable as a file: ALFRED's constants stand in
+            with zipfile.ZipFile(lay) as zf:
+                name = next((n for n in zf.namelist() if n.endswith("gen/constants.py")), None)
+                if name is not None:
+                    write_object_types(object_types_from_alfred(zf.read(name).decode("utf-8")), types)
     else:
         tmp = dest / "downloads" / "layouts_unpacked"
         safe_extract_tar(lay, tmp)

@@ -26,6 +26,7 @@ def _archives(tmp_path, evil: str | None = None):
             zf.write(LAYOUTS / f"FloorPlan7{suffix}", f"alfred-master/gen/layouts/FloorPlan7{suffix}")
         zf.write(LAYOUTS.parent / "pddl" / "PutTaskExtended_domain.pddl",
                  "alfred-master/gen/planner/domains/PutTaskExtended_domain.pddl")
+        zf.writestr("alfred-master/gen/constants.py", CONSTANTS)
     return tar, lay
 
 
@@ -36,6 +37,7 @@ def test_fetch_from_local_archive(tmp_path):
     assert np.load(r.layouts / "FloorPlan7-layout.npy").shape == (268, 2)
     assert len(r.sha256["json_2.1.0.tar.xz"]) == 64
     assert (tmp_path / "data" / "pddl" / "PutTaskExtended_domain.pddl").is_file()   # the FD baseline's domain
+    assert "Pickupable" in (tmp_path / "data" / "ai2thor_object_types.csv").read_text()  # from ALFRED's constants
     assert (tmp_path / "data" / "downloads" / "json_2.1.0.tar.xz.sha256").read_text().startswith(r.sha256["json_2.1.0.tar.xz"])
     with pytest.raises(FetchError, match="does not match"):
         fetch(tmp_path / "data2", tar.as_uri(), lay.as_uri(), expected_sha256="0" * 64)
@@ -88,3 +90,29 @@ def test_cut_download_resumes_from_what_arrived(tmp_path):
     finally:
         server.shutdown()
     assert asked == ["bytes=1000-"] and dest.read_bytes() == payload and not (tmp_path / "a.bin.part").exists()
+
+
+CONSTANTS = '''
+OBJECTS = ['Apple', 'Cabinet', 'CounterTop', 'DeskLamp', 'DiningTable', 'Fridge', 'Mug']
+RECEPTACLES = {'Cabinet', 'CounterTop', 'Fridge', 'Mug', 'DiningTable'}
+OPENABLE_CLASS_LIST = ['Fridge', 'Cabinet']
+VAL_RECEPTACLE_OBJECTS = {'Fridge': {'Apple', 'Mug'}, 'TableTop': {'Apple', 'Mug'}, 'Mug': {'Spoon'},
+                          'CounterTop': {'Apple', 'Mug', 'Spoon'}}
+VAL_RECEPTACLE_OBJECTS['DiningTable'] = VAL_RECEPTACLE_OBJECTS['TableTop']
+del VAL_RECEPTACLE_OBJECTS['TableTop']
+NON_RECEPTACLES_SET = (set(OBJECTS) - set(VAL_RECEPTACLE_OBJECTS.keys()))
+VAL_ACTION_OBJECTS = {'Toggleable': {'DeskLamp'}, 'Sliceable': {'Apple'}}
+import os; os.system("echo never run")
+'''
+
+
+def test_object_types_from_alfreds_constants_read_without_running_them(tmp_path):
+    from roblm.alfred.fetch import object_types_from_alfred, write_object_types
+    from roblm.alfred.objects import ObjectTypes
+    types = ObjectTypes.load(write_object_types(object_types_from_alfred(CONSTANTS), tmp_path / "types.csv"))
+    assert types.get("Apple").has("Pickupable") and types.get("Apple").has("Sliceable")
+    assert types.compatible("Apple", "DiningTable") and types.compatible("Mug", "Fridge")
+    assert not types.compatible("Apple", "Cabinet") and types.get("TableTop") is None
+    assert types.get("Fridge").has("Openable") and types.get("Fridge").has("Receptacle")
+    assert not types.get("Fridge").has("Pickupable") and types.get("DeskLamp").has("Toggleable")
+    assert types.get("Mug").has("Pickupable") and types.get("Mug").has("Receptacle")
