@@ -1,6 +1,7 @@
 """A multi-node Ray cluster started with `cluster/local.sh start --workers 2` (a head without CPUs and two worker
 nodes, each a raylet with its own CPUs): a worker node stopped mid-run, the job still finishes with the rows of a
 clean run, none twice."""
+import json
 import os
 import shutil
 import socket
@@ -48,43 +49,51 @@ def two_node_cluster():
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+# Ray caches the first auth token a process reads: this cluster's own token is used only in subprocesses
+_VICTIM = """
+import json, sys, ray
+from ray.util.state import list_actors
+ray.init(address=sys.argv[1], log_to_driver=False)
+port0 = int(sys.argv[2])
+nodes = {n["NodeID"]: n["NodeManagerPort"] - port0 for n in ray.nodes() if n["Alive"]}
+on = [a.node_id for a in list_actors(filters=[("state", "=", "ALIVE")])]
+print(json.dumps({"workers": sorted(k for k in nodes.values() if k in (0, 1)),
+                  "victim": max((0, 1), key=lambda k: sum(nodes.get(n) == k for n in on))}))
+"""
+_RESTARTS = """
+import sys, ray
+from ray.util.state import list_actors
+ray.init(address=sys.argv[1], log_to_driver=False)
+print(sum(a.num_restarts or 0 for a in list_actors(detail=True, limit=1000)))
+"""
+
+
 def test_job_survives_a_stopped_worker_node(two_node_cluster, prepared_sample, tiny_checkpoint, tmp_path):
-    import ray
-    from ray.util.state import list_actors
     cl = two_node_cluster
     clean = run_local(cfg_for(prepared_sample, tiny_checkpoint, shard_size=4), tmp_path, "clean")
     total = len(plan_shards(cfg_for(prepared_sample, tiny_checkpoint, shard_size=4)))
     env = {**cl["env"], "RAY_ADDRESS": cl["gcs"]}
     args = [sys.executable, str(ROOT / "jobs" / "eval.py"),
             *_eval_args(prepared_sample, tiny_checkpoint, tmp_path, "node", ["--shard-size", "4"])]
-    saved = os.environ.get("RAY_AUTH_TOKEN_PATH")
-    os.environ["RAY_AUTH_TOKEN_PATH"] = env["RAY_AUTH_TOKEN_PATH"]   # for ray.init in this process
-    ray.init(address=cl["gcs"], log_to_driver=False)
-    try:
-        nodes = {n["NodeID"]: n["NodeManagerPort"] - cl["worker_port0"] for n in ray.nodes() if n["Alive"]}
-        assert sorted(k for k in nodes.values() if k in (0, 1)) == [0, 1]   # two worker nodes (+ the head)
-        t0 = time.time()
-        job = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        samples, victim = tmp_path / "node" / "samples", None
-        while time.time() - t0 < 300 and job.poll() is None:
-            done = len(list(samples.glob("*.parquet"))) if samples.is_dir() else 0
-            if done >= 2:
-                on = [a.node_id for a in list_actors(filters=[("state", "=", "ALIVE")])]
-                victim = max((0, 1), key=lambda k: sum(nodes.get(n) == k for n in on))   # the node holding most actors
-                subprocess.run(["bash", str(LOCAL_SH), "kill-worker", str(victim)], env=cl["env"], check=True)
-                break
-            time.sleep(0.05)
-        assert victim is not None and done < total, f"no worker node stopped mid-run ({done} of {total} shards)"
-        out, _ = job.communicate(timeout=600)
-        seconds = time.time() - t0
-        restarts = sum(a.num_restarts or 0 for a in list_actors(detail=True, limit=1000))
-    finally:
-        ray.shutdown()
-        if saved is None:
-            os.environ.pop("RAY_AUTH_TOKEN_PATH", None)
-        else:
-            os.environ["RAY_AUTH_TOKEN_PATH"] = saved
+    ray_py = lambda code, *a: subprocess.run([sys.executable, "-c", code, cl["gcs"], *map(str, a)], env=cl["env"],
+                                             capture_output=True, text=True, timeout=120, check=True).stdout
+    t0 = time.time()
+    job = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    samples, victim, done = tmp_path / "node" / "samples", None, 0
+    while time.time() - t0 < 300 and job.poll() is None:
+        done = len(list(samples.glob("*.parquet"))) if samples.is_dir() else 0
+        if done >= 2:
+            found = json.loads(ray_py(_VICTIM, cl["worker_port0"]).strip().splitlines()[-1])
+            assert found["workers"] == [0, 1]           # two worker nodes (and the head)
+            victim = found["victim"]                    # the worker node holding most actors
+            subprocess.run(["bash", str(LOCAL_SH), "kill-worker", str(victim)], env=cl["env"], check=True)
+            break
+        time.sleep(0.05)
+    assert victim is not None and done < total, f"no worker node stopped mid-run ({done} of {total} shards)"
+    out, _ = job.communicate(timeout=600)
+    seconds = time.time() - t0
     assert job.returncode == 0, out[-3000:]
+    restarts = int(ray_py(_RESTARTS).strip().splitlines()[-1])
     df = rows_of(tmp_path / "node")
     assert len(df) == 84 and df.groupby(KEY).size().max() == 1
     pd.testing.assert_frame_equal(stable(df), stable(rows_of(clean.out)))
