@@ -33,20 +33,18 @@ def join(base: str | os.PathLike, *parts: str) -> str | Path:
     return Path(base).joinpath(*parts)
 
 
+def _store_type(uri: str) -> str:
+    """What a store holds at `uri`: NotFound, File or Directory (pyarrow's FileType names)."""
+    fs, p = filesystem(uri)
+    return fs.get_file_info(p).type.name
+
+
 def exists(path: str | os.PathLike) -> bool:
-    if not is_uri(path):
-        return Path(path).exists()
-    import pyarrow.fs as pafs
-    fs, p = filesystem(str(path))
-    return fs.get_file_info(p).type != pafs.FileType.NotFound
+    return Path(path).exists() if not is_uri(path) else _store_type(str(path)) != "NotFound"
 
 
 def is_file(path: str | os.PathLike) -> bool:
-    if not is_uri(path):
-        return Path(path).is_file()
-    import pyarrow.fs as pafs
-    fs, p = filesystem(str(path))
-    return fs.get_file_info(p).type == pafs.FileType.File
+    return Path(path).is_file() if not is_uri(path) else _store_type(str(path)) == "File"
 
 
 def read_bytes(path: str | os.PathLike) -> bytes:
@@ -104,9 +102,9 @@ def local(path: str | os.PathLike | None) -> str | None:
     if done.is_file():
         return str(dest)
     import pyarrow.fs as pafs
-    fs, p = filesystem(uri)
-    if fs.get_file_info(p).type == pafs.FileType.NotFound:
+    if not exists(uri):
         raise FileNotFoundError(f"{uri}: not found")
+    fs, p = filesystem(uri)
     tmp = dest.with_name(f"{dest.name}.{uuid.uuid4().hex[:8]}.part")
     tmp.mkdir(parents=True)
     try:

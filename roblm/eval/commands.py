@@ -7,6 +7,7 @@ import os
 import sys
 from pathlib import Path
 
+from roblm import storage
 from roblm.eval.config import FD_SEARCH, EvalConfig, OptionError, resolve_context
 from roblm.sim.grounding import DEFAULT_CANDIDATE_CAP
 from roblm.sim.reach import REACH_MODES
@@ -36,7 +37,6 @@ def run_preset(cfg_kw: dict, args, brief) -> int:
     if args.workers < 1:
         print(f"roblm {args.command}: --workers {args.workers}: at least 1", file=sys.stderr)
         return 2
-    from roblm import storage
     parent, name = (str(args.out).rstrip("/").rsplit("/", 1) if storage.is_uri(args.out)
                     else (Path(args.out).resolve().parent, Path(args.out).resolve().name))
     try:

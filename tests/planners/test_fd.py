@@ -67,7 +67,7 @@ def test_unsolvable_pruned_problem_falls_back_to_the_full_one(builder, plate_tra
     monkeypatch.setattr(pddl, "_usable", lambda scene, traj, keep, fixed, lamps: ([], []))   # prunes every receptacle
     res = solve_trajectory(builder.build(plate_traj), plate_traj, builder.types, DOMAIN, time_limit=30)
     assert res.status == "solved" and res.message.startswith("pruned problem unsolvable")
-    assert "Fridge" in res.problem or "fridge" in res.problem
+    assert "(receptacleType fridge_" in res.problem   # the full problem: the pruned one had no receptacles
 
 
 def test_failures_are_results_not_exceptions(builder, plate_traj):
