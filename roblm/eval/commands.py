@@ -128,6 +128,9 @@ def register_evaluate(sub, common) -> None:
                    help="first: a row per generated plan; feasible: per sample the first candidate the simulator can "
                         "execute step by step (never checking the goal), else the one with most executable steps")
     p.add_argument("--candidates", type=int, default=None, help="with --select feasible: N candidates (--num-samples)")
+    p.add_argument("--replan", type=int, default=0, metavar="R",
+                   help="with --simulate: when a step fails, keep the steps carried out and decode the rest again "
+                        "(greedy, constrained, the failed step banned at its position), at most R times a sample")
     p.add_argument("--simulate", action="store_true", help="execute plans in the symbolic simulator")
     _run_options(p, None)
 
@@ -146,7 +149,7 @@ def register_evaluate(sub, common) -> None:
                           splits=tuple(args.splits.split(",")), context=context, symbols=symbols,
                           instructions=instructions,
                           decoding=args.decoding, num_samples=args.candidates or args.num_samples, top_k=args.top_k,
-                          top_p=args.top_p, select=args.select,
+                          top_p=args.top_p, select=args.select, replan=args.replan,
                           num_beams=args.num_beams, batch_size=args.batch_size, max_new_tokens=args.max_new_tokens,
                           constrained=args.constrained, seed=args.seed, simulate=args.simulate,
                           candidate_cap=args.candidate_cap, reach=args.reach, max_samples=args.max_samples)

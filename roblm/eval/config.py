@@ -51,6 +51,7 @@ class EvalConfig:
     constrained: bool = False
     select: str = "first"                 # first: every generated plan is a row; feasible: the first executable one
     candidate_cap: int = DEFAULT_CANDIDATE_CAP
+    replan: int = 0                       # after a failed step, decode the rest again (that step banned), R times
     fd_time_limit: float = 30.0
     fd_search: str = FD_SEARCH
     fd_domain: str | None = None          # default: ALFRED's domain in or beside `alfred`
@@ -81,6 +82,13 @@ class EvalConfig:
         if self.select == "feasible" and (not self.simulate or self.decoding == "greedy" or self.num_samples < 2):
             raise OptionError("--select feasible: needs simulation and several candidates "
                               "(--decoding sample or beam, --num-samples / --candidates N >= 2)")
+        if self.replan < 0:
+            raise OptionError(f"--replan {self.replan}: replans per sample, 0 or more")
+        if self.replan and (self.planner != "roblm" or not self.simulate):
+            raise OptionError("--replan: needs a RobLM checkpoint (--planner roblm) and simulation: a step must fail "
+                              "in the simulator before the rest is decoded again")
+        if self.replan and self.select == "first" and self.num_samples > 1:
+            raise OptionError("--replan: one plan per sample (--select feasible, or --num-samples 1)")
         if self.fd_time_limit <= 0:
             raise OptionError(f"--fd-time-limit {self.fd_time_limit}: seconds, more than 0")
         self.splits = tuple(self.splits)

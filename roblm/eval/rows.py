@@ -12,6 +12,8 @@ from roblm import storage
 _STEP = pa.struct([("index", pa.int32()), ("action", pa.string()), ("args", pa.list_(pa.string())),
                    ("ok", pa.bool_()), ("reason", pa.string()), ("instance", pa.string()),
                    ("candidates", pa.int32()), ("low_actions", pa.int32())])
+_REPLAN = pa.struct([("step", pa.int32()), ("action", pa.string()), ("args", pa.list_(pa.string())),
+                     ("reason", pa.string()), ("banned", pa.string()), ("plan", pa.string())])
 _ACTION_OK = pa.list_(pa.struct([("action", pa.string()), ("ok", pa.bool_())]))
 # Every sample row, whatever its kind (scored, unparseable, simulation error, planner time-out, missing
 # trajectory), is written with every column: shards read as one table (results/README.md documents each).
@@ -22,6 +24,7 @@ SAMPLE_SCHEMA = pa.schema([
     ("decoding", pa.string()), ("constrained", pa.bool_()), ("use_ids", pa.bool_()), ("reach", pa.string()),
     ("select", pa.string()), ("candidates", pa.int32()), ("chosen_rank", pa.int32()),
     ("candidate_steps_ok", pa.list_(pa.int32())), ("select_seconds", pa.float64()),
+    ("replan", pa.int32()), ("initial_plan", pa.string()), ("n_replans", pa.int32()), ("replans", pa.list_(_REPLAN)), ("replan_seconds", pa.float64()),
     ("goal", pa.string()),
     ("target_plan", pa.string()), ("generated", pa.string()), ("parsed_plan", pa.string()), ("parsed", pa.bool_()),
     ("args_in_scene", pa.bool_()), ("parse_errors", pa.list_(pa.string())), ("n_steps_pred", pa.int32()),
@@ -47,7 +50,7 @@ def base_row(r: dict, sample: int, cfg) -> dict:
             "context": cfg.context if cfg.planner == "roblm" else "", "symbols": cfg.symbols,
             "instructions": cfg.instructions if cfg.planner == "roblm" else "",
             "decoding": cfg.decoding, "constrained": cfg.constrained, "use_ids": cfg.use_ids, "reach": cfg.reach,
-            "select": cfg.select,
+            "select": cfg.select, "replan": cfg.replan,
             "goal": r.get("goal"), "target_plan": r.get("plan"), "simulated": False, "error": None, "error_kind": None}
 
 

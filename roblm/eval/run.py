@@ -6,7 +6,7 @@ import json
 import time
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import pandas as pd
@@ -14,6 +14,7 @@ import pyarrow as pa
 
 from roblm import storage
 from roblm.dataset.samples import World, load_samples
+from roblm.eval.replan import replan
 from roblm.eval.config import EvalConfig, git_commit, now, provenance
 from roblm.eval.rows import base_row, error_fields, sample_table, write_atomic
 from roblm.eval.summary import aggregate, read_samples, summarize
@@ -69,6 +70,13 @@ def process_shard(rows: list[dict], cfg: EvalConfig, planner, sim, call=lambda f
             except Exception as e:   # the planner failed on the batch: its samples become error rows
                 out = [base_row(r, 0, cfg) | error_fields(e) for r in live]
             else:
+                if cfg.select == "feasible":
+                    planned = call(sim.select, live, planned)
+                if cfg.replan:
+                    try:
+                        planned = replan(live, planned, cfg, planner, sim, call)
+                    except Exception as e:   # a continuation batch failed: its samples become error rows
+                        planned = [replace(p, texts=[], fields=p.fields | error_fields(e)) for p in planned]
                 out = call(sim.score, live, planned)
     out += [base_row(r, 0, cfg) | {"error": r["data_error"], "error_kind": "DataError", "success": False}
             for r in bad]

@@ -5,7 +5,7 @@ from dataclasses import asdict, dataclass
 
 from roblm.alfred.trajectories import Trajectory
 from roblm.sim.grounding import DEFAULT_CANDIDATE_CAP, Executor, subtask_success
-from roblm.dataset.plan import parse_plan, plan_accuracy
+from roblm.dataset.plan import Plan, parse_plan, plan_accuracy
 from roblm.dataset.samples import scene_words
 from roblm.alfred.scene import Scene
 from roblm.sim.symbolic import SymbolicSimulator
@@ -35,16 +35,19 @@ class SymbolicBackend:
 
 
 def simulate_sample(scene: Scene, traj: Trajectory, text: str, truth_text: str,
-                    candidate_cap: int = DEFAULT_CANDIDATE_CAP, backend=None, ids=None) -> dict:
+                    candidate_cap: int = DEFAULT_CANDIDATE_CAP, backend=None, ids=None,
+                    executed: list[dict] | None = None) -> dict:
     """Execute a generated plan (words only, multi-candidate grounding) from the trajectory's initial scene.
 
     `backend(scene, traj)` returns a Simulator reset to that state (SymbolicBackend(reach) by default, or
     roblm.sim.thor.ThorBackend); `ids` (StepIds per step) execute a planner's own instance choices, as for Fast
-    Downward's plans.
+    Downward's plans; `executed`: the steps carried out before the last replan (Executor.continue_from).
     """
     backend = backend or SymbolicBackend()
     plan, truth = parse_plan(text).plan, parse_plan(truth_text).plan
-    ex = Executor(backend(scene, traj), candidate_cap).run(plan, ids, traj.task_type, traj.pddl_params)
+    ex = Executor(backend(scene, traj), candidate_cap)
+    ex = ex.continue_from(plan, executed, traj.task_type, traj.pddl_params) if executed \
+        else ex.run(plan, ids, traj.task_type, traj.pddl_params)
     sub = subtask_success(backend(scene, traj), ex, plan, truth, ids)
     return {"simulated": True, "success": ex.success, "goal_satisfied": ex.goal.satisfied if ex.goal else None,
             "goal_total": ex.goal.total if ex.goal else None, "goal_fraction": ex.goal.fraction if ex.goal else 0.0,
@@ -53,6 +56,35 @@ def simulate_sample(scene: Scene, traj: Trajectory, text: str, truth_text: str,
             "subtask": [{"action": gt.action, "ok": ok} for gt, ok in zip(truth.steps, sub)],
             "failure_reason": ex.failure_reason, "low_actions": ex.low_actions, "candidates_tried": ex.candidates_tried,
             "sim_seconds": ex.seconds}
+
+
+def first_failure(scene: Scene, traj: Trajectory, text: str, executed: list[dict],
+                  candidate_cap: int = DEFAULT_CANDIDATE_CAP, backend=None) -> dict | None:
+    """What replanning sees of a plan, after the steps `executed` (see Executor.continue_from): the first step
+    that fails and why, where to decode again from (`prefix`, the plan's steps kept) and what to ban there, and
+    the steps carried out by then; None when every step succeeds. Only what a robot observes, that an action
+    failed: the goal conditions are never evaluated.
+
+    An object out of reach right after a GotoLocation means the walk went to the wrong place: the robot may walk
+    elsewhere, so that GotoLocation is what gets banned and decoded again (the walk stays carried out, as an
+    abandoned one); any other failure bans the failed step itself."""
+    backend = backend or SymbolicBackend()
+    plan = parse_plan(text).plan
+    ex = Executor(backend(scene, traj), candidate_cap).continue_from(plan, executed)
+    bad = next((s for s in ex.steps if not s.ok), None)
+    if bad is None:
+        return None
+    k = bad.index
+    carried = list(executed) + [{"step": o.index, "action": o.action, "args": list(o.args), "instance": o.instance}
+                                for o in ex.steps[sum(d["step"] is not None for d in executed):k]]
+    ban = bad
+    if bad.reason == "not_reachable" and k > 0 and plan.steps[k - 1].action == "GotoLocation":
+        j = max(j for j, d in enumerate(carried) if d["step"] == k - 1)
+        carried[j] = carried[j] | {"step": None}
+        ban, k = ex.steps[k - 1], k - 1
+    return {"step": bad.index, "action": bad.action, "args": list(bad.args), "reason": bad.reason,
+            "ban": {"step": k, "action": ban.action, "args": list(ban.args)}, "prefix": Plan(plan.steps[:k]).text(),
+            "executed": carried}
 
 
 def select_feasible(scene: Scene, traj: Trajectory, texts: list[str], candidate_cap: int = DEFAULT_CANDIDATE_CAP,

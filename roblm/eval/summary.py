@@ -119,6 +119,10 @@ def summarize(df: pd.DataFrame, metrics: pd.DataFrame) -> dict:
             "step_accuracy_by_action": {a: round(sum(v) / len(v), 4) for a, v in sorted(steps.items())},
             "subtask_success_by_action": {a: round(sum(v) / len(v), 4) for a, v in sorted(subs.items())},
         }
+        if "replan" in g and g["replan"].fillna(0).max() > 0:   # --replan R: how often it replanned
+            n = g["n_replans"].fillna(0)
+            out["by_split"][split]["replanning"] = {"samples_replanned": round(float((n > 0).mean()), 4),
+                                                    "replans_per_sample": round(float(n.mean()), 4)}
     failed = s[(s["success"] == 0.0)]
     reasons = Counter(("error: " + r.error_kind) if r.is_error else str(r.failure_reason).split(": ")[-1]
                       for r in failed.itertuples())

@@ -3,10 +3,11 @@ simulators. Each works on one batch of sample rows and is tested so, without Ray
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 from roblm.dataset.samples import World
 from roblm.eval.rows import base_row, error_fields
-from roblm.eval.scoring import SymbolicBackend, score_sample, select_feasible, simulate_sample
+from roblm.eval.scoring import SymbolicBackend, first_failure, score_sample, select_feasible, simulate_sample
 from roblm.planners import make_planner, planner_class
 from roblm.planners.base import Planned
 
@@ -43,6 +44,9 @@ class PlannerWorker:
     def plan(self, rows: list[dict]) -> list[Planned]:
         return self.planner.plan(rows)
 
+    def continue_plans(self, rows: list[dict], prefixes: list[str], bans: list) -> tuple[list[str], float]:
+        return self.planner.continue_plans(rows, prefixes, bans)
+
 
 class SimulationWorker:
     """Keeps trajectories and scenes of the splits cached; scores and executes plans (a Ray actor's class)."""
@@ -69,26 +73,50 @@ class SimulationWorker:
             self._planner = make_planner(self.cfg, self.world)
         return self.score(rows, self._planner.plan(rows))
 
+    def select(self, rows: list[dict], planned: list[Planned]) -> list[Planned]:
+        """--select feasible: per sample the candidate chosen by executing each (never checking the goal); a
+        sample whose selection fails keeps its error in `fields` and becomes an error row."""
+        out = []
+        for r, p in zip(rows, planned):
+            if len(p.texts) < 2:
+                out.append(p)
+                continue
+            t0 = time.perf_counter()
+            try:
+                rank, oks = select_feasible(self.world.scene(r["split"], r["trial_id"]),
+                                            self.world.trajectory(r["split"], r["trial_id"]), p.texts,
+                                            self.cfg.candidate_cap, self.backend)
+            except Exception as e:  # the sample stays a row: an error row
+                out.append(replace(p, texts=[], fields=p.fields | error_fields(e)))
+                continue
+            # one row per sample: its planner time is that of all its candidates
+            out.append(replace(p, texts=[p.texts[rank]], seconds=p.seconds * len(p.texts), fields=p.fields | {
+                "candidates": len(p.texts), "chosen_rank": rank, "candidate_steps_ok": oks,
+                "select_seconds": time.perf_counter() - t0}))
+        return out
+
+    def first_failures(self, rows: list[dict], texts: list[str], executed: list[list[str]]) -> list[dict | None]:
+        """Replanning: per sample, the first step of its plan that fails after the steps carried out (see
+        `first_failure`), or None; an error becomes {"error": ...} and ends that sample's replanning."""
+        out = []
+        for r, text, done in zip(rows, texts, executed):
+            try:
+                out.append(first_failure(self.world.scene(r["split"], r["trial_id"]),
+                                         self.world.trajectory(r["split"], r["trial_id"]), text, done,
+                                         self.cfg.candidate_cap, self.backend))
+            except Exception as e:
+                out.append({"error": f"{type(e).__name__}: {e}"})
+        return out
+
     def score(self, rows: list[dict], planned: list[Planned]) -> list[dict]:
         """One result row per (sample row, generated plan); failures become rows with `error` set."""
         out = []
         for r, p in zip(rows, planned):
-            texts, chosen = p.texts or [""], {}
-            if self.cfg.select == "feasible" and len(texts) > 1:
-                t0 = time.perf_counter()
-                try:   # the selector executes each candidate, never checking the goal
-                    rank, oks = select_feasible(self.world.scene(r["split"], r["trial_id"]),
-                                                self.world.trajectory(r["split"], r["trial_id"]), texts,
-                                                self.cfg.candidate_cap, self.backend)
-                    # one row per sample: its planner time is that of all its candidates
-                    chosen = {"candidates": len(texts), "chosen_rank": rank, "candidate_steps_ok": oks,
-                              "select_seconds": time.perf_counter() - t0, "gen_seconds": p.seconds * len(texts)}
-                    texts = [texts[rank]]
-                except Exception as e:  # the sample stays a row: an error row
-                    out.append(base_row(r, 0, self.cfg) | {"gen_seconds": p.seconds} | error_fields(e))
-                    continue
-            for k, text in enumerate(texts):
-                row = base_row(r, k, self.cfg) | {"gen_seconds": p.seconds} | p.fields | chosen
+            if p.fields.get("error"):   # selection failed: the sample is an error row
+                out.append(base_row(r, 0, self.cfg) | {"gen_seconds": p.seconds} | p.fields)
+                continue
+            for k, text in enumerate(p.texts or [""]):
+                row = base_row(r, k, self.cfg) | {"gen_seconds": p.seconds} | p.fields
                 try:
                     row |= score_sample(r, text)
                     if p.failure:   # no plan to execute: a failure, not an error
@@ -96,7 +124,7 @@ class SimulationWorker:
                     elif self.cfg.simulate:
                         traj = self.world.trajectory(r["split"], r["trial_id"])
                         row |= simulate_sample(self.world.scene(r["split"], r["trial_id"]), traj, text, r["plan"],
-                                               self.cfg.candidate_cap, self.backend, p.step_ids)
+                                               self.cfg.candidate_cap, self.backend, p.step_ids, p.executed)
                 except Exception as e:  # a sample that fails is an error row, never a lost sample
                     row |= error_fields(e)
                 out.append(row)

@@ -18,6 +18,16 @@ class Planned:
     step_ids: list | None = None         # StepIds per step: the instances the planner chose (None: ground words)
     fields: dict[str, Any] = field(default_factory=dict)   # planner-specific row columns (fd_status, ...)
     failure: str | None = None           # no plan (a time-out, unsolvable): scored, not simulated, a failure
+    executed: list[dict] | None = None   # replanning: the steps carried out before the last replan (in order)
+
+
+@dataclass(frozen=True)
+class Ban:
+    """A step a replanned plan must not write at its position: the step that failed there."""
+
+    index: int
+    action: str
+    args: tuple[str, ...]
 
 
 class Planner(ABC):
@@ -25,6 +35,7 @@ class Planner(ABC):
 
     name: str = ""
     inline = False          # cheap enough to run beside the simulator: no pool of its own
+    replans = False         # can continue a plan after a failed step (`continue_plans`, --replan)
 
     @classmethod
     def needs_world(cls, cfg) -> bool:
@@ -41,6 +52,11 @@ class Planner(ABC):
     @abstractmethod
     def plan(self, rows: list[dict]) -> list[Planned]:
         """One Planned per row; a failure is a Planned with empty texts and its reason in fields, not a raise."""
+
+    def continue_plans(self, rows: list[dict], prefixes: list[str], bans: list) -> tuple[list[str], float]:
+        """Per row, a whole plan: `prefix` (steps carried out) then new steps, never its `Ban` (the failed step) at
+        the ban's position; and the seconds it took."""
+        raise NotImplementedError(f"the {self.name} planner cannot replan")
 
     @staticmethod
     def summarize(df) -> dict:

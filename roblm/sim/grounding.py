@@ -459,6 +459,27 @@ class Executor:
         low, path = self.sim.counters()
         return Execution(out, goal, low, path, time.perf_counter() - t0)
 
+    def continue_from(self, plan: Plan, done: list[dict], task_type: str | None = None,
+                      pddl: dict | None = None) -> Execution:
+        """A plan some of whose steps were already carried out: `done` lists, in the order they happened, the steps
+        carried out (`step`: the plan position, or None for a walk replanning abandoned; `action`, `args`,
+        `instance`); they are replayed as they were (replanning does not undo them), and the plan's steps after
+        the carried-out ones are executed as `run` does; then the goal, when asked."""
+        t0 = time.perf_counter()
+        out = []
+        for d in done:
+            step = PlanStep(d["action"], tuple(d["args"]))
+            start = self.sim.counters()[0]
+            r = self._apply(step, d["instance"], None)
+            if not r.ok:   # the simulator is deterministic: a step that succeeded succeeds again from the same state
+                raise RuntimeError(f"{step} carried out with {d['instance']} fails on replay: {r.reason}")
+            if d["step"] is not None:
+                out.append(StepOutcome(d["step"], step.action, step.args, True, "", d["instance"], 1,
+                                       self.sim.counters()[0] - start))
+        rest = self.run(Plan(tuple(plan.steps[len(out):])), task_type=task_type, pddl=pddl)
+        out += [replace(o, index=o.index + len(out)) for o in rest.steps]
+        return Execution(out, rest.goal, rest.low_actions, rest.path_m, time.perf_counter() - t0)
+
 
 def located(steps, ids: list[StepIds] | None) -> list[StepIds | None]:
     """Per step, the planner's instances, or None where the grounding chooses (a GotoLocation without a pose)."""

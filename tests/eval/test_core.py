@@ -204,7 +204,7 @@ def test_feasible_rows_record_candidates_rank_and_steps(prepared_sample, tmp_pat
     sim = SimulationWorker(cfg)
     rows = pd.read_parquet(prepared_sample / "valid_seen.parquet").head(2).to_dict("records")
     planned = [Planned(["0.GotoLocation(sofa)", r["plan"], r["plan"]], 0.01) for r in rows]
-    out = sim.score(rows, planned)
+    out = sim.score(rows, sim.select(rows, planned))
     assert len(out) == 2 and all(o["chosen_rank"] == 1 and o["candidates"] == 3 and o["success"] for o in out)
     assert all(len(o["candidate_steps_ok"]) == 3 and o["gen_seconds"] == pytest.approx(0.03) for o in out)
     with pytest.raises(ValueError, match="--select feasible"):

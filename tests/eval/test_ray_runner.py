@@ -240,14 +240,15 @@ def test_generation_actors_ask_for_the_gpus_stated(ray_head, prepared_sample, ti
     assert info.summary["rows"] == 8 and info.summary["errors"] == 0
 
 
-def test_feasible_candidates_are_simulated_across_simulator_actors(ray_head, prepared_sample, tiny_checkpoint,
-                                                                   tmp_path):
-    """--select feasible on Ray: shards (each with its samples' N candidates) go to two simulator actors; the rows
-    equal the in-process run's (the sampler is seeded per shard)."""
+def test_feasible_candidates_and_replans_are_simulated_across_simulator_actors(ray_head, prepared_sample,
+                                                                              tiny_checkpoint, tmp_path):
+    """--select feasible --replan on Ray: shards (each with its samples' N candidates) go to two simulator actors,
+    each replan back to the generation actor; the rows equal the in-process run's (the sampler is seeded per
+    shard)."""
     import ray
     from roblm.eval.ray_runner import RayPlan, run_ray
     cfg = cfg_for(prepared_sample, tiny_checkpoint, splits=("valid_seen",), shard_size=4, decoding="sample",
-                  num_samples=4, select="feasible")
+                  num_samples=4, select="feasible", replan=1, constrained=True)
     local = run_local(cfg, tmp_path, "local")
     ray.init(address=ray_head["gcs"], log_to_driver=False)
     try:
@@ -259,5 +260,6 @@ def test_feasible_candidates_are_simulated_across_simulator_actors(ray_head, pre
         ray.shutdown()
     df = rows_of(info.out)
     assert len(df) == len(rows_of(local.out)) and (df.candidates == 4).all() and df.error.isna().all()
-    pd.testing.assert_frame_equal(stable(df).drop(columns=["config_hash", "select_seconds"]),
-                                  stable(rows_of(local.out)).drop(columns=["config_hash", "select_seconds"]))
+    timing = ["config_hash", "select_seconds", "replan_seconds"]
+    pd.testing.assert_frame_equal(stable(df).drop(columns=timing), stable(rows_of(local.out)).drop(columns=timing))
+    assert (df.n_replans > 0).any()

@@ -167,3 +167,49 @@ def test_steps_instructions_are_read_trained_on_and_read_back(prepared, tmp_path
     assert resolve_context(str(out), None, None, False) == ("none", False, "steps")
     with pytest.raises(OptionError, match="instructions steps"):
         resolve_context(str(out), None, None, False, "goal")
+
+
+def test_continuations_start_after_the_prefix_and_never_write_the_ban(prepared, checkpoint):
+    """Replanning's decoding: the plan's first steps in the prompt tokenize as in training; the continuation
+    starts at the next step number and never writes the banned step at its position."""
+    from roblm.planners.base import Ban
+    m, _ = load_checkpoint(checkpoint[0])
+    tok = m.tokenizer
+    df = pd.read_parquet(prepared / "valid_unseen.parquet")
+    for plan in df.plan:
+        first, rest = plan.split(" ", 1)
+        assert tok.encode(first + " ", add_special_tokens=False) + tok.encode(rest, add_special_tokens=False) == \
+            tok.encode(plan, add_special_tokens=False)
+    prompts = list(zip(df.goal, df.context_scene_graph_symbols))
+    words = [frozenset(w.strip() for w in t.split("=", 1)[1].rstrip("]").split(",")) for t in df.context_scene_knowledge_words]
+    cfg = GenerationConfig(constrained=True)
+    own = [parse_plan(t[0]).plan.steps for t in generate(m, prompts, cfg, words).texts]
+    keep = [i for i, s in enumerate(own) if len(s) > 1]
+    prefixes = [f"0.{own[i][0]}" for i in keep]
+    bans = [Ban(1, own[i][1].action, own[i][1].args) for i in keep]   # the model's own next step, banned
+    g = generate(m, [prompts[i] for i in keep], cfg, [words[i] for i in keep], prefixes=prefixes, bans=bans)
+    assert keep
+    for pre, ban, texts, i in zip(prefixes, bans, g.texts, keep):
+        assert texts[0].startswith("1.")
+        whole = parse_plan(f"{pre} {texts[0]}")
+        assert whole.ok and whole.plan.steps[0] == own[i][0]
+        assert (whole.plan.steps[1].action, whole.plan.steps[1].args) != (ban.action, ban.args)
+        assert all(a in words[i] for s in whole.plan.steps for a in s.args)
+    banned_only = Ban(0, "GotoLocation", (sorted(words[0])[0],))   # a one-word scene: the action itself goes
+    one = generate(m, prompts[:1], cfg, [frozenset(banned_only.args)], bans=[banned_only])
+    assert not one.texts[0][0].startswith("0.GotoLocation(")
+
+
+def test_sampler_draws_from_transformers_top_k_top_p_distribution():
+    """The sampler (drawn over the k best tokens) against transformers' TopK + TopP warpers' distribution."""
+    from transformers import TopKLogitsWarper, TopPLogitsWarper
+    from roblm.planners.lm.generate import TopKTopPSampler
+    torch.manual_seed(0)
+    scores = torch.randn(1, 50) * 2
+    ref = TopPLogitsWarper(0.9)(None, TopKLogitsWarper(10)(None, scores.clone())).softmax(-1)[0]
+    s = TopKTopPSampler(10, 0.9)
+    picked = s(None, scores.expand(10000, -1).clone())
+    assert (picked.isfinite().sum(-1) == 1).all()   # one token left per row
+    freq = torch.bincount(picked.argmax(-1), minlength=50).float() / 10000
+    assert set(freq.nonzero().flatten().tolist()) <= set(ref.nonzero().flatten().tolist())
+    assert torch.allclose(freq, ref, atol=0.02) and ref.count_nonzero() > 1

@@ -10,8 +10,9 @@ from tqdm import tqdm
 from transformers import LogitsProcessor, LogitsProcessorList
 
 from roblm.alfred.trajectories import HIGH_ACTIONS
+from roblm.planners.base import Ban
 from roblm.planners.lm.model import LoadedModel, encode_sample
-from roblm.dataset.plan import ARITY
+from roblm.dataset.plan import ARITY, parse_plan
 from roblm.planners.lm.options import DECODINGS, GenerationConfig
 from roblm.dataset.samples import prompt, scene_words
 
@@ -40,6 +41,7 @@ class PlanGrammar:
         self.dot, self.lp, self.rp, self.comma, self.space = one("."), one("("), one(")"), one(","), one(" ")
         self.digits = [one(str(d)) for d in range(10)]
         self.eos = tok.eos_token_id
+        self.action_names = tuple(actions)
         self.actions = _trie({a: self._ids(a) for a in actions})
         self._arg_tries: dict[frozenset[str], dict] = {}
 
@@ -58,12 +60,13 @@ class PlanGrammar:
             t = self._arg_tries[words] = _trie({w: self._ids(w) for w in sorted(words)})
         return t
 
-    # State: (phase, step, node, action, n_args). Phases: num, act, lp, arg, after_rp, end.
-    def start(self) -> tuple:
-        return ("num", 0, str(0), None, 0)
+    # State: (phase, step, node, action, n_args, args_done). Phases: num, act, lp, arg, after_rp, end.
+    def start(self, step: int = 0) -> tuple:
+        """Before step `step`'s number: 0 for a whole plan, k to continue a plan whose steps 0..k-1 are given."""
+        return ("num", step, str(step), None, 0, ())
 
-    def allowed(self, state: tuple, args: dict) -> list[int]:
-        phase, k, node, action, n = state
+    def allowed(self, state: tuple, args: "ArgWords | dict") -> list[int]:
+        phase, k, node, action, n, done = state
         if phase == "num":
             return [self.digits[int(node[0])]] if node else [self.dot]
         if phase == "act":
@@ -79,32 +82,67 @@ class PlanGrammar:
             return [self.eos] if k + 1 >= MAX_STEPS else [self.space, self.eos]
         return [self.eos]
 
-    def advance(self, state: tuple, t: int, args: dict) -> tuple:
-        phase, k, node, action, n = state
+    def advance(self, state: tuple, t: int, args: "ArgWords | dict") -> tuple:
+        phase, k, node, action, n, done = state
+        words = args if isinstance(args, ArgWords) else ArgWords(self, args)
         if phase == "num":
-            return ("num", k, node[1:], None, 0) if node else ("act", k, self.actions, None, 0)
+            if node:
+                return ("num", k, node[1:], None, 0, ())
+            return ("act", k, words.actions(k), None, 0, ())
         if phase == "act":
             child = node[t]
-            return ("lp", k, None, child[None], 0) if None in child and len(child) == 1 else ("act", k, child, None, 0)
+            if None in child and len(child) == 1:
+                return ("lp", k, None, child[None], 0, ())
+            return ("act", k, child, None, 0, ())
         if phase == "lp":
-            return ("arg", k, args, action, 0)
+            return ("arg", k, words.trie(k, action, ()), action, 0, ())
         if phase == "arg":
             if t in node:
-                return ("arg", k, node[t], action, n)
+                return ("arg", k, node[t], action, n, done)
+            done = done + (node[None],)
             if t == self.comma:
-                return ("arg", k, args, action, n + 1)
-            return ("after_rp", k, None, action, n)
+                return ("arg", k, words.trie(k, action, done), action, n + 1, done)
+            return ("after_rp", k, None, action, n, done)
         if phase == "after_rp":
-            return ("num", k + 1, str(k + 1), None, 0) if t == self.space else ("end", k, None, None, 0)
+            return ("num", k + 1, str(k + 1), None, 0, ()) if t == self.space else ("end", k, None, None, 0, ())
         return state
 
 
-class ConstrainedPlans(LogitsProcessor):
-    """Masks every token the plan grammar does not admit; arguments limited to each sample's allowed words."""
+class ArgWords:
+    """What one sample's steps may name (its words' trie), with an optional banned step: at the banned position the
+    banned step's last argument is left out once the others match; when that leaves no word, the action itself."""
 
-    def __init__(self, grammar: PlanGrammar, words: list[frozenset[str]], rows_per_sample: int):
+    def __init__(self, grammar: PlanGrammar, words: "frozenset[str] | dict", ban: Ban | None = None):
+        self.g, self.ban = grammar, ban
+        self.words = words if isinstance(words, frozenset) else None
+        self._trie = grammar.args(words) if isinstance(words, frozenset) else words
+        self._actions = grammar.actions
+        if ban is not None:
+            rest = self.words - {ban.args[-1]}
+            self._banned_trie = grammar.args(rest)
+            if not rest:
+                self._actions = _trie({a: grammar._ids(a) for a in grammar.action_names if a != ban.action})
+
+    def actions(self, k: int) -> dict:
+        return self._actions if self.ban is not None and k == self.ban.index else self.g.actions
+
+    def trie(self, k: int, action: str, done: tuple[str, ...]) -> dict:
+        b = self.ban
+        if b is not None and k == b.index and action == b.action and done == b.args[:-1]:
+            return self._banned_trie
+        return self._trie
+
+
+class ConstrainedPlans(LogitsProcessor):
+    """Masks every token the plan grammar does not admit; arguments limited to each sample's allowed words; a
+    sample may start at step k (its plan's first k steps are in the prompt) and have a banned step."""
+
+    def __init__(self, grammar: PlanGrammar, words: list[frozenset[str]], rows_per_sample: int,
+                 starts: list[int] | None = None, bans: "list[Ban | None] | None" = None):
         self.g = grammar
-        self.tries = [grammar.args(w) for w in words]
+        bans = bans or [None] * len(words)
+        self.args = [ArgWords(grammar, w, b) for w, b in zip(words, bans)]
+        self.starts = starts or [0] * len(words)
         self.rows_per_sample = rows_per_sample
         self.prompt_len: int | None = None
         self.memo: dict[tuple, tuple] = {}
@@ -114,19 +152,36 @@ class ConstrainedPlans(LogitsProcessor):
             self.prompt_len = input_ids.shape[1]
         mask = torch.full_like(scores, float("-inf"))
         for r, row in enumerate(input_ids[:, self.prompt_len:].tolist()):
-            args = self.tries[r // self.rows_per_sample]
-            mask[r, self.g.allowed(self._walk(row, args), args)] = 0.0
+            i = r // self.rows_per_sample
+            mask[r, self.g.allowed(self._walk(row, self.args[i], self.starts[i]), self.args[i])] = 0.0
         return scores + mask
 
-    def _walk(self, row: list[int], args: dict) -> tuple:
-        # Keyed by the words' trie too: two samples may share a prefix but not their allowed words.
+    def _walk(self, row: list[int], args: ArgWords, start: int) -> tuple:
+        # Keyed by the sample's words (and ban) too: two samples may share a prefix but not what they may name.
         key = (id(args),) + tuple(row)
         st = self.memo.get(key)
         if st is None:
-            prev = self.g.start() if not row else self._walk(row[:-1], args)
+            prev = self.g.start(start) if not row else self._walk(row[:-1], args, start)
             st = prev if not row else self.g.advance(prev, row[-1], args)
             self.memo[key] = st
         return st
+
+
+class TopKTopPSampler(LogitsProcessor):
+    """Top-k then nucleus (top-p) sampling as the last logits processor of a greedy search: the sampled token is
+    the one left. The distribution of transformers' TopK and TopP warpers, drawn over the k best tokens instead
+    of the whole vocabulary (its sort and torch.multinomial over every token took half of sampled decoding's
+    time on CPU)."""
+
+    def __init__(self, top_k: int, top_p: float):
+        self.top_k, self.top_p = top_k, top_p
+
+    def __call__(self, input_ids: torch.LongTensor, scores: torch.FloatTensor) -> torch.FloatTensor:
+        vals, idx = torch.topk(scores, min(self.top_k, scores.shape[-1]), dim=-1)   # best first
+        probs = torch.softmax(vals, dim=-1)                                         # masked tokens: 0
+        probs = probs.masked_fill(probs.cumsum(-1) - probs >= self.top_p, 0.0)      # after the mass reached p
+        tok = idx.gather(-1, torch.multinomial(probs, 1))
+        return torch.full_like(scores, float("-inf")).scatter_(-1, tok, 0.0)
 
 
 @dataclass
@@ -139,15 +194,27 @@ class Generation:
 
 @torch.no_grad()
 def generate(m: LoadedModel, prompts: list[tuple[str, ...]], cfg: GenerationConfig,
-             words: list[frozenset[str]] | None = None, progress: bool = False) -> Generation:
-    """Plans for (goal, context[, steps]) prompts, in input order; batched by prompt length with left padding."""
+             words: list[frozenset[str]] | None = None, progress: bool = False,
+             prefixes: list[str] | None = None, bans: list[Ban | None] | None = None) -> Generation:
+    """Plans for (goal, context[, steps]) prompts, in input order; batched by prompt length with left padding.
+
+    `prefixes`: per prompt, the plan's first steps (`0.A(x) 1.B(y)`, may be empty) after <BOS>: the texts returned
+    continue them (from the next step number; constrained decoding starts its grammar there); `bans`: per prompt,
+    a step constrained decoding must not write at its position."""
     if cfg.decoding not in DECODINGS:
         raise ValueError(f"decoding must be one of {DECODINGS}, not {cfg.decoding!r}")
     if cfg.constrained and words is None:
         raise ValueError("constrained decoding needs the allowed argument words of each sample")
+    if bans and not cfg.constrained:
+        raise ValueError("banned steps need constrained decoding")
     tok, model = m.tokenizer, m.model
     model.eval()
     enc = [encode_sample(tok, p[0], p[1], None, p[2] if len(p) > 2 else "")[0] for p in prompts]
+    starts = [0] * len(prompts)
+    for i, pre in enumerate(prefixes or []):
+        if pre:   # the tokenizer isolates spaces, so "<prefix> " then the continuation tokenizes as the whole plan
+            enc[i] = enc[i] + tok.encode(pre + " ", add_special_tokens=False)
+            starts[i] = len(parse_plan(pre).plan.steps)
     order = sorted(range(len(enc)), key=lambda i: (len(enc[i]), i))
     # plans returned per prompt: sampling and beam search give num_samples each (beam: the best of its beams)
     n_ret = cfg.num_samples if cfg.decoding in ("sample", "beam") else 1
@@ -166,15 +233,20 @@ def generate(m: LoadedModel, prompts: list[tuple[str, ...]], cfg: GenerationConf
             ids[r, n - len(enc[i]):] = torch.tensor(enc[i])
             att[r, n - len(enc[i]):] = 1
         kw = dict(max_new_tokens=cfg.max_new_tokens, eos_token_id=tok.eos_token_id, pad_token_id=tok.pad_token_id)
-        if cfg.decoding == "greedy":
-            kw |= dict(do_sample=False, num_beams=1)
-        elif cfg.decoding == "sample":
-            kw |= dict(do_sample=True, top_k=cfg.top_k, top_p=cfg.top_p, num_return_sequences=n_ret)
-        else:
+        processors = LogitsProcessorList()
+        if cfg.decoding == "beam":
             kw |= dict(do_sample=False, num_beams=beams, num_return_sequences=n_ret)
-        rows_per = n_ret if cfg.decoding == "sample" else (beams if cfg.decoding == "beam" else 1)
+        else:   # greedy search; sampling: each prompt's N rows side by side, the sampler the last processor
+            kw |= dict(do_sample=False, num_beams=1)
+            ids, att = ids.repeat_interleave(n_ret, 0), att.repeat_interleave(n_ret, 0)
+        rows_per = beams if cfg.decoding == "beam" else n_ret
         if grammar is not None:
-            kw["logits_processor"] = LogitsProcessorList([ConstrainedPlans(grammar, [words[i] for i in idx], rows_per)])
+            processors.append(ConstrainedPlans(grammar, [words[i] for i in idx], rows_per, [starts[i] for i in idx],
+                                               [bans[i] for i in idx] if bans else None))
+        if cfg.decoding == "sample":
+            processors.append(TopKTopPSampler(cfg.top_k, cfg.top_p))
+        if processors:
+            kw["logits_processor"] = processors
         # the model may sit on a GPU (generation actors move it there): inputs go where it is
         gen = model.generate(input_ids=ids.to(model.device), attention_mask=att.to(model.device), **kw)[:, n:]
         for r, seq in enumerate(gen.tolist()):
@@ -188,9 +260,11 @@ def generate(m: LoadedModel, prompts: list[tuple[str, ...]], cfg: GenerationConf
 
 
 def generate_for(m: LoadedModel, rows: list[dict], col: str | None, cfg: GenerationConfig,
-                 domain: frozenset[str], instructions: str = "goal") -> tuple[list[list[str]], float]:
-    """Generations for prepared rows: constrained arguments are the scene's words with context, the domain's without."""
+                 domain: frozenset[str], instructions: str = "goal", prefixes: list[str] | None = None,
+                 bans: list[Ban | None] | None = None) -> tuple[list[list[str]], float]:
+    """Generations for prepared rows: constrained arguments are the scene's words with context, the domain's without;
+    with `prefixes`, continuations of those plans (see `generate`)."""
     prompts = [prompt(r, col, instructions) for r in rows]
     words = [scene_words(r) if col else domain for r in rows] if cfg.constrained else None
-    g = generate(m, prompts, cfg, words)
+    g = generate(m, prompts, cfg, words, prefixes=prefixes, bans=bans)
     return g.texts, g.seconds

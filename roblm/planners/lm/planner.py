@@ -1,6 +1,7 @@
 """The RobLM planner: a checkpoint from `roblm train`, decoding plans for batches of sample rows."""
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import pandas as pd
@@ -15,6 +16,7 @@ class RobLMPlanner(Planner):
     """Loads the checkpoint once (on the GPU where there is one) and generates with the run's decoding."""
 
     name = "roblm"
+    replans = True
 
     def __init__(self, cfg, world=None, threads: int | None = None, device: str | None = None):
         super().__init__(cfg, world)
@@ -34,10 +36,19 @@ class RobLMPlanner(Planner):
         col = ["context_scene_knowledge_words"]
         self.domain = domain_words([r for s in cfg.splits for r in
                                     pd.read_parquet(Path(storage.local(cfg.data)) / f"{s}.parquet", columns=col).to_dict("records")]
-                                   ) if cfg.constrained else frozenset()
+                                   ) if cfg.constrained or cfg.replan else frozenset()
+        # continuations after a failed step: greedy, constrained (the ban needs the grammar)
+        self.continuation = replace(self.gen, decoding="greedy", num_samples=1, constrained=True)
 
     def plan(self, rows: list[dict]) -> list[Planned]:
         from roblm.planners.lm.generate import generate_for
         texts, seconds = generate_for(self.m, rows, self.col, self.gen, self.domain, self.cfg.instructions)
         per = seconds / max(1, sum(len(t) for t in texts))
         return [Planned(list(t), per) for t in texts]
+
+    def continue_plans(self, rows: list[dict], prefixes: list[str], bans: list) -> tuple[list[str], float]:
+        """Per row, its plan continued after `prefix` (the steps carried out) without the banned failed step."""
+        from roblm.planners.lm.generate import generate_for
+        texts, seconds = generate_for(self.m, rows, self.col, self.continuation, self.domain, self.cfg.instructions,
+                                      prefixes, bans)
+        return [f"{p} {t[0]}".strip() for p, t in zip(prefixes, texts)], seconds

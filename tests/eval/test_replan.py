@@ -1,0 +1,109 @@
+"""Replanning after a failed step: what the loop keeps, bans and records, and that it never reads the goal."""
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from roblm.dataset.plan import parse_plan
+from roblm.dataset.samples import scene_words
+from roblm.eval.config import EvalConfig, OptionError
+from roblm.eval.replan import replan
+from roblm.eval.workers import SimulationWorker
+from roblm.planners.base import Planned
+from tests.conftest import LAYOUTS, SAMPLE
+
+
+class TruthPlanner:
+    """Continues every prefix with the sample's ground-truth steps from that position; records what it is asked."""
+
+    def __init__(self, give: str = "truth"):
+        self.asked, self.give = [], give
+
+    def continue_plans(self, rows, prefixes, bans):
+        self.asked += list(zip(prefixes, bans))
+        out = []
+        for r, p, b in zip(rows, prefixes, bans):
+            truth = r["plan"].split()
+            rest = truth[len(p.split()):] if self.give == "truth" else [f"{b.index}.{b.action}({','.join(b.args)})"]
+            out.append(" ".join(p.split() + rest))
+        return out, 0.02
+
+
+def _cfg(prepared, **kw):
+    # a configuration the workers can use without a checkpoint; the tests then set cfg.replan, all replan() reads
+    return EvalConfig(data=str(prepared), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="expert",
+                      splits=("valid_seen",), **kw)
+
+
+def _wrong_goto(sim, row, want_reason: str) -> str | None:
+    """The row's true plan with its first GotoLocation sent elsewhere, failing first with `want_reason`."""
+    from roblm.eval.scoring import first_failure
+    truth = parse_plan(row["plan"]).plan
+    scene, traj = sim.world.scene(row["split"], row["trial_id"]), sim.world.trajectory(row["split"], row["trial_id"])
+    present = sorted(scene_words(row))
+    for word in (["bathtubbasin", "garbagecan", "sofa", "toilet"] if want_reason == "no_such_object" else present):
+        if word == truth.steps[0].args[0] or (want_reason == "no_such_object" and word in present):
+            continue
+        text = row["plan"].replace(f"0.GotoLocation({truth.steps[0].args[0]})", f"0.GotoLocation({word})", 1)
+        f = first_failure(scene, traj, text, [], backend=sim.backend)
+        if f is not None and f["reason"] == want_reason:
+            return text
+    return None
+
+
+def test_replanning_keeps_what_was_done_bans_the_failure_and_never_reads_the_goal(prepared_sample, monkeypatch):
+    from roblm.sim import grounding
+    cfg = _cfg(prepared_sample)
+    cfg.replan = 2
+    sim = SimulationWorker(cfg)
+    rows = pd.read_parquet(prepared_sample / "valid_seen.parquet").to_dict("records")
+    cases = []
+    for reason in ("no_such_object", "not_reachable"):
+        row = next(r for r in rows if _wrong_goto(sim, r, reason))
+        cases.append((reason, row, _wrong_goto(sim, row, reason)))
+    planner = TruthPlanner()
+    real = grounding.goal_conditions
+
+    def goal_check(*a, **k):
+        raise AssertionError("replanning read the goal")
+    monkeypatch.setattr(grounding, "goal_conditions", goal_check)
+    out = replan([c[1] for c in cases], [Planned([c[2]], 0.1) for c in cases], cfg, planner, sim)
+    monkeypatch.setattr(grounding, "goal_conditions", real)
+    # absent type: the GotoLocation itself failed and is banned; object out of reach after the walk: the walk is
+    # what is banned and decoded again, the walk itself stays carried out (an abandoned one)
+    (p1, b1), (p2, b2) = planner.asked
+    assert (p1, b1.index, b1.action) == ("", 0, "GotoLocation") and (p2, b2.index, b2.action) == ("", 0, "GotoLocation")
+    assert out[0].fields["replans"][0]["action"] == "GotoLocation"
+    assert out[1].fields["replans"][0]["step"] == 1 and out[1].fields["replans"][0]["reason"] == "not_reachable"
+    assert out[1].executed == [{"step": None, "action": "GotoLocation", "args": list(b2.args),
+                                "instance": out[1].executed[0]["instance"]}]
+    for (reason, row, wrong), p in zip(cases, out):
+        assert p.texts == [row["plan"]] and p.fields["initial_plan"] == wrong and p.fields["n_replans"] == 1
+    scored = sim.score([c[1] for c in cases], out)   # the goal is checked once, here
+    plain = sim.score([c[1] for c in cases], [Planned([c[1]["plan"]]) for c in cases])
+    assert all(s["success"] and s["generated"] == c[1]["plan"] for s, c in zip(scored, cases))
+    assert scored[1]["low_actions"] > plain[1]["low_actions"]   # the abandoned walk is counted
+    assert scored[0]["replans"][0]["banned"].startswith("0.GotoLocation(")
+
+
+def test_replans_stop_after_r_and_only_for_failures(prepared_sample):
+    cfg = _cfg(prepared_sample)
+    sim = SimulationWorker(cfg)
+    rows = pd.read_parquet(prepared_sample / "valid_seen.parquet").head(2).to_dict("records")
+    stubborn = TruthPlanner(give="the same failed step")
+    wrong = "0.GotoLocation(bathtubbasin) 1.PickupObject(bathtubbasin)"
+    for r in (0, 1, 3):
+        cfg.replan = r
+        stubborn.asked = []
+        out = replan(rows, [Planned([wrong]), Planned([rows[1]["plan"]])], cfg, stubborn, sim)
+        assert out[0].fields["n_replans"] == r and len(stubborn.asked) == r   # the good plan is never replanned
+        assert out[1].fields["n_replans"] == 0 and out[1].texts == [rows[1]["plan"]]
+    assert replan(rows[:1], [Planned([], failure="timeout")], cfg, stubborn, sim)[0].fields["n_replans"] == 0
+
+
+@pytest.mark.parametrize("kw, says", [(dict(replan=-1), "--replan -1"),
+                                      (dict(replan=1), "needs a RobLM checkpoint"),
+                                      (dict(replan=1, simulate=False), "needs a RobLM checkpoint")])
+def test_bad_replan_options_are_refused(prepared_sample, kw, says):
+    with pytest.raises(OptionError, match=says):
+        _cfg(prepared_sample, **kw)
