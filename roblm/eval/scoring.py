@@ -67,7 +67,8 @@ def first_failure(scene: Scene, traj: Trajectory, text: str, executed: list[dict
 
     An object out of reach right after a GotoLocation means the walk went to the wrong place: the robot may walk
     elsewhere, so that GotoLocation is what gets banned and decoded again (the walk stays carried out, as an
-    abandoned one); any other failure bans the failed step itself."""
+    abandoned one). A PutObject of an object not in hand bans putting that object anywhere there; any other
+    failure bans the failed step itself."""
     backend = backend or SymbolicBackend()
     plan = parse_plan(text).plan
     ex = Executor(backend(scene, traj), candidate_cap).continue_from(plan, executed)
@@ -77,14 +78,16 @@ def first_failure(scene: Scene, traj: Trajectory, text: str, executed: list[dict
     k = bad.index
     carried = list(executed) + [{"step": o.index, "action": o.action, "args": list(o.args), "instance": o.instance}
                                 for o in ex.steps[sum(d["step"] is not None for d in executed):k]]
-    ban = bad
+    ban = {"step": k, "action": bad.action, "args": list(bad.args)}
+    if bad.reason == "holding_other_object":   # the robot knows what it holds: no PutObject of that object
+        ban["args"] = ban["args"][:1]
     if bad.reason == "not_reachable" and k > 0 and plan.steps[k - 1].action == "GotoLocation":
         j = max(j for j, d in enumerate(carried) if d["step"] == k - 1)
         carried[j] = carried[j] | {"step": None}
-        ban, k = ex.steps[k - 1], k - 1
-    return {"step": bad.index, "action": bad.action, "args": list(bad.args), "reason": bad.reason,
-            "ban": {"step": k, "action": ban.action, "args": list(ban.args)}, "prefix": Plan(plan.steps[:k]).text(),
-            "executed": carried}
+        k -= 1
+        ban = {"step": k, "action": "GotoLocation", "args": list(plan.steps[k].args)}
+    return {"step": bad.index, "action": bad.action, "args": list(bad.args), "reason": bad.reason, "ban": ban,
+            "prefix": Plan(plan.steps[:k]).text(), "executed": carried}
 
 
 def select_feasible(scene: Scene, traj: Trajectory, texts: list[str], candidate_cap: int = DEFAULT_CANDIDATE_CAP,
@@ -94,11 +97,12 @@ def select_feasible(scene: Scene, traj: Trajectory, texts: list[str], candidate_
     candidate's executable-step count. It checks only what a robot can check, that its actions are possible:
     no task type is given, so the goal conditions are never evaluated."""
     backend = backend or SymbolicBackend()
-    oks, best = [], None
+    oks, best, known = [], None, {}
     for rank, text in enumerate(texts):
         parsed = parse_plan(text)
-        ex = Executor(backend(scene, traj), candidate_cap).run(parsed.plan)
-        ok = sum(s.ok for s in ex.steps)
+        if text not in known:   # sampled candidates repeat: each distinct plan is executed once
+            known[text] = sum(s.ok for s in Executor(backend(scene, traj), candidate_cap).run(parsed.plan).steps)
+        ok = known[text]
         oks.append(ok)
         if best is None and parsed.ok and parsed.plan.steps and ok == len(parsed.plan.steps):
             best = rank

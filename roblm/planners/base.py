@@ -23,7 +23,8 @@ class Planned:
 
 @dataclass(frozen=True)
 class Ban:
-    """A step a replanned plan must not write at its position: the step that failed there."""
+    """A step a replanned plan must not write at its position (the step that failed there); `args` may stop short
+    of the action's arity, banning every step that starts with them."""
 
     index: int
     action: str

@@ -86,6 +86,24 @@ def test_replanning_keeps_what_was_done_bans_the_failure_and_never_reads_the_goa
     assert scored[0]["replans"][0]["banned"].startswith("0.GotoLocation(")
 
 
+def test_putting_what_is_not_in_hand_bans_that_object_there(prepared_sample):
+    cfg = _cfg(prepared_sample)
+    cfg.replan = 1
+    sim = SimulationWorker(cfg)
+    row = next(r for r in pd.read_parquet(prepared_sample / "valid_seen.parquet").to_dict("records")
+               if r["task_type"] == "pick_and_place_simple")
+    steps = parse_plan(row["plan"]).plan.steps
+    put = next(k for k, s in enumerate(steps) if s.action == "PutObject")
+    other = next(w for w in sorted(scene_words(row)) if w != steps[put].args[0])
+    wrong = row["plan"].replace(f"PutObject({steps[put].args[0]},", f"PutObject({other},")
+    planner = TruthPlanner()
+    out = replan([row], [Planned([wrong])], cfg, planner, sim)
+    (prefix, ban), = planner.asked
+    assert (ban.index, ban.action, ban.args) == (put, "PutObject", (other,)) and len(prefix.split()) == put
+    assert out[0].fields["replans"][0]["reason"] == "holding_other_object" and out[0].texts == [row["plan"]]
+    assert sim.score([row], out)[0]["success"]
+
+
 def test_replans_stop_after_r_and_only_for_failures(prepared_sample):
     cfg = _cfg(prepared_sample)
     sim = SimulationWorker(cfg)

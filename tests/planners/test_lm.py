@@ -110,6 +110,20 @@ def test_grammar_states(checkpoint):
     assert set(g.allowed(st, args)) == {g.space, g.eos}
     bad = m.tokenizer.encode("(", add_special_tokens=False)[0]
     assert bad not in g.allowed(g.start(), args)
+    # a ban with the first argument only: at step 2, no PutObject of the soap bar, anywhere; elsewhere it is allowed
+    from roblm.planners.base import Ban
+    from roblm.planners.lm.generate import ArgWords
+    w = ArgWords(g, frozenset({"sink", "soapbar", "cloth"}), Ban(2, "PutObject", ("soapbar",)))
+
+    def admits(text: str, step: int) -> bool:
+        st = g.start(step)
+        for t in m.tokenizer.encode(text, add_special_tokens=False):
+            if t not in g.allowed(st, w):
+                return False
+            st = g.advance(st, t, w)
+        return True
+    assert admits("2.PutObject(cloth,sink)", 2) and admits("3.PutObject(soapbar,sink)", 3)
+    assert not admits("2.PutObject(soapbar,sink)", 2) and not admits("2.PutObject(soapbar,cloth)", 2)
 
 
 def test_generate_cli_goals_and_constraints(checkpoint, tmp_path):

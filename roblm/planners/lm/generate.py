@@ -110,7 +110,8 @@ class PlanGrammar:
 
 class ArgWords:
     """What one sample's steps may name (its words' trie), with an optional banned step: at the banned position the
-    banned step's last argument is left out once the others match; when that leaves no word, the action itself."""
+    ban's last argument is left out once the others match (a ban with fewer arguments than the action takes bans
+    every step that starts with them); when that leaves no word, the action itself."""
 
     def __init__(self, grammar: PlanGrammar, words: "frozenset[str] | dict", ban: Ban | None = None):
         self.g, self.ban = grammar, ban
