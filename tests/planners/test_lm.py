@@ -221,9 +221,28 @@ def test_sampler_draws_from_transformers_top_k_top_p_distribution():
     torch.manual_seed(0)
     scores = torch.randn(1, 50) * 2
     ref = TopPLogitsWarper(0.9)(None, TopKLogitsWarper(10)(None, scores.clone())).softmax(-1)[0]
-    s = TopKTopPSampler(10, 0.9)
+    s = TopKTopPSampler(10, 0.9, eos=0)
     picked = s(None, scores.expand(10000, -1).clone())
     assert (picked.isfinite().sum(-1) == 1).all()   # one token left per row
     freq = torch.bincount(picked.argmax(-1), minlength=50).float() / 10000
     assert set(freq.nonzero().flatten().tolist()) <= set(ref.nonzero().flatten().tolist())
     assert torch.allclose(freq, ref, atol=0.02) and ref.count_nonzero() > 1
+
+
+def test_ranked_samples_are_the_same_draws_most_likely_first(prepared, checkpoint):
+    m, _ = load_checkpoint(checkpoint[0])
+    df = pd.read_parquet(prepared / "valid_unseen.parquet").head(6)
+    prompts = list(zip(df.goal, df.context_scene_graph_symbols))
+    plain = generate(m, prompts, GenerationConfig(decoding="sample", num_samples=5)).texts
+    ranked = generate(m, prompts, GenerationConfig(decoding="sample", num_samples=5, rank=True)).texts
+    tok = m.tokenizer
+    for p, a, b in zip(prompts, plain, ranked):
+        assert sorted(a) == sorted(b)
+        lps = []
+        for text in b:   # the plan's log-likelihood, <EOS> included, from one forward pass
+            ids, n = encode_sample(tok, p[0], p[1], text)
+            with torch.no_grad():
+                logits = m.model(torch.tensor([ids])).logits[0]
+            lp = torch.log_softmax(logits[n - 1:-1], -1).gather(-1, torch.tensor(ids[n:])[:, None]).sum()
+            lps.append(float(lp))
+        assert all(x >= y - 1e-3 for x, y in zip(lps, lps[1:])), lps

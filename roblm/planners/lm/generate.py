@@ -172,16 +172,25 @@ class TopKTopPSampler(LogitsProcessor):
     """Top-k then nucleus (top-p) sampling as the last logits processor of a greedy search: the sampled token is
     the one left. The distribution of transformers' TopK and TopP warpers, drawn over the k best tokens instead
     of the whole vocabulary (its sort and torch.multinomial over every token took half of sampled decoding's
-    time on CPU)."""
+    time on CPU). `logprob`: per row, the log-likelihood of what it drew under the model's distribution (after
+    the processors before it: the grammar), up to and with <EOS>."""
 
-    def __init__(self, top_k: int, top_p: float):
-        self.top_k, self.top_p = top_k, top_p
+    def __init__(self, top_k: int, top_p: float, eos: int):
+        self.top_k, self.top_p, self.eos = top_k, top_p, eos
+        self.logprob: torch.Tensor | None = None
+        self._done: torch.Tensor | None = None
 
     def __call__(self, input_ids: torch.LongTensor, scores: torch.FloatTensor) -> torch.FloatTensor:
         vals, idx = torch.topk(scores, min(self.top_k, scores.shape[-1]), dim=-1)   # best first
         probs = torch.softmax(vals, dim=-1)                                         # masked tokens: 0
         probs = probs.masked_fill(probs.cumsum(-1) - probs >= self.top_p, 0.0)      # after the mass reached p
         tok = idx.gather(-1, torch.multinomial(probs, 1))
+        if self.logprob is None:
+            self.logprob = torch.zeros(scores.shape[0], dtype=torch.float64)
+            self._done = torch.zeros(scores.shape[0], dtype=torch.bool)
+        lp = torch.log_softmax(scores.float(), dim=-1).gather(-1, tok).squeeze(-1).double().cpu()
+        self.logprob += torch.where(self._done, 0.0, lp)
+        self._done |= tok.squeeze(-1).cpu() == self.eos
         return torch.full_like(scores, float("-inf")).scatter_(-1, tok, 0.0)
 
 
@@ -244,8 +253,9 @@ def generate(m: LoadedModel, prompts: list[tuple[str, ...]], cfg: GenerationConf
         if grammar is not None:
             processors.append(ConstrainedPlans(grammar, [words[i] for i in idx], rows_per, [starts[i] for i in idx],
                                                [bans[i] for i in idx] if bans else None))
-        if cfg.decoding == "sample":
-            processors.append(TopKTopPSampler(cfg.top_k, cfg.top_p))
+        sampler = TopKTopPSampler(cfg.top_k, cfg.top_p, tok.eos_token_id) if cfg.decoding == "sample" else None
+        if sampler is not None:
+            processors.append(sampler)
         if processors:
             kw["logits_processor"] = processors
         # the model may sit on a GPU (generation actors move it there): inputs go where it is
@@ -257,6 +267,10 @@ def generate(m: LoadedModel, prompts: list[tuple[str, ...]], cfg: GenerationConf
             seq = [t for t in seq if t != tok.pad_token_id]
             new_tokens += len(seq)
             out[i].append(tok.decode(seq, skip_special_tokens=True).strip())
+        if cfg.rank and sampler is not None and sampler.logprob is not None:   # most likely first (stable)
+            for j, i in enumerate(idx):
+                lps = sampler.logprob[j * n_ret:(j + 1) * n_ret].tolist()
+                out[i] = [out[i][r] for r in sorted(range(n_ret), key=lambda r: -lps[r])]
     return Generation(out, time.perf_counter() - t0, new_tokens, [len(e) for e in enc])
 
 

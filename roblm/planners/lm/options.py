@@ -17,6 +17,7 @@ class GenerationConfig:
     batch_size: int = 64
     max_new_tokens: int = 256
     seed: int = 0
+    rank: bool = False             # sample: each prompt's plans ordered by their likelihood, most likely first
 
 
 def add_decoding_args(p) -> None:
