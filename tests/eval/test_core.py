@@ -86,6 +86,7 @@ def _job(*args):
     (["--planner", "roblm"], "needs --checkpoint"),
     (["--planner", "expert", "--data", "/nonexistent"], "--data: /nonexistent not found"),
     (["--planner", "expert", "--shard-size", "0"], "--shard-size 0"),
+    (["--planner", "fd", "--replan", "2"], "--replan: needs a RobLM checkpoint"),
 ])
 def test_bad_options_exit_2_before_ray_starts(prepared_sample, args, says):
     base = ["--data", str(prepared_sample), "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS)]
