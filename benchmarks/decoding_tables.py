@@ -9,7 +9,9 @@ from pathlib import Path
 DIR = Path(__file__).resolve().parent / "results" / "decoding"
 MODELS = [("none", "no context"), ("sg", "scene graph"), ("steps", "steps + scene graph")]
 MODES = [("greedy", "greedy"), ("constrained", "constrained"), ("replan2", "constrained + replan R=2"),
-         ("feasible8", "feasible N=8"), ("feasible8_replan2", "feasible N=8 + replan R=2")]
+         ("replan4", "constrained + replan R=4"), ("feasible8", "feasible N=8 (sampled)"),
+         ("feasible8_replan2", "feasible N=8 (sampled) + replan R=2"), ("beam8", "feasible N=8 (beams)"),
+         ("beam8_replan2", "feasible N=8 (beams) + replan R=2")]
 
 
 def cell(b: dict, kind: str, metric: str) -> str:
