@@ -84,6 +84,12 @@ def test_replanning_keeps_what_was_done_bans_the_failure_and_never_reads_the_goa
     assert all(s["success"] and s["generated"] == c[1]["plan"] for s, c in zip(scored, cases))
     assert scored[1]["low_actions"] > plain[1]["low_actions"]   # the abandoned walk is counted
     assert scored[0]["replans"][0]["banned"].startswith("0.GotoLocation(")
+    from roblm.eval.rows import sample_table
+    from roblm.eval.summary import aggregate, summarize
+    rows = scored + [plain[0] | {"sample": 1, "replans": [], "n_replans": 0}]   # and one sample not replanned
+    df = sample_table([r | {"replan": 2} for r in rows]).to_pandas()
+    s = summarize(df, aggregate(df))["by_split"]["valid_seen"]["replanning"]
+    assert s == {"samples_replanned": round(2 / 3, 4), "replans_per_sample": round(2 / 3, 4)}
 
 
 def test_putting_what_is_not_in_hand_bans_that_object_there(prepared_sample):
