@@ -43,4 +43,3 @@ def replan(rows: list[dict], planned: list[Planned], cfg, planner, sim, call=lam
         out.append(replace(p, texts=[text], executed=done or None, fields=p.fields | {
             "initial_plan": p.texts[0], "replans": hist, "n_replans": len(hist), "replan_seconds": s}))
     return out
-

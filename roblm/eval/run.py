@@ -14,8 +14,8 @@ import pyarrow as pa
 
 from roblm import storage
 from roblm.dataset.samples import World, load_samples
-from roblm.eval.replan import replan
 from roblm.eval.config import EvalConfig, git_commit, now, provenance
+from roblm.eval.replan import replan
 from roblm.eval.rows import base_row, error_fields, sample_table, write_atomic
 from roblm.eval.summary import aggregate, read_samples, summarize
 from roblm.eval.workers import PlannerWorker, SimulationWorker, inline, needs_world, world_for

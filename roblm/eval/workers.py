@@ -95,7 +95,7 @@ class SimulationWorker:
                 "select_seconds": time.perf_counter() - t0}))
         return out
 
-    def first_failures(self, rows: list[dict], texts: list[str], executed: list[list[str]]) -> list[dict | None]:
+    def first_failures(self, rows: list[dict], texts: list[str], executed: list[list[dict]]) -> list[dict | None]:
         """Replanning: per sample, the first step of its plan that fails after the steps carried out (see
         `first_failure`), or None; an error becomes {"error": ...} and ends that sample's replanning."""
         out = []
@@ -112,7 +112,7 @@ class SimulationWorker:
         """One result row per (sample row, generated plan); failures become rows with `error` set."""
         out = []
         for r, p in zip(rows, planned):
-            if p.fields.get("error"):   # selection failed: the sample is an error row
+            if p.fields.get("error"):   # its selection or replanning failed: the sample is an error row
                 out.append(base_row(r, 0, self.cfg) | {"gen_seconds": p.seconds} | p.fields)
                 continue
             for k, text in enumerate(p.texts or [""]):
