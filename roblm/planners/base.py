@@ -36,7 +36,6 @@ class Planner(ABC):
 
     name: str = ""
     inline = False          # cheap enough to run beside the simulator: no pool of its own
-    replans = False         # can continue a plan after a failed step (`continue_plans`, --replan)
 
     @classmethod
     def needs_world(cls, cfg) -> bool:

@@ -16,7 +16,6 @@ class RobLMPlanner(Planner):
     """Loads the checkpoint once (on the GPU where there is one) and generates with the run's decoding."""
 
     name = "roblm"
-    replans = True
 
     def __init__(self, cfg, world=None, threads: int | None = None, device: str | None = None):
         super().__init__(cfg, world)
