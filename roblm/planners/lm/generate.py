@@ -255,12 +255,10 @@ def generate(m: LoadedModel, prompts: list[tuple[str, ...]], cfg: GenerationConf
         sampler = TopKTopPSampler(cfg.top_k, cfg.top_p, tok.eos_token_id) if cfg.decoding == "sample" else None
         if sampler is not None:
             processors.append(sampler)
-        if processors:
-            kw["logits_processor"] = processors
-        if cfg.decoding == "sample" and n_ret > 1 and n > 1:
-            kw["cache"] = shared_prompt_cache(model, ids, att, n_ret)
-            ids, att = ids.repeat_interleave(n_ret, 0), att.repeat_interleave(n_ret, 0)
-        elif cfg.decoding != "beam":
+        kw["logits_processor"] = processors
+        if cfg.decoding != "beam":
+            if n_ret > 1 and n > 1:   # sampling: each prompt's cache computed once for its N rows
+                kw["cache"] = shared_prompt_cache(model, ids, att, n_ret)
             ids, att = ids.repeat_interleave(n_ret, 0), att.repeat_interleave(n_ret, 0)
         # the model may sit on a GPU (generation actors move it there): inputs go where it is
         gen = model.generate(input_ids=ids.to(model.device), attention_mask=att.to(model.device), **kw)[:, n:]
