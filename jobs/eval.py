@@ -41,6 +41,8 @@ class EvalOptions:
     select: str = opt("first", "first: a row per generated plan; feasible: per sample the first candidate the "
                       "simulator can execute (never checking the goal)", choices=("first", "feasible"))
     candidates: int = opt(0, "with --select feasible: N candidates per sample (sets --num-samples)")
+    greedy_first: bool = opt(False, "with --select feasible: the greedy plan is the first candidate and is executed "
+                             "first; the other N-1 are decoded only for samples where one of its steps fails")
     replan: int = opt(0, "roblm: when a simulated step fails, keep the steps carried out and decode the rest again "
                       "(greedy, constrained, the failed step banned at its position), at most R times a sample")
     candidate_cap: int = opt(32, "most grounding candidates tried per step")
@@ -109,7 +111,8 @@ class EvalOptions:
             data=self.data, alfred=self.alfred, layouts=self.layouts or os.path.join(self.alfred, "layouts"),
             planner=self.planner, checkpoint=self.checkpoint or None, splits=tuple(self.splits.split(",")),
             context=self.context, symbols=self.symbols, instructions=self.instructions, decoding=self.decoding,
-            num_samples=self.candidates or self.num_samples, select=self.select, replan=self.replan,
+            num_samples=self.candidates or self.num_samples, select=self.select,
+            greedy_first=self.greedy_first, replan=self.replan,
             constrained=self.constrained, candidate_cap=self.candidate_cap, fd_time_limit=self.fd_time_limit,
             validate=self.fd_validate, use_ids=self.use_ids, per_trajectory=self.per_trajectory, seed=self.seed,
             shard_size=self.shard_size, max_samples=self.max_samples or None, simulator=self.simulator,

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from typing import Iterable, Sequence
 
 from roblm.alfred.trajectories import Pose
@@ -58,6 +59,13 @@ def any_in_view(pose: Pose, points: Iterable[Point], horizon: float | None = Non
     return any(in_view(pose, p, horizon, radius) for p in points)
 
 
+@lru_cache(maxsize=1 << 18)
+def _any_in_view(pose: Pose, points: tuple[Point, ...], horizon: int, radius: float) -> bool:
+    # The grounding search and candidate selection ask the same pose about the same points again and again
+    # (a fixed receptacle's extent never moves): a pure function of its arguments, so its answers are kept.
+    return any_in_view(pose, points, horizon, radius)
+
+
 def seen_from(poses: Iterable[Pose | None]) -> frozenset[tuple[tuple[int, int], int, int]]:
     """The (grid cell, rotation, horizon) keys of the poses a fixed object was acted on from."""
     return frozenset((p.grid, p.rotation, p.horizon) for p in poses if p is not None)
@@ -71,7 +79,7 @@ def sees(pose: Pose, points: Sequence[Point], horizon: int | None = None, movabl
     h = pose.horizon if horizon is None else horizon
     if not movable and (pose.grid, pose.rotation, h) in recorded:
         return True
-    return any_in_view(pose, points, h, OBJECT_RADIUS_M if movable else 0.0)
+    return _any_in_view(pose, tuple(points), h, OBJECT_RADIUS_M if movable else 0.0)
 
 
 def nearest_in_view(pose: Pose, points: Sequence[Point]) -> Point | None:

@@ -127,6 +127,16 @@ class Scene:
     def receptacles(self) -> list[SceneObject]:
         return [o for o in self.objects.values() if o.receptacle]
 
+    @functools.cached_property
+    def fixed_by_pose(self) -> dict[tuple[tuple[int, int], int], frozenset[str]]:
+        """(grid cell, rotation) -> the fixed objects acted on from there (interaction pose, or trajectories')."""
+        out: dict = {}
+        for o in self.objects.values():
+            if not o.movable:
+                for key in {(p.grid, p.rotation) for p in (o.pose, *o.poses) if p is not None}:
+                    out.setdefault(key, set()).add(o.object_id)
+        return {k: frozenset(v) for k, v in out.items()}
+
 
 @dataclass(frozen=True)
 class Evidence:

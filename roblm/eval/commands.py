@@ -128,6 +128,10 @@ def register_evaluate(sub, common) -> None:
                    help="first: a row per generated plan; feasible: per sample the first candidate the simulator can "
                         "execute step by step (never checking the goal), else the one with most executable steps")
     p.add_argument("--candidates", type=int, default=None, help="with --select feasible: N candidates (--num-samples)")
+    p.add_argument("--greedy-first", action="store_true",
+                   help="with --select feasible: the greedy plan is the first candidate and is executed first; the "
+                        "other N-1 are decoded only for samples where one of its steps fails (the same choice "
+                        "rule, decoding N only where it is needed)")
     p.add_argument("--replan", type=int, default=0, metavar="R",
                    help="with --simulate: when a step fails, keep the steps carried out and decode the rest again "
                         "(greedy, constrained, the failed step banned at its position), at most R times a sample")
@@ -149,7 +153,7 @@ def register_evaluate(sub, common) -> None:
                           splits=tuple(args.splits.split(",")), context=context, symbols=symbols,
                           instructions=instructions,
                           decoding=args.decoding, num_samples=args.candidates or args.num_samples, top_k=args.top_k,
-                          top_p=args.top_p, select=args.select, replan=args.replan,
+                          top_p=args.top_p, select=args.select, greedy_first=args.greedy_first, replan=args.replan,
                           num_beams=args.num_beams, batch_size=args.batch_size, max_new_tokens=args.max_new_tokens,
                           constrained=args.constrained, seed=args.seed, simulate=args.simulate,
                           candidate_cap=args.candidate_cap, reach=args.reach, max_samples=args.max_samples)

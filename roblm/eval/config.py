@@ -50,6 +50,7 @@ class EvalConfig:
     max_new_tokens: int = 256
     constrained: bool = False
     select: str = "first"                 # first: every generated plan is a row; feasible: the first executable one
+    greedy_first: bool = False            # feasible: the greedy plan first, the other candidates only where it fails
     candidate_cap: int = DEFAULT_CANDIDATE_CAP
     replan: int = 0                       # after a failed step, decode the rest again (that step banned), R times
     fd_time_limit: float = 30.0
@@ -82,6 +83,9 @@ class EvalConfig:
         if self.select == "feasible" and (not self.simulate or self.decoding == "greedy" or self.num_samples < 2):
             raise OptionError("--select feasible: needs simulation and several candidates "
                               "(--decoding sample or beam, --num-samples / --candidates N >= 2)")
+        if self.greedy_first and (self.select != "feasible" or self.planner != "roblm"):
+            raise OptionError("--greedy-first: a choice among a RobLM checkpoint's candidates (--planner roblm "
+                              "--select feasible --candidates N)")
         if self.replan < 0:
             raise OptionError(f"--replan {self.replan}: replans per sample, 0 or more")
         if self.replan and (self.planner != "roblm" or not self.simulate):

@@ -22,8 +22,8 @@ SAMPLE_SCHEMA = pa.schema([
     ("task", pa.string()), ("task_type", pa.string()), ("floor_plan", pa.string()), ("source", pa.string()),
     ("planner", pa.string()), ("context", pa.string()), ("symbols", pa.bool_()), ("instructions", pa.string()),
     ("decoding", pa.string()), ("constrained", pa.bool_()), ("use_ids", pa.bool_()), ("reach", pa.string()),
-    ("select", pa.string()), ("candidates", pa.int32()), ("chosen_rank", pa.int32()),
-    ("candidate_steps_ok", pa.list_(pa.int32())), ("select_seconds", pa.float64()),
+    ("select", pa.string()), ("greedy_first", pa.bool_()), ("candidates", pa.int32()), ("chosen_rank", pa.int32()),
+    ("candidate_steps_ok", pa.list_(pa.int32())), ("chosen_feasible", pa.bool_()), ("select_seconds", pa.float64()),
     ("replan", pa.int32()), ("initial_plan", pa.string()), ("n_replans", pa.int32()), ("replans", pa.list_(_REPLAN)), ("replan_seconds", pa.float64()),
     ("goal", pa.string()),
     ("target_plan", pa.string()), ("generated", pa.string()), ("parsed_plan", pa.string()), ("parsed", pa.bool_()),
@@ -50,7 +50,7 @@ def base_row(r: dict, sample: int, cfg) -> dict:
             "context": cfg.context if cfg.planner == "roblm" else "", "symbols": cfg.symbols,
             "instructions": cfg.instructions if cfg.planner == "roblm" else "",
             "decoding": cfg.decoding, "constrained": cfg.constrained, "use_ids": cfg.use_ids, "reach": cfg.reach,
-            "select": cfg.select, "replan": cfg.replan,
+            "select": cfg.select, "greedy_first": cfg.greedy_first, "replan": cfg.replan,
             "goal": r.get("goal"), "target_plan": r.get("plan"), "simulated": False, "error": None, "error_kind": None}
 
 

@@ -14,6 +14,7 @@ import pyarrow as pa
 
 from roblm import storage
 from roblm.dataset.samples import World, load_samples
+from roblm.eval.candidates import select
 from roblm.eval.config import EvalConfig, git_commit, now, provenance
 from roblm.eval.replan import replan
 from roblm.eval.rows import base_row, error_fields, sample_table, write_atomic
@@ -71,7 +72,10 @@ def process_shard(rows: list[dict], cfg: EvalConfig, planner, sim, call=lambda f
                 out = [base_row(r, 0, cfg) | error_fields(e) for r in live]
             else:
                 if cfg.select == "feasible":
-                    planned = call(sim.select, live, planned)
+                    try:
+                        planned = select(live, planned, cfg, planner, sim, call)
+                    except Exception as e:   # a batch of more candidates failed: its samples become error rows
+                        planned = [replace(p, texts=[], fields=p.fields | error_fields(e)) for p in planned]
                 if cfg.replan:
                     try:
                         planned = replan(live, planned, cfg, planner, sim, call)

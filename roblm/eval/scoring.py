@@ -91,10 +91,10 @@ def first_failure(scene: Scene, traj: Trajectory, text: str, executed: list[dict
 
 
 def select_feasible(scene: Scene, traj: Trajectory, texts: list[str], candidate_cap: int = DEFAULT_CANDIDATE_CAP,
-                    backend=None) -> tuple[int, list[int]]:
+                    backend=None) -> tuple[int, list[int], bool]:
     """Feasibility-checked decoding: the first candidate (in the planner's order) that parses and whose every step
-    the simulator can execute, else the one with the most executable steps (ties: the higher ranked); and each
-    candidate's executable-step count. It checks only what a robot can check, that its actions are possible:
+    the simulator can execute, else the one with the most executable steps (ties: the higher ranked); each
+    candidate's executable-step count; and whether the chosen one executes every step. It checks only what a robot can check, that its actions are possible:
     no task type is given, so the goal conditions are never evaluated."""
     backend = backend or SymbolicBackend()
     oks, best, known = [], None, {}
@@ -106,6 +106,6 @@ def select_feasible(scene: Scene, traj: Trajectory, texts: list[str], candidate_
         oks.append(ok)
         if best is None and parsed.ok and parsed.plan.steps and ok == len(parsed.plan.steps):
             best = rank
-    if best is None:
-        best = max(range(len(texts)), key=lambda r: (oks[r], -r))
-    return best, oks
+    if best is not None:
+        return best, oks, True
+    return max(range(len(texts)), key=lambda r: (oks[r], -r)), oks, False

@@ -47,6 +47,9 @@ class PlannerWorker:
     def continue_plans(self, rows: list[dict], prefixes: list[str], bans: list) -> tuple[list[str], float]:
         return self.planner.continue_plans(rows, prefixes, bans)
 
+    def more_candidates(self, rows: list[dict]) -> list[Planned]:
+        return self.planner.more_candidates(rows)
+
 
 class SimulationWorker:
     """Keeps trajectories and scenes of the splits cached; scores and executes plans (a Ray actor's class)."""
@@ -78,12 +81,12 @@ class SimulationWorker:
         sample whose selection fails keeps its error in `fields` and becomes an error row."""
         out = []
         for r, p in zip(rows, planned):
-            if len(p.texts) < 2:
+            if not p.texts or (len(p.texts) < 2 and not self.cfg.greedy_first):
                 out.append(p)
                 continue
             t0 = time.perf_counter()
             try:
-                rank, oks = select_feasible(self.world.scene(r["split"], r["trial_id"]),
+                rank, oks, feasible = select_feasible(self.world.scene(r["split"], r["trial_id"]),
                                             self.world.trajectory(r["split"], r["trial_id"]), p.texts,
                                             self.cfg.candidate_cap, self.backend)
             except Exception as e:  # the sample stays a row: an error row
@@ -91,8 +94,8 @@ class SimulationWorker:
                 continue
             # one row per sample: its planner time is that of all its candidates
             out.append(replace(p, texts=[p.texts[rank]], seconds=p.seconds * len(p.texts), fields=p.fields | {
-                "candidates": len(p.texts), "chosen_rank": rank, "candidate_steps_ok": oks,
-                "select_seconds": time.perf_counter() - t0}))
+                "candidates": len(p.texts), "chosen_rank": rank, "candidate_steps_ok": oks, "chosen_feasible": feasible,
+                "select_seconds": p.fields.get("select_seconds", 0.0) + time.perf_counter() - t0}))
         return out
 
     def first_failures(self, rows: list[dict], texts: list[str], executed: list[list[dict]]) -> list[dict | None]:

@@ -102,6 +102,12 @@ class Simulator(ABC):
     @abstractmethod
     def object_ids(self) -> list[str]: ...
 
+    def fixed_at(self, key: tuple[tuple[int, int], int]) -> set[str]:
+        """Fixed objects acted on from this (grid cell, rotation): their interaction pose, or a pose a trajectory
+        of the floor plan acted on them from."""
+        return {o for o in self.object_ids() if not (ob := self.object(o)).movable
+                and any((p.grid, p.rotation) == key for p in (ob.pose, *ob.poses) if p is not None)}
+
     @abstractmethod
     def instances(self, word: str) -> list[str]:
         """Present objects an argument word names: its type, or that type's slices."""

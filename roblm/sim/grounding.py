@@ -226,11 +226,7 @@ def primitives(sim: Simulator, step: PlanStep, inst: str) -> list[Callable[[], A
 def sharing_pose(sim: Simulator, pose: Pose | None) -> set[str]:
     """Fixed objects at `pose`: whose interaction pose it is, or that a trajectory of the floor plan acted on from
     there (in ALFRED's PDDL these share one location)."""
-    if pose is None:
-        return set()
-    key = (pose.grid, pose.rotation)
-    return {o for o in sim.object_ids() if not (ob := sim.object(o)).movable
-            and any((p.grid, p.rotation) == key for p in (ob.pose, *ob.poses) if p is not None)}
+    return set() if pose is None else sim.fixed_at((pose.grid, pose.rotation))
 
 
 def precheck(sim: Simulator, step: PlanStep) -> str:

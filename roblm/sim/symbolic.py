@@ -113,6 +113,9 @@ class SymbolicSimulator(Simulator):
             ids = self._ids_cache[key] = [o for o in self.objects if self.present(o)]
         return ids
 
+    def fixed_at(self, key: tuple[tuple[int, int], int]) -> set[str]:
+        return set(self.scene.fixed_by_pose.get(key, ()))   # fixed objects are never sliced: always present
+
     def instances(self, word: str) -> list[str]:
         """Present objects whose type word is `word` or its slices, e.g. `apple` -> apples or apple slices."""
         return [o for o in self.by_word.get(word, ()) if self.present(o)]

@@ -191,12 +191,12 @@ def test_feasible_selection_never_checks_the_goal(prepared_sample, monkeypatch):
         raise AssertionError("the selector read the goal")
     monkeypatch.setattr(grounding, "goal_conditions", goal_check)
     scene, traj = sim.world.scene(r["split"], r["trial_id"]), sim.world.trajectory(r["split"], r["trial_id"])
-    rank, oks = select_feasible(scene, traj, [bad, no_goto, truth, truth], backend=sim.backend)
-    assert rank == 2 and oks[2] == len(truth.split()) and oks[1] < len(no_goto.split())
+    rank, oks, feasible = select_feasible(scene, traj, [bad, no_goto, truth, truth], backend=sim.backend)
+    assert rank == 2 and feasible and oks[2] == len(truth.split()) and oks[1] < len(no_goto.split())
     n = len(truth.split())
     impossible = f"{truth} {n}.SliceObject(sofa)"   # every step of the truth, then one no robot could do
-    rank, oks = select_feasible(scene, traj, [bad, impossible], backend=sim.backend)   # none feasible: most steps
-    assert rank == 1 and oks == [0, n]
+    rank, oks, feasible = select_feasible(scene, traj, [bad, impossible], backend=sim.backend)   # none feasible: most steps
+    assert rank == 1 and oks == [0, n] and not feasible
 
 
 def test_feasible_rows_record_candidates_rank_and_steps(prepared_sample, tmp_path):

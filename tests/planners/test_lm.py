@@ -246,3 +246,18 @@ def test_ranked_samples_are_the_same_draws_most_likely_first(prepared, checkpoin
             lp = torch.log_softmax(logits[n - 1:-1], -1).gather(-1, torch.tensor(ids[n:])[:, None]).sum()
             lps.append(float(lp))
         assert all(x >= y - 1e-3 for x, y in zip(lps, lps[1:])), lps
+
+
+def test_in_place_cache_gives_the_plans_of_transformers_cache(prepared, checkpoint, monkeypatch):
+    """Greedy and sampled plans (shared prompt cache, rows repeated) with the in-place cache equal those with
+    transformers' DynamicCache, also across the buffers' growth (GROW shrunk to 3 positions)."""
+    from transformers import DynamicCache
+    from roblm.planners.lm import generate as g
+    m, _ = load_checkpoint(checkpoint[0])
+    df = pd.read_parquet(prepared / "valid_unseen.parquet").head(6)
+    prompts = list(zip(df.goal, df.context_scene_graph_symbols))
+    cfgs = (GenerationConfig(), GenerationConfig(decoding="sample", num_samples=4, rank=True))
+    monkeypatch.setattr(g.InPlaceLayer, "GROW", 3)
+    ours = [generate(m, prompts, c).texts for c in cfgs]
+    monkeypatch.setattr(g, "in_place_cache", lambda: DynamicCache(config=m.model.config))
+    assert ours == [generate(m, prompts, c).texts for c in cfgs]

@@ -7,7 +7,8 @@ from typing import Sequence
 
 import torch
 from tqdm import tqdm
-from transformers import LogitsProcessor, LogitsProcessorList
+from transformers import Cache, LogitsProcessor, LogitsProcessorList
+from transformers.cache_utils import DynamicLayer
 
 from roblm.alfred.trajectories import HIGH_ACTIONS
 from roblm.planners.base import Ban
@@ -194,6 +195,36 @@ class TopKTopPSampler(LogitsProcessor):
         return torch.full_like(scores, float("-inf")).scatter_(-1, tok, 0.0)
 
 
+class InPlaceLayer(DynamicLayer):
+    """A key/value cache layer written in place into buffers grown 128 positions at a time: DynamicLayer
+    concatenates the whole cache for every new token, which took half of sampled decoding's time on CPU. Views
+    of the filled part are returned; a method that replaces them (repeating rows, beam reordering) is adopted
+    into new buffers at the next update."""
+
+    GROW = 128
+    _buf: tuple[torch.Tensor, torch.Tensor] | None = None
+    _view: torch.Tensor | None = None
+
+    def update(self, key_states: torch.Tensor, value_states: torch.Tensor, *args, **kwargs):
+        if not self.is_initialized:
+            self.lazy_initialization(key_states, value_states)
+        n = self.keys.shape[-2] if self.keys.numel() else 0
+        end = n + key_states.shape[-2]
+        if self.keys is not self._view or end > self._buf[0].shape[-2]:
+            shape = (*key_states.shape[:2], end + self.GROW, key_states.shape[-1])
+            self._buf = (key_states.new_empty(shape), value_states.new_empty(shape))
+            if n:
+                self._buf[0][:, :, :n], self._buf[1][:, :, :n] = self.keys, self.values
+        self._buf[0][:, :, n:end], self._buf[1][:, :, n:end] = key_states, value_states
+        self.keys = self._view = self._buf[0][:, :, :end]
+        self.values = self._buf[1][:, :, :end]
+        return self.keys, self.values
+
+
+def in_place_cache() -> Cache:
+    return Cache(layer_class_to_replicate=InPlaceLayer)
+
+
 @dataclass
 class Generation:
     texts: list[list[str]]          # per sample, num_samples (or 1) plan texts
@@ -256,9 +287,9 @@ def generate(m: LoadedModel, prompts: list[tuple[str, ...]], cfg: GenerationConf
         if sampler is not None:
             processors.append(sampler)
         kw["logits_processor"] = processors
-        if cfg.decoding != "beam":
-            if n_ret > 1 and n > 1:   # sampling: each prompt's cache computed once for its N rows
-                kw["cache"] = shared_prompt_cache(model, ids, att, n_ret)
+        if cfg.decoding != "beam":   # (beam search reorders its cache every step: no gain in place)
+            # sampling: each prompt's cache computed once for its N rows
+            kw["cache"] = shared_prompt_cache(model, ids, att, n_ret) if n_ret > 1 and n > 1 else in_place_cache()
             ids, att = ids.repeat_interleave(n_ret, 0), att.repeat_interleave(n_ret, 0)
         # the model may sit on a GPU (generation actors move it there): inputs go where it is
         gen = model.generate(input_ids=ids.to(model.device), attention_mask=att.to(model.device), **kw)[:, n:]
@@ -280,9 +311,8 @@ def shared_prompt_cache(model, ids: torch.Tensor, att: torch.Tensor, n: int):
     """The prompts' key/value cache computed once and repeated for each prompt's n sampled rows (all but the
     last prompt token, which generation feeds): the same plans as computing it n times, in 2/3 of the time for
     scene-graph prompts on CPU."""
-    from transformers import DynamicCache
     pos = (att.cumsum(-1) - 1).masked_fill(att == 0, 1)   # as generation numbers left-padded positions
-    cache = DynamicCache(config=model.config)
+    cache = in_place_cache()
     model(input_ids=ids[:, :-1].to(model.device), attention_mask=att[:, :-1].to(model.device),
           position_ids=pos[:, :-1].to(model.device), cache=cache, use_cache=True)
     cache.batch_repeat_interleave(n)

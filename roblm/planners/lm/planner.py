@@ -39,10 +39,20 @@ class RobLMPlanner(Planner):
                                    ) if cfg.constrained or cfg.replan else frozenset()
         # continuations after a failed step: greedy, constrained (the ban needs the grammar)
         self.continuation = replace(self.gen, decoding="greedy", num_samples=1, constrained=True)
+        # --greedy-first: the greedy plan, then the other N-1 candidates where one of its steps fails
+        self.first = replace(self.gen, decoding="greedy", num_samples=1) if cfg.greedy_first else self.gen
+        self.rest = replace(self.gen, num_samples=max(1, cfg.num_samples - 1))
 
     def plan(self, rows: list[dict]) -> list[Planned]:
+        return self._planned(rows, self.first)
+
+    def more_candidates(self, rows: list[dict]) -> list[Planned]:
+        """--greedy-first: per row, the N-1 candidates after its greedy plan (the run's decoding, ranked)."""
+        return self._planned(rows, self.rest)
+
+    def _planned(self, rows: list[dict], gen: GenerationConfig) -> list[Planned]:
         from roblm.planners.lm.generate import generate_for
-        texts, seconds = generate_for(self.m, rows, self.col, self.gen, self.domain, self.cfg.instructions)
+        texts, seconds = generate_for(self.m, rows, self.col, gen, self.domain, self.cfg.instructions)
         per = seconds / max(1, sum(len(t) for t in texts))
         return [Planned(list(t), per) for t in texts]
 
