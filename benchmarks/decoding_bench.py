@@ -27,6 +27,10 @@ MODES = {
     "feasible8_replan2": ["--decoding", "sample", "--candidates", "8", "--select", "feasible", "--constrained",
                           "--replan", "2"],
     "replan2": ["--constrained", "--replan", "2"],
+    "greedy_first8": ["--decoding", "sample", "--candidates", "8", "--select", "feasible", "--greedy-first",
+                      "--constrained"],
+    "greedy_first8_replan2": ["--decoding", "sample", "--candidates", "8", "--select", "feasible", "--greedy-first",
+                              "--constrained", "--replan", "2"],
 }
 
 

@@ -10,7 +10,8 @@ DIR = Path(__file__).resolve().parent / "results" / "decoding"
 MODELS = [("none", "no context"), ("sg", "scene graph"), ("steps", "steps + scene graph")]
 MODES = [("greedy", "greedy"), ("constrained", "constrained"), ("replan2", "constrained + replan R=2"),
          ("replan4", "constrained + replan R=4"), ("feasible8", "feasible N=8 (sampled)"),
-         ("feasible8_replan2", "feasible N=8 (sampled) + replan R=2"), ("beam8", "feasible N=8 (beams)"),
+         ("feasible8_replan2", "feasible N=8 (sampled) + replan R=2"), ("gf8", "feasible N=8, greedy first"),
+         ("gf8_replan2", "feasible N=8, greedy first + replan R=2"), ("beam8", "feasible N=8 (beams)"),
          ("beam8_replan2", "feasible N=8 (beams) + replan R=2")]
 
 
