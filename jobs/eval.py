@@ -69,7 +69,11 @@ class EvalOptions:
     shard_size: int = opt(64, "annotations per shard (one Ray task each)")
     planner_actors: int = opt(1, "planner actors: roblm generation actors (each loads the model once), fd solver "
                               "actors (the expert plans inside the simulator actors)")
+    generation_threads: int = opt(1, "roblm on CPUs: torch threads of each generation actor (it asks Ray for one CPU "
+                                  "whatever this is)")
     simulator_actors: int = opt(1, "simulator actors (each caches trajectories and scenes)")
+    max_in_flight: int = opt(0, "shards submitted at once (0: 2 per actor of the larger pool); more keeps both pools "
+                             "busy when a shard goes back and forth between them (--greedy-first, --replan)")
     actor_start_timeout: float = opt(600.0, "seconds for every actor to be placed and ready; then the job stops "
                                      "naming the resources it asked for and the cluster's")
     gpus_per_actor: float = opt(0.0, "GPUs each roblm planner actor asks Ray for, whatever the cluster holds at "
@@ -104,7 +108,9 @@ class EvalOptions:
         for name in ("gpus_per_actor", "thor_gpus", "thor_memory_gb"):
             if getattr(self, name) < 0:
                 raise OptionError(f"--{name.replace('_', '-')} {getattr(self, name)}: not negative")
-        for name in ("planner_actors", "simulator_actors"):
+        if self.max_in_flight < 0:
+            raise OptionError(f"--max-in-flight {self.max_in_flight}: 0 (default) or more")
+        for name in ("planner_actors", "simulator_actors", "generation_threads"):
             if getattr(self, name) < 1:
                 raise OptionError(f"--{name.replace('_', '-')} {getattr(self, name)}: at least 1")
         self.config = EvalConfig(
@@ -183,7 +189,8 @@ def main(argv=None) -> int:
                      num_cpus=None if address or not o.ray_num_cpus else o.ray_num_cpus)
             ray_init_s = time.perf_counter() - t_init
             plan = RayPlan(o.planner_actors, o.simulator_actors, o.gpus_per_actor, thor_gpus=o.thor_gpus,
-                           thor_memory_gb=o.thor_memory_gb, actor_start_timeout=o.actor_start_timeout)
+                           thor_memory_gb=o.thor_memory_gb, actor_start_timeout=o.actor_start_timeout,
+                           generation_threads=o.generation_threads, max_in_flight=o.max_in_flight or None)
             info = run_ray(cfg, o.out, o.run_id or None, o.resume, plan, commit=o.git_commit or None,
                            timings={"ray_init_s": round(ray_init_s, 2)})
     except (RuntimeError, ValueError) as e:   # ThorUnavailable, a config clash: the cause, not a traceback

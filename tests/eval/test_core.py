@@ -87,6 +87,9 @@ def _job(*args):
     (["--planner", "expert", "--data", "/nonexistent"], "--data: /nonexistent not found"),
     (["--planner", "expert", "--shard-size", "0"], "--shard-size 0"),
     (["--planner", "fd", "--replan", "2"], "--replan: needs a RobLM checkpoint"),
+    (["--planner", "expert", "--greedy-first"], "--greedy-first: a choice among a RobLM checkpoint's candidates"),
+    (["--planner", "expert", "--max-in-flight", "-1"], "--max-in-flight -1"),
+    (["--planner", "expert", "--generation-threads", "0"], "--generation-threads 0"),
 ])
 def test_bad_options_exit_2_before_ray_starts(prepared_sample, args, says):
     base = ["--data", str(prepared_sample), "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS)]
