@@ -94,8 +94,9 @@ def select_feasible(scene: Scene, traj: Trajectory, texts: list[str], candidate_
                     backend=None) -> tuple[int, list[int], bool]:
     """Feasibility-checked decoding: the first candidate (in the planner's order) that parses and whose every step
     the simulator can execute, else the one with the most executable steps (ties: the higher ranked); each
-    candidate's executable-step count; and whether the chosen one executes every step. It checks only what a robot can check, that its actions are possible:
-    no task type is given, so the goal conditions are never evaluated."""
+    candidate's executable-step count; and whether the chosen one executes every step. It checks only what a
+    robot can check, that its actions are possible: no task type is given, so the goal conditions are never
+    evaluated."""
     backend = backend or SymbolicBackend()
     oks, best, known = [], None, {}
     for rank, text in enumerate(texts):

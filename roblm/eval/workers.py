@@ -87,8 +87,8 @@ class SimulationWorker:
             t0 = time.perf_counter()
             try:
                 rank, oks, feasible = select_feasible(self.world.scene(r["split"], r["trial_id"]),
-                                            self.world.trajectory(r["split"], r["trial_id"]), p.texts,
-                                            self.cfg.candidate_cap, self.backend)
+                                                      self.world.trajectory(r["split"], r["trial_id"]), p.texts,
+                                                      self.cfg.candidate_cap, self.backend)
             except Exception as e:  # the sample stays a row: an error row
                 out.append(replace(p, texts=[], fields=p.fields | error_fields(e)))
                 continue

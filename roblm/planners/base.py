@@ -58,6 +58,10 @@ class Planner(ABC):
         the ban's position; and the seconds it took."""
         raise NotImplementedError(f"the {self.name} planner cannot replan")
 
+    def more_candidates(self, rows: list[dict]) -> list[Planned]:
+        """--greedy-first: per row, the candidates after its greedy plan (`plan` gave that plan alone)."""
+        raise NotImplementedError(f"the {self.name} planner has no candidates beyond its plan")
+
     @staticmethod
     def summarize(df) -> dict:
         """Planner-specific figures of a run's sample rows (a pandas DataFrame) for summary.json."""

@@ -240,15 +240,16 @@ def test_generation_actors_ask_for_the_gpus_stated(ray_head, prepared_sample, ti
     assert info.summary["rows"] == 8 and info.summary["errors"] == 0
 
 
+@pytest.mark.parametrize("greedy_first", [False, True])
 def test_feasible_candidates_and_replans_are_simulated_across_simulator_actors(ray_head, prepared_sample,
-                                                                              tiny_checkpoint, tmp_path):
+                                                                              tiny_checkpoint, tmp_path, greedy_first):
     """--select feasible --replan on Ray: shards (each with its samples' N candidates) go to two simulator actors,
-    each replan back to the generation actor; the rows equal the in-process run's (the sampler is seeded per
-    shard)."""
+    each replan (with --greedy-first, each batch of more candidates) back to the generation actor; the rows equal
+    the in-process run's (the sampler is seeded per call)."""
     import ray
     from roblm.eval.ray_runner import RayPlan, run_ray
     cfg = cfg_for(prepared_sample, tiny_checkpoint, splits=("valid_seen",), shard_size=4, decoding="sample",
-                  num_samples=4, select="feasible", replan=1, constrained=True)
+                  num_samples=4, select="feasible", replan=1, constrained=True, greedy_first=greedy_first)
     local = run_local(cfg, tmp_path, "local")
     ray.init(address=ray_head["gcs"], log_to_driver=False)
     try:
@@ -259,7 +260,9 @@ def test_feasible_candidates_and_replans_are_simulated_across_simulator_actors(r
     finally:
         ray.shutdown()
     df = rows_of(info.out)
-    assert len(df) == len(rows_of(local.out)) and (df.candidates == 4).all() and df.error.isna().all()
+    assert len(df) == len(rows_of(local.out)) and df.error.isna().all()
+    # greedy first: 1 candidate where the greedy plan executes, else all 4
+    assert (df.candidates.isin([1, 4]).all() and (df.candidates == 4).any()) if greedy_first else (df.candidates == 4).all()
     timing = ["config_hash", "select_seconds", "replan_seconds"]
     pd.testing.assert_frame_equal(stable(df).drop(columns=timing), stable(rows_of(local.out)).drop(columns=timing))
     assert (df.n_replans > 0).any()
