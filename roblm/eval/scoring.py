@@ -91,14 +91,14 @@ def first_failure(scene: Scene, traj: Trajectory, text: str, executed: list[dict
 
 
 def select_feasible(scene: Scene, traj: Trajectory, texts: list[str], candidate_cap: int = DEFAULT_CANDIDATE_CAP,
-                    backend=None) -> tuple[int, list[int], bool]:
+                    backend=None, known: dict[str, int] | None = None) -> tuple[int, list[int], bool]:
     """Feasibility-checked decoding: the first candidate (in the planner's order) that parses and whose every step
     the simulator can execute, else the one with the most executable steps (ties: the higher ranked); each
     candidate's executable-step count; and whether the chosen one executes every step. It checks only what a
     robot can check, that its actions are possible: no task type is given, so the goal conditions are never
-    evaluated."""
+    evaluated. `known`: executable-step counts of plans already executed (not executed again)."""
     backend = backend or SymbolicBackend()
-    oks, best, known = [], None, {}
+    oks, best, known = [], None, dict(known or {})
     for rank, text in enumerate(texts):
         parsed = parse_plan(text)
         if text not in known:   # sampled candidates repeat: each distinct plan is executed once

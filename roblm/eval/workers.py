@@ -86,9 +86,11 @@ class SimulationWorker:
                 continue
             t0 = time.perf_counter()
             try:
+                # a second selection (--greedy-first) has the leading candidates' counts from the first
+                known = dict(zip(p.texts, p.fields.get("candidate_steps_ok") or []))
                 rank, oks, feasible = select_feasible(self.world.scene(r["split"], r["trial_id"]),
                                                       self.world.trajectory(r["split"], r["trial_id"]), p.texts,
-                                                      self.cfg.candidate_cap, self.backend)
+                                                      self.cfg.candidate_cap, self.backend, known)
             except Exception as e:  # the sample stays a row: an error row
                 out.append(replace(p, texts=[], fields=p.fields | error_fields(e)))
                 continue

@@ -174,10 +174,10 @@ class TopKTopPSampler(LogitsProcessor):
     the one left. The distribution of transformers' TopK and TopP warpers, drawn over the k best tokens instead
     of the whole vocabulary (its sort and torch.multinomial over every token took half of sampled decoding's
     time on CPU). `logprob`: per row, the log-likelihood of what it drew under the model's distribution (after
-    the processors before it: the grammar), up to and with <EOS>."""
+    the processors before it: the grammar), up to and with <EOS>; kept only with `track` (ranking needs it)."""
 
-    def __init__(self, top_k: int, top_p: float, eos: int):
-        self.top_k, self.top_p, self.eos = top_k, top_p, eos
+    def __init__(self, top_k: int, top_p: float, eos: int, track: bool = True):
+        self.top_k, self.top_p, self.eos, self.track = top_k, top_p, eos, track
         self.logprob: torch.Tensor | None = None
         self._done: torch.Tensor | None = None
 
@@ -186,6 +186,8 @@ class TopKTopPSampler(LogitsProcessor):
         probs = torch.softmax(vals, dim=-1)                                         # masked tokens: 0
         probs = probs.masked_fill(probs.cumsum(-1) - probs >= self.top_p, 0.0)      # after the mass reached p
         tok = idx.gather(-1, torch.multinomial(probs, 1))
+        if not self.track:
+            return torch.full_like(scores, float("-inf")).scatter_(-1, tok, 0.0)
         if self.logprob is None:
             self.logprob = torch.zeros(scores.shape[0], dtype=torch.float64)
             self._done = torch.zeros(scores.shape[0], dtype=torch.bool)
@@ -283,7 +285,8 @@ def generate(m: LoadedModel, prompts: list[tuple[str, ...]], cfg: GenerationConf
         if grammar is not None:
             processors.append(ConstrainedPlans(grammar, [words[i] for i in idx], rows_per, [starts[i] for i in idx],
                                                [bans[i] for i in idx] if bans else None))
-        sampler = TopKTopPSampler(cfg.top_k, cfg.top_p, tok.eos_token_id) if cfg.decoding == "sample" else None
+        sampler = TopKTopPSampler(cfg.top_k, cfg.top_p, tok.eos_token_id, cfg.rank) \
+            if cfg.decoding == "sample" else None
         if sampler is not None:
             processors.append(sampler)
         kw["logits_processor"] = processors
