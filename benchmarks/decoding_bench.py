@@ -3,7 +3,9 @@ checkpoint, split and machine; `python jobs/eval.py` end to end (its own local R
 simulator actor, two cores), and the job's shards phase alone.
 
 Usage: ROBLM_DATA=<prepare out> ROBLM_CHECKPOINT=<ckpt> [SPLIT=valid_seen] [MODES="greedy feasible8 ..."]
-python benchmarks/decoding_bench.py  → benchmarks/results/decoding_<name>.json (NAME=, default the checkpoint's)."""
+python benchmarks/decoding_bench.py  → benchmarks/results/decoding_<name>.json (NAME=, default the checkpoint's).
+A mode ending in `+transformers` runs it with `--decoder transformers` (transformers' generate, one model call per
+token) instead of roblm's loop."""
 from __future__ import annotations
 
 import json
@@ -37,7 +39,9 @@ MODES = {
 def run(out: Path, mode: str) -> dict:
     cmd = [sys.executable, str(ROOT / "jobs" / "eval.py"), "--data", DATA, "--alfred", str(ALFRED), "--checkpoint",
            CKPT, "--splits", SPLIT, "--out", str(out), "--run-id", mode, "--planner-actors", "1",
-           "--simulator-actors", "1", "--ray-num-cpus", "2", *MODES[mode]]
+           "--simulator-actors", "1", "--ray-num-cpus", "2", *MODES[mode.removesuffix("+transformers")]]
+    if mode.endswith("+transformers"):
+        cmd += ["--decoder", "transformers"]
     env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, env=env, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

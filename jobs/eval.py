@@ -38,6 +38,9 @@ class EvalOptions:
     decoding: str = opt("greedy", "greedy, sample or beam", choices=("greedy", "sample", "beam"))
     num_samples: int = opt(1, "sample: plans per goal")
     constrained: bool = opt(False, "grammar- and scene-constrained decoding")
+    decoder: str = opt("roblm", "greedy and sample: roblm's loop (one model call per choice: the tokens the plan "
+                       "grammar forces go with the chosen one; finished rows leave the batch) or transformers' "
+                       "generate, one call per token (beam search always)", choices=("roblm", "transformers"))
     select: str = opt("first", "first: a row per generated plan; feasible: per sample the first candidate the "
                       "simulator can execute (never checking the goal)", choices=("first", "feasible"))
     candidates: int = opt(0, "with --select feasible: N candidates per sample (sets --num-samples)")
@@ -119,7 +122,7 @@ class EvalOptions:
             context=self.context, symbols=self.symbols, instructions=self.instructions, decoding=self.decoding,
             num_samples=self.candidates or self.num_samples, select=self.select,
             greedy_first=self.greedy_first, replan=self.replan,
-            constrained=self.constrained, candidate_cap=self.candidate_cap, fd_time_limit=self.fd_time_limit,
+            constrained=self.constrained, decoder=self.decoder, candidate_cap=self.candidate_cap, fd_time_limit=self.fd_time_limit,
             validate=self.fd_validate, use_ids=self.use_ids, per_trajectory=self.per_trajectory, seed=self.seed,
             shard_size=self.shard_size, max_samples=self.max_samples or None, simulator=self.simulator,
             reach=self.reach, thor=thor_options(self) if self.simulator == "thor" else {})

@@ -155,7 +155,7 @@ def register_evaluate(sub, common) -> None:
                           decoding=args.decoding, num_samples=args.candidates or args.num_samples, top_k=args.top_k,
                           top_p=args.top_p, select=args.select, greedy_first=args.greedy_first, replan=args.replan,
                           num_beams=args.num_beams, batch_size=args.batch_size, max_new_tokens=args.max_new_tokens,
-                          constrained=args.constrained, seed=args.seed, simulate=args.simulate,
+                          constrained=args.constrained, decoder=args.decoder, seed=args.seed, simulate=args.simulate,
                           candidate_cap=args.candidate_cap, reach=args.reach, max_samples=args.max_samples)
         args.workers = 1   # one process: the model decodes on threads
         return run_preset(kw, args, lambda s: {

@@ -19,6 +19,7 @@ from roblm.sim.reach import REACH_MODES
 
 PLANNER_NAMES = ("roblm", "fd", "expert")   # roblm.planners.PLANNERS, without importing any planner
 DECODINGS = ("greedy", "sample", "beam")
+DECODERS = ("roblm", "transformers")   # roblm.planners.lm.options.DECODERS, without importing it
 SIMULATORS = ("symbolic", "thor")
 SELECTS = ("first", "feasible")
 FD_SEARCH = "lazy_greedy([ff()], preferred=[ff()])"
@@ -49,6 +50,7 @@ class EvalConfig:
     batch_size: int = 64
     max_new_tokens: int = 256
     constrained: bool = False
+    decoder: str = "roblm"                # greedy and sample: roblm's loop, or transformers' generate (the reference)
     select: str = "first"                 # first: every generated plan is a row; feasible: the first executable one
     greedy_first: bool = False            # feasible: the greedy plan first, the other candidates only where it fails
     candidate_cap: int = DEFAULT_CANDIDATE_CAP
@@ -74,12 +76,14 @@ class EvalConfig:
         for name, value, choices in (("planner", self.planner, PLANNER_NAMES), ("decoding", self.decoding, DECODINGS),
                                      ("context", self.context, CONTEXT_MODES), ("simulator", self.simulator, SIMULATORS),
                                      ("instructions", self.instructions, INSTRUCTIONS), ("select", self.select, SELECTS),
-                                     ("reach", self.reach, REACH_MODES)):
+                                     ("reach", self.reach, REACH_MODES), ("decoder", self.decoder, DECODERS)):
             if value not in choices:
                 raise OptionError(f"--{name} {value!r}: one of {', '.join(choices)}")
         for name in ("num_samples", "shard_size", "candidate_cap", "batch_size", "max_new_tokens", "num_beams"):
             if getattr(self, name) < 1:
                 raise OptionError(f"--{name.replace('_', '-')} {getattr(self, name)}: at least 1")
+        if self.decoding == "beam":   # beam search is transformers' (its continuations too)
+            self.decoder = "transformers"
         if self.select == "feasible" and (not self.simulate or self.decoding == "greedy" or self.num_samples < 2):
             raise OptionError("--select feasible: needs simulation and several candidates "
                               "(--decoding sample or beam, --num-samples / --candidates N >= 2)")

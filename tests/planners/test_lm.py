@@ -6,7 +6,8 @@ import pytest
 import torch
 from safetensors.torch import load_file
 
-from roblm.planners.lm.generate import GenerationConfig, PlanGrammar, generate
+from roblm.planners.lm.generate import GenerationConfig, generate
+from roblm.planners.lm.grammar import PlanGrammar
 from roblm.planners.lm.model import SYMBOLS, encode_sample, load_checkpoint, train_tokenizer
 from roblm.dataset.plan import parse_plan
 from roblm.planners.lm.train import TrainOptions, train
@@ -112,7 +113,7 @@ def test_grammar_states(checkpoint):
     assert bad not in g.allowed(g.start(), args)
     # a ban with the first argument only: at step 2, no PutObject of the soap bar, anywhere; elsewhere it is allowed
     from roblm.planners.base import Ban
-    from roblm.planners.lm.generate import ArgWords
+    from roblm.planners.lm.grammar import ArgWords
     w = ArgWords(g, frozenset({"sink", "soapbar", "cloth"}), Ban(2, "PutObject", ("soapbar",)))
 
     def admits(text: str, step: int) -> bool:
@@ -256,8 +257,45 @@ def test_in_place_cache_gives_the_plans_of_transformers_cache(prepared, checkpoi
     m, _ = load_checkpoint(checkpoint[0])
     df = pd.read_parquet(prepared / "valid_unseen.parquet").head(6)
     prompts = list(zip(df.goal, df.context_scene_graph_symbols))
-    cfgs = (GenerationConfig(), GenerationConfig(decoding="sample", num_samples=4, rank=True))
+    cfgs = (GenerationConfig(), GenerationConfig(decoding="sample", num_samples=4, rank=True),
+            GenerationConfig(decoder="transformers"),
+            GenerationConfig(decoding="sample", num_samples=4, rank=True, decoder="transformers"))
     monkeypatch.setattr(g.InPlaceLayer, "GROW", 3)
     ours = [generate(m, prompts, c).texts for c in cfgs]
     monkeypatch.setattr(g, "in_place_cache", lambda: DynamicCache(config=m.model.config))
     assert ours == [generate(m, prompts, c).texts for c in cfgs]
+
+
+def test_own_loop_gives_transformers_plans_in_fewer_model_calls(prepared, checkpoint):
+    """roblm's loop (forced tokens fed with the chosen one, finished rows dropped) writes the plans transformers'
+    generate writes: greedy, constrained, continuations with a ban, and sampling with k=1 (ranked); in under half
+    the model calls when constrained (a step's number, dot and brackets cost none)."""
+    from roblm.planners.base import Ban
+    from roblm.planners.lm import decoder
+    m, _ = load_checkpoint(checkpoint[0])
+    df = pd.read_parquet(prepared / "valid_unseen.parquet")
+    prompts = list(zip(df.goal, df.context_scene_graph_symbols))
+    words = [frozenset(w.strip() for w in t.split("=", 1)[1].rstrip("]").split(",")) for t in df.context_scene_knowledge_words]
+    calls = []
+    hook = m.model.register_forward_hook(lambda *a: calls.append(1))
+    runs = {}
+    for name in ("roblm", "transformers"):
+        con = GenerationConfig(constrained=True, batch_size=7, decoder=name)
+        runs[name] = [generate(m, prompts, GenerationConfig(batch_size=7, decoder=name)).texts]
+        n0 = len(calls)
+        runs[name].append(generate(m, prompts, con, words).texts)
+        runs[name].append(len(calls) - n0)
+        first = [parse_plan(t[0]).plan.steps for t in runs[name][1]]
+        keep = [i for i, st in enumerate(first) if len(st) > 1]
+        runs[name].append(generate(m, [prompts[i] for i in keep], con, [words[i] for i in keep],
+                                   prefixes=[f"0.{first[i][0]}" for i in keep],
+                                   bans=[Ban(1, first[i][1].action, first[i][1].args) for i in keep]).texts)
+        runs[name].append(generate(m, prompts[:6], GenerationConfig(decoding="sample", num_samples=3, top_k=1,
+                                                                    rank=True, constrained=True, decoder=name),
+                                   words[:6]).texts)
+    hook.remove()
+    ours, theirs = runs["roblm"], runs["transformers"]
+    assert ours[:2] == theirs[:2] and ours[3:] == theirs[3:]
+    assert any(len(t[0]) for t in ours[1])
+    assert ours[2] < theirs[2] / 2, (ours[2], theirs[2])
+    assert decoder.DROP_SHARE > 0

@@ -3,148 +3,29 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import torch
 from tqdm import tqdm
 from transformers import Cache, LogitsProcessor, LogitsProcessorList
 from transformers.cache_utils import DynamicLayer
 
-from roblm.alfred.trajectories import HIGH_ACTIONS
 from roblm.planners.base import Ban
 from roblm.planners.lm.model import LoadedModel, encode_sample
-from roblm.dataset.plan import ARITY, parse_plan
+from roblm.dataset.plan import parse_plan
+from roblm.planners.lm.decoder import Grammar, decode, sample_tokens
+from roblm.planners.lm.grammar import ArgWords, PlanGrammar
 from roblm.planners.lm.options import DECODINGS, GenerationConfig
 from roblm.dataset.samples import prompt, scene_words
 
-MAX_STEPS = 20             # ALFRED plans have at most 17 steps (NoOp dropped)
-
-
-def _trie(seqs: dict[str, list[int]]) -> dict:
-    root: dict = {}
-    for value, ids in seqs.items():
-        node = root
-        for t in ids:
-            node = node.setdefault(t, {})
-        node[None] = value
-    return root
-
-
-class PlanGrammar:
-    """The plan grammar over token ids: `N.Action(arg[,arg])` steps separated by spaces, then <EOS>.
-
-    Relies on the tokenizer isolating punctuation and digits (roblm.planners.lm.model.train_tokenizer does; for other
-    tokenizers `check` says whether the pieces tokenize the same in context)."""
-
-    def __init__(self, tok, actions: Sequence[str] = HIGH_ACTIONS):
-        self.tok = tok
-        one = lambda s: self._single(s)
-        self.dot, self.lp, self.rp, self.comma, self.space = one("."), one("("), one(")"), one(","), one(" ")
-        self.digits = [one(str(d)) for d in range(10)]
-        self.eos = tok.eos_token_id
-        self.action_names = tuple(actions)
-        self.actions = _trie({a: self._ids(a) for a in actions})
-        self._arg_tries: dict[frozenset[str], dict] = {}
-
-    def _ids(self, s: str) -> list[int]:
-        return self.tok.encode(s, add_special_tokens=False)
-
-    def _single(self, s: str) -> int:
-        ids = self._ids(s)
-        if len(ids) != 1:
-            raise ValueError(f"tokenizer splits {s!r} into {len(ids)} tokens: constrained decoding needs roblm's tokenizer")
-        return ids[0]
-
-    def args(self, words: frozenset[str]) -> dict:
-        t = self._arg_tries.get(words)
-        if t is None:
-            t = self._arg_tries[words] = _trie({w: self._ids(w) for w in sorted(words)})
-        return t
-
-    # State: (phase, step, node, action, n_args, args_done). Phases: num, act, lp, arg, after_rp, end.
-    def start(self, step: int = 0) -> tuple:
-        """Before step `step`'s number: 0 for a whole plan, k to continue a plan whose steps 0..k-1 are given."""
-        return ("num", step, str(step), None, 0, ())
-
-    def allowed(self, state: tuple, args: "ArgWords | dict") -> list[int]:
-        phase, k, node, action, n, done = state
-        if phase == "num":
-            return [self.digits[int(node[0])]] if node else [self.dot]
-        if phase == "act":
-            return [t for t in node if t is not None]
-        if phase == "lp":
-            return [self.lp]
-        if phase == "arg":
-            out = [t for t in node if t is not None]
-            if None in node:
-                out.append(self.comma if n + 1 < ARITY[action] else self.rp)
-            return out
-        if phase == "after_rp":
-            return [self.eos] if k + 1 >= MAX_STEPS else [self.space, self.eos]
-        return [self.eos]
-
-    def advance(self, state: tuple, t: int, args: "ArgWords | dict") -> tuple:
-        phase, k, node, action, n, done = state
-        words = args if isinstance(args, ArgWords) else ArgWords(self, args)
-        if phase == "num":
-            if node:
-                return ("num", k, node[1:], None, 0, ())
-            return ("act", k, words.actions(k), None, 0, ())
-        if phase == "act":
-            child = node[t]
-            if None in child and len(child) == 1:
-                return ("lp", k, None, child[None], 0, ())
-            return ("act", k, child, None, 0, ())
-        if phase == "lp":
-            return ("arg", k, words.trie(k, action, ()), action, 0, ())
-        if phase == "arg":
-            if t in node:
-                return ("arg", k, node[t], action, n, done)
-            done = done + (node[None],)
-            if t == self.comma:
-                return ("arg", k, words.trie(k, action, done), action, n + 1, done)
-            return ("after_rp", k, None, action, n, done)
-        if phase == "after_rp":
-            return ("num", k + 1, str(k + 1), None, 0, ()) if t == self.space else ("end", k, None, None, 0, ())
-        return state
-
-
-class ArgWords:
-    """What one sample's steps may name (its words' trie), with an optional banned step: at the banned position the
-    ban's last argument is left out once the others match (a ban with fewer arguments than the action takes bans
-    every step that starts with them); when that leaves no word, the action itself."""
-
-    def __init__(self, grammar: PlanGrammar, words: "frozenset[str] | dict", ban: Ban | None = None):
-        self.g, self.ban = grammar, ban
-        self.words = words if isinstance(words, frozenset) else None
-        self._trie = grammar.args(words) if isinstance(words, frozenset) else words
-        self._actions = grammar.actions
-        if ban is not None:
-            rest = self.words - {ban.args[-1]}
-            self._banned_trie = grammar.args(rest)
-            if not rest:
-                self._actions = _trie({a: grammar._ids(a) for a in grammar.action_names if a != ban.action})
-
-    def actions(self, k: int) -> dict:
-        return self._actions if self.ban is not None and k == self.ban.index else self.g.actions
-
-    def trie(self, k: int, action: str, done: tuple[str, ...]) -> dict:
-        b = self.ban
-        if b is not None and k == b.index and action == b.action and done == b.args[:-1]:
-            return self._banned_trie
-        return self._trie
-
 
 class ConstrainedPlans(LogitsProcessor):
-    """Masks every token the plan grammar does not admit; arguments limited to each sample's allowed words; a
-    sample may start at step k (its plan's first k steps are in the prompt) and have a banned step."""
+    """Masks every token the plan grammar does not admit; arguments limited to each sample's allowed words (and
+    banned step, `args`); a sample may start at step k (its plan's first k steps are in the prompt)."""
 
-    def __init__(self, grammar: PlanGrammar, words: list[frozenset[str]], rows_per_sample: int,
-                 starts: list[int] | None = None, bans: "list[Ban | None] | None" = None):
+    def __init__(self, grammar: PlanGrammar, args: list[ArgWords], rows_per_sample: int, starts: list[int]):
         self.g = grammar
-        bans = bans or [None] * len(words)
-        self.args = [ArgWords(grammar, w, b) for w, b in zip(words, bans)]
-        self.starts = starts or [0] * len(words)
+        self.args = args
+        self.starts = starts
         self.rows_per_sample = rows_per_sample
         self.prompt_len: int | None = None
         self.memo: dict[tuple, tuple] = {}
@@ -182,10 +63,7 @@ class TopKTopPSampler(LogitsProcessor):
         self._done: torch.Tensor | None = None
 
     def __call__(self, input_ids: torch.LongTensor, scores: torch.FloatTensor) -> torch.FloatTensor:
-        vals, idx = torch.topk(scores, min(self.top_k, scores.shape[-1]), dim=-1)   # best first
-        probs = torch.softmax(vals, dim=-1)                                         # masked tokens: 0
-        probs = probs.masked_fill(probs.cumsum(-1) - probs >= self.top_p, 0.0)      # after the mass reached p
-        tok = idx.gather(-1, torch.multinomial(probs, 1))
+        tok = sample_tokens(scores, self.top_k, self.top_p)[:, None]
         if not self.track:
             return torch.full_like(scores, float("-inf")).scatter_(-1, tok, 0.0)
         if self.logprob is None:
@@ -275,39 +153,54 @@ def generate(m: LoadedModel, prompts: list[tuple[str, ...]], cfg: GenerationConf
         for r, i in enumerate(idx):
             ids[r, n - len(enc[i]):] = torch.tensor(enc[i])
             att[r, n - len(enc[i]):] = 1
-        kw = dict(max_new_tokens=cfg.max_new_tokens, eos_token_id=tok.eos_token_id, pad_token_id=tok.pad_token_id)
-        processors = LogitsProcessorList()
-        if cfg.decoding == "beam":
-            kw |= dict(do_sample=False, num_beams=beams, num_return_sequences=n_ret)
-        else:   # greedy search; sampling: each prompt's N rows side by side, the sampler the last processor
-            kw |= dict(do_sample=False, num_beams=1)
         rows_per = beams if cfg.decoding == "beam" else n_ret
-        if grammar is not None:
-            processors.append(ConstrainedPlans(grammar, [words[i] for i in idx], rows_per, [starts[i] for i in idx],
-                                               [bans[i] for i in idx] if bans else None))
-        sampler = TopKTopPSampler(cfg.top_k, cfg.top_p, tok.eos_token_id, cfg.rank) \
-            if cfg.decoding == "sample" else None
-        if sampler is not None:
-            processors.append(sampler)
-        kw["logits_processor"] = processors
-        if cfg.decoding != "beam":   # (beam search reorders its cache every step: no gain in place)
-            # sampling: each prompt's cache computed once for its N rows
-            kw["cache"] = shared_prompt_cache(model, ids, att, n_ret) if n_ret > 1 and n > 1 else in_place_cache()
-            ids, att = ids.repeat_interleave(n_ret, 0), att.repeat_interleave(n_ret, 0)
-        # the model may sit on a GPU (generation actors move it there): inputs go where it is
-        gen = model.generate(input_ids=ids.to(model.device), attention_mask=att.to(model.device), **kw)[:, n:]
-        for r, seq in enumerate(gen.tolist()):
+        constraint = Grammar(grammar, [ArgWords(grammar, words[i], bans[i] if bans else None) for i in idx],
+                             [starts[i] for i in idx]) if grammar is not None else None
+        if cfg.decoding != "beam" and cfg.decoder == "roblm":
+            d = decode(model, ids, att, in_place_cache(), n_ret, cfg.max_new_tokens, tok.eos_token_id,
+                       tok.pad_token_id, (cfg.top_k, cfg.top_p) if cfg.decoding == "sample" else None, cfg.rank,
+                       constraint)
+            seqs, logprob = d.tokens, d.logprob
+        else:
+            seqs, logprob = _transformers_generate(model, ids, att, cfg, n_ret, beams, rows_per, constraint, tok)
+        for r, seq in enumerate(seqs):
             i = idx[r // n_ret]
             if tok.eos_token_id in seq:
                 seq = seq[:seq.index(tok.eos_token_id)]
             seq = [t for t in seq if t != tok.pad_token_id]
             new_tokens += len(seq)
             out[i].append(tok.decode(seq, skip_special_tokens=True).strip())
-        if cfg.rank and sampler is not None and sampler.logprob is not None:   # most likely first (stable)
+        if cfg.rank and logprob is not None:   # most likely first (stable)
             for j, i in enumerate(idx):
-                lps = sampler.logprob[j * n_ret:(j + 1) * n_ret].tolist()
+                lps = logprob[j * n_ret:(j + 1) * n_ret].tolist()
                 out[i] = [out[i][r] for r in sorted(range(n_ret), key=lambda r: -lps[r])]
     return Generation(out, time.perf_counter() - t0, new_tokens, [len(e) for e in enc])
+
+
+def _transformers_generate(model, ids, att, cfg: GenerationConfig, n_ret: int, beams: int, rows_per: int,
+                           constraint: Grammar | None, tok) -> tuple[list[list[int]], torch.Tensor | None]:
+    """transformers' `generate` with the grammar and the sampler as logits processors: beam search, and the
+    reference the own loop is checked against (`--decoder transformers`)."""
+    n = ids.shape[1]
+    kw = dict(max_new_tokens=cfg.max_new_tokens, eos_token_id=tok.eos_token_id, pad_token_id=tok.pad_token_id)
+    processors = LogitsProcessorList()
+    if cfg.decoding == "beam":
+        kw |= dict(do_sample=False, num_beams=beams, num_return_sequences=n_ret)
+    else:   # greedy search; sampling: each prompt's N rows side by side, the sampler the last processor
+        kw |= dict(do_sample=False, num_beams=1)
+    if constraint is not None:
+        processors.append(ConstrainedPlans(constraint.grammar, constraint.args, rows_per, constraint.starts))
+    sampler = TopKTopPSampler(cfg.top_k, cfg.top_p, tok.eos_token_id, cfg.rank) if cfg.decoding == "sample" else None
+    if sampler is not None:
+        processors.append(sampler)
+    kw["logits_processor"] = processors
+    if cfg.decoding != "beam":   # (beam search reorders its cache every step: no gain in place)
+        # sampling: each prompt's cache computed once for its N rows
+        kw["cache"] = shared_prompt_cache(model, ids, att, n_ret) if n_ret > 1 and n > 1 else in_place_cache()
+        ids, att = ids.repeat_interleave(n_ret, 0), att.repeat_interleave(n_ret, 0)
+    # the model may sit on a GPU (generation actors move it there): inputs go where it is
+    gen = model.generate(input_ids=ids.to(model.device), attention_mask=att.to(model.device), **kw)[:, n:]
+    return gen.tolist(), sampler.logprob if sampler is not None else None
 
 
 def shared_prompt_cache(model, ids: torch.Tensor, att: torch.Tensor, n: int):

@@ -4,6 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 DECODINGS = ("greedy", "sample", "beam")
+DECODERS = ("roblm", "transformers")
 
 
 @dataclass
@@ -18,6 +19,7 @@ class GenerationConfig:
     max_new_tokens: int = 256
     seed: int = 0
     rank: bool = False             # sample: each prompt's plans ordered by their likelihood, most likely first
+    decoder: str = "roblm"         # greedy and sample: roblm's loop (roblm.planners.lm.decoder) or transformers'
 
 
 def add_decoding_args(p) -> None:
@@ -31,8 +33,13 @@ def add_decoding_args(p) -> None:
     p.add_argument("--batch-size", type=int, default=64)
     p.add_argument("--max-new-tokens", type=int, default=256, help="longest plan, in tokens")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--decoder", default="roblm", choices=list(DECODERS),
+                   help="greedy and sample: roblm's loop (one model call per choice: the tokens the plan grammar "
+                        "forces are fed with the chosen one; finished rows leave the batch) or transformers' "
+                        "generate, one call per token (beam search always)")
 
 
 def decoding_config(args) -> GenerationConfig:
     return GenerationConfig(args.decoding, args.num_samples, args.top_k, args.top_p, args.num_beams,
-                            args.constrained, args.batch_size, args.max_new_tokens, args.seed)
+                            args.constrained, args.batch_size, args.max_new_tokens, args.seed,
+                            decoder=args.decoder)

@@ -31,7 +31,7 @@ class RobLMPlanner(Planner):
         self.col = context_column(cfg.context, cfg.symbols)
         self.gen = GenerationConfig(cfg.decoding, cfg.num_samples, cfg.top_k, cfg.top_p, cfg.num_beams, cfg.constrained,
                                     cfg.batch_size, cfg.max_new_tokens, cfg.seed,
-                                    rank=cfg.select == "feasible")   # "the highest-ranked executable candidate"
+                                    rank=cfg.select == "feasible", decoder=cfg.decoder)   # "the highest-ranked executable candidate"
         # what a constrained no-context model may name: the object words of every scene of the run's splits
         col = ["context_scene_knowledge_words"]
         self.domain = domain_words([r for s in cfg.splits for r in
