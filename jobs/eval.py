@@ -12,6 +12,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the working dir Ray ships holds roblm/
 
 from roblm import storage  # noqa: E402
+from roblm.dataset.graph2nl import CONTEXT_MODES  # noqa: E402
 from roblm.eval.config import EvalConfig, OptionError, absolute, resolve_context  # noqa: E402
 
 
@@ -28,9 +29,8 @@ class EvalOptions:
     planner: str = opt("roblm", "roblm (needs --checkpoint), fd (Fast Downward) or expert (ground truth)",
                        choices=("roblm", "fd", "expert"))
     checkpoint: str = opt("", "RobLM checkpoint folder")
-    context: str = opt("", "context mode: none, scene_knowledge, scene_graph, full (default: the checkpoint's "
-                       "training setting; none for fd and expert)",
-                       choices=("", "none", "scene_knowledge", "scene_graph", "full"))
+    context: str = opt("", "context mode: none, scene_knowledge, scene_graph, full, scene_graph_in (default: the "
+                       "checkpoint's training setting; none for fd and expert)", choices=("", *CONTEXT_MODES))
     symbols: bool = opt(None, "context as 3-letter relation symbols (default: the checkpoint's training setting)")
     instructions: str = opt("", "goal, or steps (the goal and ALFRED's step descriptions); default: the "
                             "checkpoint's training setting", choices=("", "goal", "steps"))

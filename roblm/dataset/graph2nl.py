@@ -9,7 +9,8 @@ import networkx as nx
 from roblm.alfred.objects import ObjectTypes
 from roblm.alfred.scene import Scene
 
-CONTEXT_MODES = ("none", "scene_knowledge", "scene_graph", "full")
+# scene_graph_in (beyond the paper): the scene graph with each object linked only to the receptacle it lies in
+CONTEXT_MODES = ("none", "scene_knowledge", "scene_graph", "full", "scene_graph_in")
 
 # (lower bound exclusive, word, symbol), checked top-down; the last row catches the rest.
 DISTANCE = ((5.0, "distant", "a"), (4.0, "far", "b"), (3.0, "reachable", "c"), (2.0, "near", "d"),
@@ -53,8 +54,10 @@ def relation(a: tuple[float, float, float], b: tuple[float, float, float], headi
     return Relation(math.sqrt(flat * flat + dy * dy), (bearing - heading) % 360.0, math.degrees(math.atan2(dy, flat)))
 
 
-def scene_graph(scene: Scene, types: ObjectTypes | None = None, link_radius: float = 1.5) -> nx.DiGraph:
-    """Agent and object nodes; agent->object edges, and receptacle->object edges for compatible types within reach."""
+def scene_graph(scene: Scene, types: ObjectTypes | None = None, link_radius: float = 1.5,
+                lies_in: dict[str, str] | None = None) -> nx.DiGraph:
+    """Agent and object nodes; agent->object edges, and receptacle->object edges for compatible types within reach
+    (with `lies_in`, object id -> receptacle id: only the receptacle each object lies in)."""
     g = nx.DiGraph()
     a = scene.agent
     apos = (a.x, a.y, a.z)
@@ -64,17 +67,29 @@ def scene_graph(scene: Scene, types: ObjectTypes | None = None, link_radius: flo
         g.add_node(o.object_id, word=o.word, pos=o.position, receptacle=o.receptacle)
         g.add_edge(AGENT, o.object_id, rel=relation(apos, o.position, a.rotation))
     recs = [o for o in objs if o.receptacle]
+    if lies_in is not None:   # a receptacle known only from plans stands for the context's one of its type nearest it
+        lies_in = {oid: _context_receptacle(scene, rid, recs) for oid, rid in lies_in.items()}
     for o in objs:
         if not o.movable:
             continue
         for r in recs:
             if r.object_id == o.object_id:
                 continue
+            if lies_in is not None and lies_in.get(o.object_id) != r.object_id:
+                continue
             rel = relation(r.position, o.position, a.rotation)
             # Domain knowledge only (type compatibility and distance): never the plan-derived containment.
-            if rel.distance <= link_radius and (types is None or types.compatible(o.type, r.type)):
+            if lies_in is not None or (rel.distance <= link_radius and (types is None or types.compatible(o.type, r.type))):
                 g.add_edge(r.object_id, o.object_id, rel=rel)
     return g
+
+
+def _context_receptacle(scene: Scene, rid: str, recs: list) -> str | None:
+    r = scene.objects.get(rid)
+    if r is None or not r.from_plans:
+        return rid
+    same = [c for c in recs if c.type == r.type]
+    return min(same, key=lambda c: (math.dist(c.position, r.position), c.object_id)).object_id if same else None
 
 
 def path_text(g: nx.DiGraph, path: list[str], symbols: bool) -> str:
@@ -106,16 +121,20 @@ def target_words(pddl_params: dict) -> list[str]:
 
 
 def graph2nl(scene: Scene, mode: str, pddl_params: dict | None = None, symbols: bool = False,
-             types: ObjectTypes | None = None, cutoff: int = 2, max_paths: int = 3, max_instances: int = 3) -> str:
-    """The context text of `scene` for one of CONTEXT_MODES, in words or in 3-letter symbols."""
+             types: ObjectTypes | None = None, cutoff: int = 2, max_paths: int = 3, max_instances: int = 3,
+             lies_in: dict[str, str] | None = None) -> str:
+    """The context text of `scene` for one of CONTEXT_MODES, in words or in 3-letter symbols; `scene_graph_in`
+    needs `lies_in` (object id -> receptacle id, inferred without the trajectory's own plan)."""
     if mode not in CONTEXT_MODES:
         raise ValueError(f"context mode {mode!r} is not one of {CONTEXT_MODES}")
+    if mode == "scene_graph_in" and lies_in is None:
+        raise ValueError("context mode scene_graph_in needs where each object lies (lies_in)")
     if mode == "none":
         return ""
     head = f"[{scene.room_type}="
     if mode == "scene_knowledge":
         return head + " " + ", ".join(sorted({t.lower() for t in scene.object_types})) + "]"
-    g = scene_graph(scene, types)
+    g = scene_graph(scene, types, lies_in=lies_in if mode == "scene_graph_in" else None)
     a = scene.agent
     apos = (a.x, a.y, a.z)
     if mode == "full":

@@ -39,12 +39,16 @@ class PrepareOptions:
 
 def context_texts(builder: SceneBuilder, traj: Trajectory) -> dict[str, str]:
     scene = builder.build(traj)
+    # where objects lie for scene_graph_in: inferred as if this trajectory's plan were unknown (the floor plan's
+    # other trajectories, else geometry), so the context cannot tell which instance its expert took
+    lies_in = builder.build(traj, own=False).containment
     out = {}
     for m in CONTEXT_MODES:
         if m == "none":
             continue
         for sym in (False, True):
-            out[context_column(m, sym)] = graph2nl(scene, m, traj.pddl_params, symbols=sym, types=builder.types)
+            out[context_column(m, sym)] = graph2nl(scene, m, traj.pddl_params, symbols=sym, types=builder.types,
+                                                   lies_in=lies_in)
     return out
 
 

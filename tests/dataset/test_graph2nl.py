@@ -51,3 +51,21 @@ def test_graph_uses_no_containment(builder, plate_traj):
     # Receptacle->object links come from type compatibility and distance alone, and plan-only objects are absent.
     assert all(g.edges[u, v]["rel"].distance <= 1.5 for u, v in g.edges if u != "agent")
     assert not any(scene.objects[n].from_plans for n in g.nodes if n != "agent")
+
+
+def test_scene_graph_in_links_each_object_to_where_it_lies_without_its_own_plan(builder, plate_traj):
+    """scene_graph_in: one receptacle link per object, the one it lies in as inferred without the trajectory's
+    own plan (prepare's context); the mode refuses to run without that containment."""
+    from roblm.dataset.prepare import context_texts
+    scene = builder.build(plate_traj)
+    lies_in = builder.build(plate_traj, own=False).containment
+    assert any(scene.containment_source[o] == "own" for o in scene.containment)   # the plan says where some lie
+    g = scene_graph(scene, builder.types, lies_in=lies_in)
+    links = [(u, v) for u, v in g.edges if u != "agent"]
+    assert links and all(lies_in[v] == u or scene.objects[lies_in[v]].from_plans for u, v in links)
+    assert len({v for _, v in links}) == len(links)   # one receptacle per object
+    text = graph2nl(scene, "scene_graph_in", plate_traj.pddl_params, types=builder.types, lies_in=lies_in)
+    assert text == context_texts(builder, plate_traj)["context_scene_graph_in_words"]
+    assert text != graph2nl(scene, "scene_graph", plate_traj.pddl_params, types=builder.types)
+    with pytest.raises(ValueError, match="lies_in"):
+        graph2nl(scene, "scene_graph_in", plate_traj.pddl_params)

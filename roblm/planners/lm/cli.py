@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from roblm.dataset.graph2nl import CONTEXT_MODES
 from roblm.planners.lm.options import add_decoding_args, decoding_config
 
 
@@ -11,7 +12,7 @@ def register_train(sub) -> None:
     p = sub.add_parser("train", help="train a RobLM checkpoint on a prepared dataset")
     p.add_argument("--data", required=True, help="output folder of `roblm prepare`")
     p.add_argument("--out", required=True, help="checkpoint folder (save_pretrained, safetensors)")
-    p.add_argument("--context", default="none", choices=["none", "scene_knowledge", "scene_graph", "full"])
+    p.add_argument("--context", default="none", choices=list(CONTEXT_MODES))
     p.add_argument("--symbols", action="store_true", help="context in 3-letter relation symbols instead of words")
     p.add_argument("--instructions", default="goal", choices=["goal", "steps"],
                    help="goal: the goal sentence; steps: the goal and ALFRED's step-by-step descriptions "
