@@ -266,7 +266,7 @@ def test_in_place_cache_gives_the_plans_of_transformers_cache(prepared, checkpoi
     assert ours == [generate(m, prompts, c).texts for c in cfgs]
 
 
-def test_own_loop_gives_transformers_plans_in_fewer_model_calls(prepared, checkpoint):
+def test_own_loop_gives_transformers_plans_in_fewer_model_calls(prepared, checkpoint, monkeypatch):
     """roblm's loop (forced tokens fed with the chosen one, finished rows dropped) writes the plans transformers'
     generate writes: greedy, constrained, continuations with a ban, and sampling with k=1 (ranked); in under half
     the model calls when constrained (a step's number, dot and brackets cost none)."""
@@ -298,4 +298,10 @@ def test_own_loop_gives_transformers_plans_in_fewer_model_calls(prepared, checkp
     assert ours[:2] == theirs[:2] and ours[3:] == theirs[3:]
     assert any(len(t[0]) for t in ours[1])
     assert ours[2] < theirs[2] / 2, (ours[2], theirs[2])
-    assert decoder.DROP_SHARE > 0
+    # finished rows leaving the batch at once, or never, change no plan
+    con = GenerationConfig(constrained=True, batch_size=7)
+    plans = []
+    for share in (0.0, 2.0):
+        monkeypatch.setattr(decoder, "DROP_SHARE", share)
+        plans.append(generate(m, prompts[:14], con, words[:14]).texts)
+    assert plans[0] == plans[1] == ours[1][:14]
