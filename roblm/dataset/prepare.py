@@ -41,7 +41,7 @@ def context_texts(builder: SceneBuilder, traj: Trajectory) -> dict[str, str]:
     scene = builder.build(traj)
     # where objects lie for scene_graph_in: inferred as if this trajectory's plan were unknown (the floor plan's
     # other trajectories, else geometry), so the context cannot tell which instance its expert took
-    lies_in = builder.build(traj, own=False).containment
+    lies_in, _ = builder.infer_containment(traj, scene.objects, own=False)
     out = {}
     for m in CONTEXT_MODES:
         if m == "none":
