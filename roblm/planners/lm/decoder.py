@@ -13,7 +13,7 @@ DROP_SHARE = 0.25
 
 
 @dataclass
-class Grammar:
+class Constraint:
     """The grammar and, per prompt, what it may name and the step it starts at (constrained decoding)."""
 
     grammar: PlanGrammar
@@ -38,9 +38,10 @@ def sample_tokens(scores: torch.Tensor, top_k: int, top_p: float) -> torch.Tenso
 
 @torch.no_grad()
 def decode(model, ids: torch.Tensor, att: torch.Tensor, cache, n: int, max_new_tokens: int, eos: int, pad: int,
-           sample: tuple[int, float] | None = None, track: bool = False, grammar: Grammar | None = None) -> Decoded:
+           sample: tuple[int, float] | None = None, track: bool = False, constraint: Constraint | None = None) -> Decoded:
     """Plans for left-padded prompts `ids` (`att` their mask), `n` rows per prompt; `sample`: (top_k, top_p), else
-    greedy; `track`: keep each sampled row's log-likelihood (after the grammar's mask, as ranking reads it)."""
+    greedy; `track`: keep each sampled row's log-likelihood (after the grammar's mask, as ranking reads it);
+    `constraint`: constrained decoding."""
     dev = model.device
     ids, att = ids.to(dev), att.to(dev)
     pos = (att.cumsum(-1) - 1).masked_fill(att == 0, 1)   # as transformers numbers left-padded positions
@@ -56,8 +57,8 @@ def decode(model, ids: torch.Tensor, att: torch.Tensor, cache, n: int, max_new_t
     done = [False] * rows
     out: list[list[int]] = [[] for _ in range(rows)]
     logprob = torch.zeros(rows, dtype=torch.float64) if sample and track else None
-    states = [grammar.grammar.start(grammar.starts[r // n]) for r in range(rows)] if grammar else None
-    g = grammar.grammar if grammar else None
+    g = constraint.grammar if constraint else None
+    states = [g.start(constraint.starts[r // n]) for r in range(rows)] if g else None
     while True:
         live = [j for j, r in enumerate(present) if not done[r]]
         scores = logits[live]
@@ -65,7 +66,7 @@ def decode(model, ids: torch.Tensor, att: torch.Tensor, cache, n: int, max_new_t
             ri, ti = [], []
             for k, j in enumerate(live):
                 r = present[j]
-                allowed = g.allowed(states[r], grammar.args[r // n]) or [eos]   # nothing to name: the plan ends
+                allowed = g.allowed(states[r], constraint.args[r // n]) or [eos]   # nothing to name: the plan ends
                 ri.extend([k] * len(allowed))
                 ti.extend(allowed)
             mask = torch.full_like(scores, float("-inf"))
@@ -80,7 +81,7 @@ def decode(model, ids: torch.Tensor, att: torch.Tensor, cache, n: int, max_new_t
             r = present[j]
             new = [t]
             if g is not None and t != eos:
-                args = grammar.args[r // n]
+                args = constraint.args[r // n]
                 states[r] = g.advance(states[r], t, args)
                 # what the grammar forces next joins this call: a step's number and dot, `(`, `)` or `,`
                 while len(out[r]) + len(new) < max_new_tokens:

@@ -12,7 +12,7 @@ from transformers.cache_utils import DynamicLayer
 from roblm.planners.base import Ban
 from roblm.planners.lm.model import LoadedModel, encode_sample
 from roblm.dataset.plan import parse_plan
-from roblm.planners.lm.decoder import Grammar, decode, sample_tokens
+from roblm.planners.lm.decoder import Constraint, decode, sample_tokens
 from roblm.planners.lm.grammar import ArgWords, PlanGrammar
 from roblm.planners.lm.options import DECODINGS, GenerationConfig
 from roblm.dataset.samples import prompt, scene_words
@@ -154,7 +154,7 @@ def generate(m: LoadedModel, prompts: list[tuple[str, ...]], cfg: GenerationConf
             ids[r, n - len(enc[i]):] = torch.tensor(enc[i])
             att[r, n - len(enc[i]):] = 1
         rows_per = beams if cfg.decoding == "beam" else n_ret
-        constraint = Grammar(grammar, [ArgWords(grammar, words[i], bans[i] if bans else None) for i in idx],
+        constraint = Constraint(grammar, [ArgWords(grammar, words[i], bans[i] if bans else None) for i in idx],
                              [starts[i] for i in idx]) if grammar is not None else None
         if cfg.decoding != "beam" and cfg.decoder == "roblm":
             d = decode(model, ids, att, in_place_cache(), n_ret, cfg.max_new_tokens, tok.eos_token_id,
@@ -178,7 +178,7 @@ def generate(m: LoadedModel, prompts: list[tuple[str, ...]], cfg: GenerationConf
 
 
 def _transformers_generate(model, ids, att, cfg: GenerationConfig, n_ret: int, beams: int, rows_per: int,
-                           constraint: Grammar | None, tok) -> tuple[list[list[int]], torch.Tensor | None]:
+                           constraint: Constraint | None, tok) -> tuple[list[list[int]], torch.Tensor | None]:
     """transformers' `generate` with the grammar and the sampler as logits processors: beam search, and the
     reference the own loop is checked against (`--decoder transformers`)."""
     n = ids.shape[1]
