@@ -298,10 +298,20 @@ def test_own_loop_gives_transformers_plans_in_fewer_model_calls(prepared, checkp
     assert ours[:2] == theirs[:2] and ours[3:] == theirs[3:]
     assert any(len(t[0]) for t in ours[1])
     assert ours[2] < theirs[2] / 2, (ours[2], theirs[2])
-    # finished rows leaving the batch at once, or never, change no plan
-    con = GenerationConfig(constrained=True, batch_size=7)
+    # finished rows leaving the batch at once, or never, change no plan; continuations of 0-3 given steps end at
+    # different calls (this barely trained model writes every plan to the 20-step limit)
+    from transformers import Cache
+    own = [parse_plan(t[0]).plan.steps for t in ours[1]]
+    prefixes = [" ".join(f"{j}.{st[j]}" for j in range(min(i % 4, len(st)))) for i, st in enumerate(own)]
+    drops = []
+    select = Cache.batch_select_indices
+    monkeypatch.setattr(Cache, "batch_select_indices", lambda self, idx: (drops.append(len(idx)), select(self, idx))[1])
+    con = GenerationConfig(constrained=True)
     plans = []
     for share in (0.0, 2.0):
         monkeypatch.setattr(decoder, "DROP_SHARE", share)
-        plans.append(generate(m, prompts[:14], con, words[:14]).texts)
-    assert plans[0] == plans[1] == ours[1][:14]
+        drops.clear()
+        plans.append(generate(m, prompts, con, words, prefixes=prefixes).texts)
+        assert bool(drops) == (share == 0.0)
+    assert plans[0] == plans[1] == generate(m, prompts, GenerationConfig(constrained=True, decoder="transformers"),
+                                            words, prefixes=prefixes).texts
