@@ -13,7 +13,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the working dir 
 
 from roblm import storage  # noqa: E402
 from roblm.dataset.graph2nl import CONTEXT_MODES  # noqa: E402
-from roblm.eval.config import EvalConfig, OptionError, absolute, resolve_context  # noqa: E402
+from roblm.eval.config import DECODERS, EvalConfig, OptionError, absolute, resolve_context  # noqa: E402
 
 
 def opt(default, help_text, **kw):
@@ -40,7 +40,7 @@ class EvalOptions:
     constrained: bool = opt(False, "grammar- and scene-constrained decoding")
     decoder: str = opt("roblm", "greedy and sample: roblm's loop (one model call per choice: the tokens the plan "
                        "grammar forces go with the chosen one; finished rows leave the batch) or transformers' "
-                       "generate, one call per token (beam search always)", choices=("roblm", "transformers"))
+                       "generate, one call per token (beam search always)", choices=DECODERS)
     select: str = opt("first", "first: a row per generated plan; feasible: per sample the first candidate the "
                       "simulator can execute (never checking the goal)", choices=("first", "feasible"))
     candidates: int = opt(0, "with --select feasible: N candidates per sample (sets --num-samples)")

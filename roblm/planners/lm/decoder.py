@@ -25,7 +25,6 @@ class Constraint:
 class Decoded:
     tokens: list[list[int]]           # per row (prompt i's rows are i*n .. i*n+n-1): new tokens, <EOS> included
     logprob: torch.Tensor | None      # per row, sampled with tracking: the log-likelihood of what it drew
-    calls: int                        # model calls, the prompt's included
 
 
 def sample_tokens(scores: torch.Tensor, top_k: int, top_p: float) -> torch.Tensor:
@@ -47,7 +46,6 @@ def decode(model, ids: torch.Tensor, att: torch.Tensor, cache, n: int, max_new_t
     pos = (att.cumsum(-1) - 1).masked_fill(att == 0, 1)   # as transformers numbers left-padded positions
     logits = model(input_ids=ids, attention_mask=att, position_ids=pos, cache=cache, use_cache=True,
                    logits_to_keep=1).logits[:, -1].float()
-    calls = 1
     if n > 1:   # each prompt's cache computed once for its n rows
         cache.batch_repeat_interleave(n)
         logits, att = logits.repeat_interleave(n, 0), att.repeat_interleave(n, 0)
@@ -118,8 +116,7 @@ def decode(model, ids: torch.Tensor, att: torch.Tensor, cache, n: int, max_new_t
         positions = nxt[:, None] + torch.arange(width, device=dev)[None, :]
         step = model(input_ids=block.to(dev), attention_mask=att, position_ids=positions, cache=cache,
                      use_cache=True).logits
-        calls += 1
         # each row's next choice reads the logits after its last real token (a finished row's are unused)
         logits = step[torch.arange(len(present), device=dev), (lengths - 1).clamp(min=0)].float()
         nxt = nxt + lengths
-    return Decoded(out, logprob, calls)
+    return Decoded(out, logprob)
