@@ -14,6 +14,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the working dir 
 from roblm import storage  # noqa: E402
 from roblm.dataset.graph2nl import CONTEXT_MODES  # noqa: E402
 from roblm.eval.config import DECODERS, EvalConfig, OptionError, absolute, resolve_context  # noqa: E402
+from roblm.planners.lm.options import ENSEMBLE_HELP  # noqa: E402
 
 
 def opt(default, help_text, **kw):
@@ -29,6 +30,7 @@ class EvalOptions:
     planner: str = opt("roblm", "roblm (needs --checkpoint), fd (Fast Downward) or expert (ground truth)",
                        choices=("roblm", "fd", "expert"))
     checkpoint: str = opt("", "RobLM checkpoint folder")
+    ensemble: str = opt("", ENSEMBLE_HELP)
     context: str = opt("", "context mode: none, scene_knowledge, scene_graph, full, scene_graph_in (default: the "
                        "checkpoint's training setting; none for fd and expert)", choices=("", *CONTEXT_MODES))
     symbols: bool = opt(None, "context as 3-letter relation symbols (default: the checkpoint's training setting)")
@@ -118,7 +120,8 @@ class EvalOptions:
                 raise OptionError(f"--{name.replace('_', '-')} {getattr(self, name)}: at least 1")
         self.config = EvalConfig(
             data=self.data, alfred=self.alfred, layouts=self.layouts or os.path.join(self.alfred, "layouts"),
-            planner=self.planner, checkpoint=self.checkpoint or None, splits=tuple(self.splits.split(",")),
+            planner=self.planner, checkpoint=self.checkpoint or None,
+            ensemble=tuple(c for c in self.ensemble.split(",") if c), splits=tuple(self.splits.split(",")),
             context=self.context, symbols=self.symbols, instructions=self.instructions, decoding=self.decoding,
             num_samples=self.candidates or self.num_samples, select=self.select,
             greedy_first=self.greedy_first, replan=self.replan,

@@ -111,11 +111,12 @@ def register_baseline(sub, common) -> None:
 
 
 def register_evaluate(sub, common) -> None:
-    from roblm.planners.lm.options import add_decoding_args
+    from roblm.planners.lm.options import ENSEMBLE_HELP, add_decoding_args
     p = sub.add_parser("evaluate", help="generate, score and (optionally) simulate plans of a checkpoint")
     common(p)
     p.set_defaults(splits="valid_seen,valid_unseen")
     p.add_argument("--checkpoint", required=True, help="checkpoint folder from `roblm train`")
+    p.add_argument("--ensemble", default="", metavar="CKPT[,CKPT...]", help=ENSEMBLE_HELP)
     p.add_argument("--data", required=True, help="output folder of `roblm prepare`")
     p.add_argument("--context", default=None, help="context mode (default: the checkpoint's)")
     p.add_argument("--symbols", action="store_true", default=None, help="symbol context (default: the checkpoint's)")
@@ -150,6 +151,7 @@ def register_evaluate(sub, common) -> None:
             return 2
         paths = _data_paths(args) if args.simulate else {"alfred": None, "layouts": None, "object_types": ""}
         kw = paths | dict(data=args.data, planner="roblm", checkpoint=args.checkpoint,
+                          ensemble=tuple(c for c in args.ensemble.split(",") if c),
                           splits=tuple(args.splits.split(",")), context=context, symbols=symbols,
                           instructions=instructions,
                           decoding=args.decoding, num_samples=args.candidates or args.num_samples, top_k=args.top_k,

@@ -38,6 +38,7 @@ class EvalConfig:
     layouts: str | None                   # needed wherever scenes are built (simulation, fd, ids, per-trajectory)
     planner: str = "roblm"
     checkpoint: str | None = None
+    ensemble: tuple[str, ...] = ()        # more checkpoints: each token from the mean of all their log-probabilities
     splits: tuple[str, ...] = ("valid_seen", "valid_unseen")
     context: str = "none"
     symbols: bool = False
@@ -119,17 +120,42 @@ class EvalConfig:
             self.checkpoint = absolute(self.checkpoint, "--checkpoint")
             if not storage.is_file(storage.join(self.checkpoint, "model.safetensors")):
                 raise OptionError(f"--checkpoint: {self.checkpoint} holds no model.safetensors")
+        self.ensemble = tuple(self.ensemble)
+        if self.ensemble:
+            self._check_ensemble()
         if self.fd_domain:
             self.fd_domain = absolute(self.fd_domain, "--domain")
+
+    def _check_ensemble(self) -> None:
+        """Ensemble members: RobLM checkpoints with the first one's tokenizer and training settings, decoded by
+        roblm's loop (it averages their log-probabilities per choice; transformers' generate cannot)."""
+        if self.planner != "roblm":
+            raise OptionError("--ensemble: checkpoints for --planner roblm")
+        if self.decoder != "roblm":
+            raise OptionError("--ensemble: roblm's loop only (--decoding greedy or sample, --decoder roblm)")
+        self.ensemble = tuple(absolute(c, "--ensemble") for c in self.ensemble)
+        key = lambda c: (Path(storage.local(c)) / "tokenizer.json").read_bytes() \
+            if (Path(storage.local(c)) / "tokenizer.json").is_file() else None
+        trained = lambda c: tuple(checkpoint_training(c).get(k) for k in ("context", "symbols", "instructions"))
+        for c in self.ensemble:
+            if not storage.is_file(storage.join(c, "model.safetensors")):
+                raise OptionError(f"--ensemble: {c} holds no model.safetensors")
+            if key(c) != key(self.checkpoint):
+                raise OptionError(f"--ensemble: {c} has another tokenizer than --checkpoint {self.checkpoint}")
+            if trained(c) != trained(self.checkpoint):
+                raise OptionError(f"--ensemble: {c} was trained with context, symbols, instructions {trained(c)}, "
+                                  f"--checkpoint {self.checkpoint} with {trained(self.checkpoint)}")
 
     def hash(self) -> str:
         """What decides the results, by content: the settings, the checkpoint's weights, the prepared data (or
         the archive) and the layouts (not their paths), so retraining into the same folder gives a new hash."""
         d = asdict(self)
-        for k in ("data", "alfred", "layouts", "checkpoint", "object_types", "fd_domain"):
+        for k in ("data", "alfred", "layouts", "checkpoint", "ensemble", "object_types", "fd_domain"):
             d.pop(k)
-        d["checkpoint_digest"] = content_digest(storage.local(self.checkpoint), ("*.safetensors", "tokenizer.json")) \
-            if self.checkpoint else None
+        digest = lambda c: content_digest(storage.local(c), ("*.safetensors", "tokenizer.json"))
+        d["checkpoint_digest"] = digest(self.checkpoint) if self.checkpoint else None
+        if self.ensemble:   # (absent without one: single-checkpoint hashes stay as they were)
+            d["ensemble_digests"] = [digest(c) for c in self.ensemble]
         if self.data:
             d["data_digest"] = content_digest(storage.local(self.data), [f"{s}.parquet" for s in self.splits] + [
                 "evidence.json"] + [f"trajectories/{s}.jsonl.gz" for s in self.splits])

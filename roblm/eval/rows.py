@@ -21,7 +21,7 @@ SAMPLE_SCHEMA = pa.schema([
     ("split", pa.string()), ("trial_id", pa.string()), ("annotation", pa.int32()), ("sample", pa.int32()),
     ("task", pa.string()), ("task_type", pa.string()), ("floor_plan", pa.string()), ("source", pa.string()),
     ("planner", pa.string()), ("context", pa.string()), ("symbols", pa.bool_()), ("instructions", pa.string()),
-    ("decoding", pa.string()), ("decoder", pa.string()), ("constrained", pa.bool_()), ("use_ids", pa.bool_()), ("reach", pa.string()),
+    ("decoding", pa.string()), ("decoder", pa.string()), ("checkpoints", pa.int32()), ("constrained", pa.bool_()), ("use_ids", pa.bool_()), ("reach", pa.string()),
     ("select", pa.string()), ("greedy_first", pa.bool_()), ("candidates", pa.int32()), ("chosen_rank", pa.int32()),
     ("candidate_steps_ok", pa.list_(pa.int32())), ("chosen_feasible", pa.bool_()), ("select_seconds", pa.float64()),
     ("replan", pa.int32()), ("initial_plan", pa.string()), ("n_replans", pa.int32()), ("replans", pa.list_(_REPLAN)), ("replan_seconds", pa.float64()),
@@ -49,7 +49,8 @@ def base_row(r: dict, sample: int, cfg) -> dict:
             "source": r.get("source"), "planner": cfg.planner,
             "context": cfg.context if cfg.planner == "roblm" else "", "symbols": cfg.symbols,
             "instructions": cfg.instructions if cfg.planner == "roblm" else "",
-            "decoding": cfg.decoding, "decoder": cfg.decoder, "constrained": cfg.constrained, "use_ids": cfg.use_ids, "reach": cfg.reach,
+            "decoding": cfg.decoding, "decoder": cfg.decoder,
+            "checkpoints": (1 + len(cfg.ensemble)) if cfg.planner == "roblm" else 0, "constrained": cfg.constrained, "use_ids": cfg.use_ids, "reach": cfg.reach,
             "select": cfg.select, "greedy_first": cfg.greedy_first, "replan": cfg.replan,
             "goal": r.get("goal"), "target_plan": r.get("plan"), "simulated": False, "error": None, "error_kind": None}
 

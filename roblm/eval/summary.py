@@ -13,7 +13,7 @@ from roblm.eval.rows import METRIC_COLUMNS
 
 FAILURES_LISTED = 200
 RUN_COLUMNS = ("run_id", "git_commit", "config_hash", "seed", "context", "symbols", "instructions", "decoding",
-               "decoder", "constrained", "use_ids", "reach")
+               "decoder", "checkpoints", "constrained", "use_ids", "reach")
 
 
 def read_samples(run_dir: str | Path) -> pd.DataFrame:

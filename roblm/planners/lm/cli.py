@@ -5,7 +5,7 @@ import json
 from pathlib import Path
 
 from roblm.dataset.graph2nl import CONTEXT_MODES
-from roblm.planners.lm.options import add_decoding_args, decoding_config
+from roblm.planners.lm.options import ENSEMBLE_HELP, add_decoding_args, decoding_config
 
 
 def register_train(sub) -> None:
@@ -52,6 +52,7 @@ def register_train(sub) -> None:
 def register_generate(sub) -> None:
     p = sub.add_parser("generate", help="plans for goals (given, or a prepared split), one JSON line each")
     p.add_argument("--checkpoint", required=True, help="checkpoint folder from `roblm train`")
+    p.add_argument("--ensemble", default="", metavar="CKPT[,CKPT...]", help=ENSEMBLE_HELP)
     p.add_argument("--goal", action="append", default=[], help="a goal text (repeatable)")
     p.add_argument("--context", default="", help="with --goal: the context text (Graph2NL)")
     p.add_argument("--objects", default="", help="with --goal --constrained: comma-separated allowed argument words")
@@ -65,9 +66,17 @@ def register_generate(sub) -> None:
         import json
         import sys
         from roblm.planners.lm.generate import generate, generate_for
+        from roblm.planners.lm.ensemble import load_models
         from roblm.planners.lm.model import load_checkpoint
-        m, training = load_checkpoint(args.checkpoint)
         cfg = decoding_config(args)
+        ensemble = [c for c in args.ensemble.split(",") if c]
+        if ensemble and (cfg.decoding == "beam" or cfg.decoder != "roblm"):
+            sys.exit("roblm generate: --ensemble: roblm's loop only (--decoding greedy or sample, --decoder roblm)")
+        _, training = load_checkpoint(args.checkpoint)
+        try:
+            m = load_models([args.checkpoint, *ensemble])
+        except (ValueError, OSError) as e:
+            sys.exit(f"roblm generate: --ensemble: {e}")
         if args.data:   # the prepared rows, exactly as `roblm evaluate` prompts them
             from roblm.dataset.samples import context_column, domain_words, load_samples
             col = context_column(training.get("context", "none"), training.get("symbols", False))

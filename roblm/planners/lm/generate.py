@@ -13,6 +13,7 @@ from roblm.planners.base import Ban
 from roblm.planners.lm.model import LoadedModel, encode_sample
 from roblm.dataset.plan import parse_plan
 from roblm.planners.lm.decoder import Constraint, decode, sample_tokens
+from roblm.planners.lm.ensemble import Ensemble
 from roblm.planners.lm.grammar import ArgWords, PlanGrammar
 from roblm.planners.lm.options import DECODINGS, GenerationConfig
 from roblm.dataset.samples import prompt, scene_words
@@ -157,10 +158,14 @@ def generate(m: LoadedModel, prompts: list[tuple[str, ...]], cfg: GenerationConf
         constraint = Constraint(grammar, [ArgWords(grammar, words[i], bans[i] if bans else None) for i in idx],
                              [starts[i] for i in idx]) if grammar is not None else None
         if cfg.decoding != "beam" and cfg.decoder == "roblm":
-            d = decode(model, ids, att, in_place_cache(), n_ret, cfg.max_new_tokens, tok.eos_token_id,
+            cache = model.new_cache(in_place_cache) if isinstance(model, Ensemble) else in_place_cache()
+            d = decode(model, ids, att, cache, n_ret, cfg.max_new_tokens, tok.eos_token_id,
                        tok.pad_token_id, (cfg.top_k, cfg.top_p) if cfg.decoding == "sample" else None, cfg.rank,
                        constraint)
             seqs, logprob = d.tokens, d.logprob
+        elif isinstance(model, Ensemble):
+            raise ValueError("an ensemble of checkpoints decodes with roblm's loop only (greedy or sample, "
+                             "decoder roblm)")
         else:
             seqs, logprob = _transformers_generate(model, ids, att, cfg, n_ret, beams, rows_per, constraint, tok)
         for r, seq in enumerate(seqs):

@@ -5,6 +5,8 @@ from dataclasses import dataclass
 
 DECODINGS = ("greedy", "sample", "beam")
 DECODERS = ("roblm", "transformers")
+ENSEMBLE_HELP = ("more checkpoints of the same tokenizer and training settings, comma-separated: each token is "
+                 "chosen from the mean of every checkpoint's log-probabilities (roblm's loop: greedy or sample)")
 
 
 @dataclass

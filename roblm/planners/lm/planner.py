@@ -13,7 +13,7 @@ from roblm.planners.lm.options import GenerationConfig
 
 
 class RobLMPlanner(Planner):
-    """Loads the checkpoint once (on the GPU where there is one) and generates with the run's decoding."""
+    """Loads its checkpoint(s) once (on the GPU where there is one) and generates with the run's decoding."""
 
     name = "roblm"
 
@@ -22,10 +22,10 @@ class RobLMPlanner(Planner):
         # torch loads here, in whatever process plans with a model: simulator actors and shard tasks start without it
         import torch
 
-        from roblm.planners.lm.model import load_checkpoint
+        from roblm.planners.lm.ensemble import load_models
         if threads:
             torch.set_num_threads(threads)
-        self.m, _ = load_checkpoint(storage.local(cfg.checkpoint))
+        self.m = load_models([storage.local(c) for c in (cfg.checkpoint, *cfg.ensemble)])
         self.device = device or ("cuda" if torch.cuda.is_available() else "cpu")
         self.m.model.to(self.device)
         self.col = context_column(cfg.context, cfg.symbols)
