@@ -10,7 +10,7 @@ import pandas as pd
 import pyarrow.dataset as ds
 import pytest
 
-from roblm.eval.config import EvalConfig
+from roblm.eval.config import EvalConfig, OptionError
 from roblm.eval.rows import SAMPLE_SCHEMA, base_row
 from roblm.eval.run import prepare_run, write_shard
 from roblm.eval.summary import aggregate, read_samples
@@ -126,6 +126,26 @@ def test_config_hash_follows_the_checkpoints_content_not_its_path(prepared_sampl
     assert cfg(copy).hash() != cfg(tiny_checkpoint).hash()
     with pytest.raises(ValueError, match="another configuration"):
         prepare_run(cfg(copy), tmp_path / "runs", "r", True)         # --resume refuses to mix two models' rows
+
+
+def test_an_ensemble_is_checked_before_work_and_its_members_content_is_in_the_hash(prepared_sample, tiny_checkpoint,
+                                                                                    tmp_path):
+    import shutil
+    copy = tmp_path / "ckpt"
+    shutil.copytree(tiny_checkpoint, copy)
+    cfg = lambda *ens, **kw: EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS),
+                                        checkpoint=str(tiny_checkpoint), ensemble=tuple(map(str, ens)), **kw)
+    assert cfg().hash() != cfg(copy).hash() == cfg(tiny_checkpoint).hash()   # members by content, not by path
+    with pytest.raises(OptionError, match="roblm's loop only"):
+        cfg(copy, decoding="beam", num_samples=2)
+    with pytest.raises(OptionError, match="not found"):
+        cfg(tmp_path / "nowhere")
+    (copy / "tokenizer.json").write_text((copy / "tokenizer.json").read_text().replace('"<BOS>"', '"<BEGIN>"', 1))
+    with pytest.raises(OptionError, match="another tokenizer"):
+        cfg(copy)
+    r = _job("--data", str(prepared_sample), "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--planner", "fd",
+             "--ensemble", str(tiny_checkpoint))
+    assert r.returncode == 2 and "--ensemble: checkpoints for --planner roblm" in r.stderr, r.stderr[-2000:]
 
 
 def test_planner_timeouts_and_unreadable_trajectories_are_rows_of_the_full_schema(prepared_sample, tmp_path):

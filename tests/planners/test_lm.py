@@ -315,3 +315,36 @@ def test_own_loop_gives_transformers_plans_in_fewer_model_calls(prepared, checkp
         assert bool(drops) == (share == 0.0)
     assert plans[0] == plans[1] == generate(m, prompts, GenerationConfig(constrained=True, decoder="transformers"),
                                             words, prefixes=prefixes).texts
+
+
+def test_an_ensemble_chooses_from_the_mean_of_its_checkpoints_log_probabilities(prepared, checkpoint, monkeypatch):
+    """A checkpoint with itself writes its own plans (greedy, constrained, ranked samples, and rows dropped mid-way,
+    each member's cache re-indexed); two checkpoints' logits are the mean of their log-softmax; transformers'
+    generate is refused."""
+    import copy
+    from roblm.planners.lm import decoder
+    from roblm.planners.lm.ensemble import Ensemble, load_models
+    one = load_models([checkpoint[0]])
+    two = load_models([checkpoint[0], checkpoint[0]])
+    assert isinstance(two.model, Ensemble) and not isinstance(one.model, Ensemble)
+    df = pd.read_parquet(prepared / "valid_unseen.parquet")
+    prompts = list(zip(df.goal, df.context_scene_graph_symbols))
+    words = [frozenset(w.strip() for w in t.split("=", 1)[1].rstrip("]").split(",")) for t in df.context_scene_knowledge_words]
+    monkeypatch.setattr(decoder, "DROP_SHARE", 0.0)
+    prefixes = [" ".join(f"{j}.GotoLocation(countertop)" for j in range(i % 3)) for i in range(len(prompts))]
+    for cfg, kw in ((GenerationConfig(), {}), (GenerationConfig(constrained=True), dict(prefixes=prefixes)),
+                    (GenerationConfig(decoding="sample", num_samples=4, rank=True, constrained=True), {})):
+        w = words if cfg.constrained else None
+        assert generate(two, prompts, cfg, w, **kw).texts == generate(one, prompts, cfg, w, **kw).texts
+    other = copy.deepcopy(one.model)
+    with torch.no_grad():
+        for p in other.parameters():
+            p.add_(0.05 * torch.randn_like(p))
+    ens = Ensemble([one.model, other])
+    ids = torch.tensor([one.tokenizer.encode(df.goal[0])])
+    from roblm.planners.lm.generate import in_place_cache
+    got = ens(input_ids=ids, cache=ens.new_cache(in_place_cache), use_cache=True).logits
+    want = (torch.log_softmax(one.model(input_ids=ids).logits, -1) + torch.log_softmax(other(input_ids=ids).logits, -1)) / 2
+    assert torch.allclose(got, want, atol=1e-5)
+    with pytest.raises(ValueError, match="roblm's loop only"):
+        generate(two, prompts[:2], GenerationConfig(decoding="beam", num_samples=2))
