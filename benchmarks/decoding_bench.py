@@ -2,8 +2,8 @@
 checkpoint, split and machine; `python jobs/eval.py` end to end (its own local Ray: one generation actor, one
 simulator actor, two cores), and the job's shards phase alone.
 
-Usage: ROBLM_DATA=<prepare out> ROBLM_CHECKPOINT=<ckpt> [SPLIT=valid_seen] [MODES="greedy feasible8 ..."]
-python benchmarks/decoding_bench.py  → benchmarks/results/decoding_<name>.json (NAME=, default the checkpoint's).
+Usage: ROBLM_DATA=<prepare out> ROBLM_CHECKPOINT=<ckpt> [ROBLM_ENSEMBLE=<ckpt,ckpt>] [SPLIT=valid_seen]
+[MODES="greedy feasible8 ..."] python benchmarks/decoding_bench.py  → benchmarks/results/decoding_<name>.json (NAME=, default the checkpoint's).
 A mode ending in `+transformers` runs it with `--decoder transformers` (transformers' generate, one model call per
 token) instead of roblm's loop."""
 from __future__ import annotations
@@ -21,6 +21,7 @@ from benchmarks.common import ALFRED, ROOT, save  # noqa: E402
 
 DATA = os.environ.get("ROBLM_DATA", str(ROOT / "results" / "demo" / "data"))
 CKPT = os.environ.get("ROBLM_CHECKPOINT", str(ROOT / "results" / "demo" / "model-none"))
+ENSEMBLE = os.environ.get("ROBLM_ENSEMBLE", "")   # jobs/eval.py --ensemble: more checkpoints decoding with CKPT
 SPLIT = os.environ.get("SPLIT", "valid_seen")
 MODES = {
     "greedy": [],
@@ -40,6 +41,8 @@ def run(out: Path, mode: str) -> dict:
     cmd = [sys.executable, str(ROOT / "jobs" / "eval.py"), "--data", DATA, "--alfred", str(ALFRED), "--checkpoint",
            CKPT, "--splits", SPLIT, "--out", str(out), "--run-id", mode, "--planner-actors", "1",
            "--simulator-actors", "1", "--ray-num-cpus", "2", *MODES[mode.removesuffix("+transformers")]]
+    if ENSEMBLE:
+        cmd += ["--ensemble", ENSEMBLE]
     if mode.endswith("+transformers"):
         cmd += ["--decoder", "transformers"]
     env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}
@@ -64,7 +67,7 @@ def main() -> None:
     if "greedy" in res:
         for m in modes:
             res[m]["time_vs_greedy"] = round(res[m]["wall_s"] / res["greedy"]["wall_s"], 2)
-    save("decoding_" + os.environ.get("NAME", Path(CKPT).name), {"checkpoint": CKPT, "split": SPLIT, "runs": res,
+    save("decoding_" + os.environ.get("NAME", Path(CKPT).name), {"checkpoint": CKPT, "ensemble": ENSEMBLE, "split": SPLIT, "runs": res,
                                                                   "runs_dir": str(out)})
 
 

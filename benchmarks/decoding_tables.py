@@ -9,7 +9,10 @@ from pathlib import Path
 DIR = Path(__file__).resolve().parent / "results" / "decoding"
 MODELS = [("none", "no context"), ("sg", "scene graph"), ("steps", "steps + scene graph"),
           ("steps10", "steps + scene graph, 10 epochs"),
-          ("sgi", "scene graph in (`scene_graph_in`), 6 epochs"), ("sgi10", "scene graph in, 10 epochs")]
+          ("sgi", "scene graph in (`scene_graph_in`), 6 epochs"), ("sgi10", "scene graph in, 10 epochs"),
+          ("small", "scene graph in, `small` preset, 6 epochs"),
+          ("ens2", "scene graph in, ensemble: 10 epochs + small"),
+          ("ens3", "scene graph in, ensemble: 10 epochs + small + 6 epochs")]
 MODES = [("greedy", "greedy"), ("constrained", "constrained"), ("replan2", "constrained + replan R=2"),
          ("replan4", "constrained + replan R=4"), ("feasible8", "feasible N=8 (sampled)"),
          ("feasible8_replan2", "feasible N=8 (sampled) + replan R=2"), ("gf8", "feasible N=8, greedy first"),
