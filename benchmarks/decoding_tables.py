@@ -11,6 +11,7 @@ MODELS = [("none", "no context"), ("sg", "scene graph"), ("steps", "steps + scen
           ("steps10", "steps + scene graph, 10 epochs"),
           ("sgi", "scene graph in (`scene_graph_in`), 6 epochs"), ("sgi10", "scene graph in, 10 epochs"),
           ("small", "scene graph in, `small` preset, 6 epochs"),
+          ("ens2t", "scene graph in, ensemble: 10 epochs + 6 epochs"),
           ("ens2", "scene graph in, ensemble: 10 epochs + small"),
           ("ens3", "scene graph in, ensemble: 10 epochs + small + 6 epochs")]
 MODES = [("greedy", "greedy"), ("constrained", "constrained"), ("replan2", "constrained + replan R=2"),
