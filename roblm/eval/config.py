@@ -134,13 +134,16 @@ class EvalConfig:
         if self.decoder != "roblm":
             raise OptionError("--ensemble: roblm's loop only (--decoding greedy or sample, --decoder roblm)")
         self.ensemble = tuple(absolute(c, "--ensemble") for c in self.ensemble)
-        key = lambda c: (Path(storage.local(c)) / "tokenizer.json").read_bytes() \
-            if (Path(storage.local(c)) / "tokenizer.json").is_file() else None
+
+        def tokenizer(c: str) -> bytes | None:
+            f = Path(storage.local(c)) / "tokenizer.json"
+            return f.read_bytes() if f.is_file() else None
+
         trained = lambda c: tuple(checkpoint_training(c).get(k) for k in ("context", "symbols", "instructions"))
         for c in self.ensemble:
             if not storage.is_file(storage.join(c, "model.safetensors")):
                 raise OptionError(f"--ensemble: {c} holds no model.safetensors")
-            if key(c) != key(self.checkpoint):
+            if tokenizer(c) != tokenizer(self.checkpoint):
                 raise OptionError(f"--ensemble: {c} has another tokenizer than --checkpoint {self.checkpoint}")
             if trained(c) != trained(self.checkpoint):
                 raise OptionError(f"--ensemble: {c} was trained with context, symbols, instructions {trained(c)}, "

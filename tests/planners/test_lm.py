@@ -324,8 +324,9 @@ def test_an_ensemble_chooses_from_the_mean_of_its_checkpoints_log_probabilities(
     import copy
     from roblm.planners.lm import decoder
     from roblm.planners.lm.ensemble import Ensemble, load_models
-    one = load_models([checkpoint[0]])
-    two = load_models([checkpoint[0], checkpoint[0]])
+    one, _ = load_models([checkpoint[0]])
+    two, training = load_models([checkpoint[0], checkpoint[0]])
+    assert training["context"] == "scene_graph" and training["symbols"]   # the first checkpoint's settings
     assert isinstance(two.model, Ensemble) and not isinstance(one.model, Ensemble)
     df = pd.read_parquet(prepared / "valid_unseen.parquet")
     prompts = list(zip(df.goal, df.context_scene_graph_symbols))
@@ -348,3 +349,7 @@ def test_an_ensemble_chooses_from_the_mean_of_its_checkpoints_log_probabilities(
     assert torch.allclose(got, want, atol=1e-5)
     with pytest.raises(ValueError, match="roblm's loop only"):
         generate(two, prompts[:2], GenerationConfig(decoding="beam", num_samples=2))
+    from roblm.cli import main
+    with pytest.raises(SystemExit, match="--ensemble: roblm's loop only"):
+        main(["generate", "--checkpoint", str(checkpoint[0]), "--ensemble", str(checkpoint[0]), "--goal", "x",
+              "--decoder", "transformers"])

@@ -67,14 +67,12 @@ def register_generate(sub) -> None:
         import sys
         from roblm.planners.lm.generate import generate, generate_for
         from roblm.planners.lm.ensemble import load_models
-        from roblm.planners.lm.model import load_checkpoint
         cfg = decoding_config(args)
         ensemble = [c for c in args.ensemble.split(",") if c]
         if ensemble and (cfg.decoding == "beam" or cfg.decoder != "roblm"):
             sys.exit("roblm generate: --ensemble: roblm's loop only (--decoding greedy or sample, --decoder roblm)")
-        _, training = load_checkpoint(args.checkpoint)
         try:
-            m = load_models([args.checkpoint, *ensemble])
+            m, training = load_models([args.checkpoint, *ensemble])
         except (ValueError, OSError) as e:
             sys.exit(f"roblm generate: --ensemble: {e}")
         if args.data:   # the prepared rows, exactly as `roblm evaluate` prompts them

@@ -53,13 +53,16 @@ class Ensemble:
         return SimpleNamespace(logits=torch.stack(lps).mean(0))
 
 
-def load_models(folders: list[str]) -> LoadedModel:
-    """One checkpoint as it is, or several as an Ensemble; they must share the first one's tokenizer."""
-    loaded = [load_checkpoint(f)[0] for f in folders]
-    if len(loaded) == 1:
-        return loaded[0]
-    vocab = loaded[0].tokenizer.get_vocab()
-    for f, m in zip(folders[1:], loaded[1:]):
+def load_models(folders: list[str]) -> tuple[LoadedModel, dict]:
+    """One checkpoint as it is, or several as an Ensemble (they must share the first one's tokenizer); and the
+    first one's training settings."""
+    loaded = [load_checkpoint(f) for f in folders]
+    (first, training), rest = loaded[0], [m for m, _ in loaded[1:]]
+    if not rest:
+        return first, training
+    vocab = first.tokenizer.get_vocab()
+    for f, m in zip(folders[1:], rest):
         if m.tokenizer.get_vocab() != vocab:
             raise ValueError(f"{f}: its tokenizer differs from {folders[0]}'s: an ensemble's checkpoints share one")
-    return LoadedModel(Ensemble([m.model for m in loaded]), loaded[0].tokenizer, ",".join(str(Path(f)) for f in folders))
+    return LoadedModel(Ensemble([first.model, *(m.model for m in rest)]), first.tokenizer,
+                       ",".join(str(Path(f)) for f in folders)), training

@@ -25,7 +25,7 @@ class RobLMPlanner(Planner):
         from roblm.planners.lm.ensemble import load_models
         if threads:
             torch.set_num_threads(threads)
-        self.m = load_models([storage.local(c) for c in (cfg.checkpoint, *cfg.ensemble)])
+        self.m, _ = load_models([storage.local(c) for c in (cfg.checkpoint, *cfg.ensemble)])
         self.device = device or ("cuda" if torch.cuda.is_available() else "cpu")
         self.m.model.to(self.device)
         self.col = context_column(cfg.context, cfg.symbols)
