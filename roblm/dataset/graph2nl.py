@@ -67,25 +67,23 @@ def scene_graph(scene: Scene, types: ObjectTypes | None = None, link_radius: flo
         g.add_node(o.object_id, word=o.word, pos=o.position, receptacle=o.receptacle)
         g.add_edge(AGENT, o.object_id, rel=relation(apos, o.position, a.rotation))
     recs = [o for o in objs if o.receptacle]
-    if lies_in is not None:   # a receptacle known only from plans stands for the context's one of its type nearest it
-        lies_in = {oid: _context_receptacle(scene, rid, recs) for oid, rid in lies_in.items()}
     for o in objs:
         if not o.movable:
             continue
-        for r in recs:
-            if r.object_id == o.object_id:
-                continue
-            if lies_in is not None and lies_in.get(o.object_id) != r.object_id:
-                continue
-            rel = relation(r.position, o.position, a.rotation)
-            # Domain knowledge only (type compatibility and distance): never the plan-derived containment.
-            if lies_in is not None or (rel.distance <= link_radius and (types is None or types.compatible(o.type, r.type))):
-                g.add_edge(r.object_id, o.object_id, rel=rel)
+        if lies_in is not None:   # a receptacle known only from plans stands for the context's one of its type nearest it
+            rid = _context_receptacle(scene, lies_in.get(o.object_id), recs)
+            linked = [r for r in recs if r.object_id == rid and rid != o.object_id]
+        else:   # domain knowledge only (type compatibility and distance): never the plan-derived containment
+            linked = [r for r in recs if r.object_id != o.object_id
+                      and math.dist(r.position, o.position) <= link_radius
+                      and (types is None or types.compatible(o.type, r.type))]
+        for r in linked:
+            g.add_edge(r.object_id, o.object_id, rel=relation(r.position, o.position, a.rotation))
     return g
 
 
-def _context_receptacle(scene: Scene, rid: str, recs: list) -> str | None:
-    r = scene.objects.get(rid)
+def _context_receptacle(scene: Scene, rid: str | None, recs: list) -> str | None:
+    r = scene.objects.get(rid) if rid else None
     if r is None or not r.from_plans:
         return rid
     same = [c for c in recs if c.type == r.type]
