@@ -6,19 +6,18 @@ import json
 import os
 import sys
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the working dir Ray ships holds roblm/
 
 from roblm import storage  # noqa: E402
 from roblm.dataset.graph2nl import CONTEXT_MODES  # noqa: E402
-from roblm.eval.config import DECODERS, EvalConfig, OptionError, absolute, resolve_context  # noqa: E402
+from roblm.eval.config import (DECODERS, EvalConfig, OptionError, absolute, llm_checkpoint, planner_args,  # noqa: E402
+                               planner_help, planner_timeout, resolve_context)
 from roblm.planners.lm.options import ENSEMBLE_HELP  # noqa: E402
-
-
-def opt(default, help_text, **kw):
-    return field(default=default, metadata={"help": help_text, **kw})
+from roblm.options import add_dataclass_args, opt  # noqa: E402
+from roblm.planners.llm.options import LLMOptions, llm_fields  # noqa: E402
 
 
 @dataclass
@@ -27,8 +26,12 @@ class EvalOptions:
     alfred: str = opt(os.environ.get("ROBLM_ALFRED", "../shared/alfred"), "ALFRED json folder or archive")
     layouts: str = opt(os.environ.get("ROBLM_LAYOUTS", ""), "layouts folder (default: <alfred>/layouts)")
     splits: str = opt("valid_seen,valid_unseen", "comma-separated splits")
-    planner: str = opt("roblm", "roblm (needs --checkpoint), fd (Fast Downward) or expert (ground truth)",
-                       choices=("roblm", "fd", "expert"))
+    planner: str = opt("roblm", planner_help())
+    plans: str = opt("", "--planner file: the plans file (JSONL, Parquet or CSV: split, trial_id, annotation, plan, "
+                     "optionally sample)")
+    planner_args: str = opt("", "a JSON object of settings for a planner class (its cfg.planner_args)")
+    planner_timeout: float = opt(-1.0, "seconds a planner may take for one batch before its samples become error "
+                                 "rows (0: no limit; default: 600 for planners from outside, no limit for roblm's own)")
     checkpoint: str = opt("", "RobLM checkpoint folder")
     ensemble: str = opt("", ENSEMBLE_HELP)
     context: str = opt("", "context mode: none, scene_knowledge, scene_graph, full, scene_graph_in (default: the "
@@ -81,26 +84,35 @@ class EvalOptions:
                              "busy when a shard goes back and forth between them (--greedy-first, --replan)")
     actor_start_timeout: float = opt(600.0, "seconds for every actor to be placed and ready; then the job stops "
                                      "naming the resources it asked for and the cluster's")
-    gpus_per_actor: float = opt(0.0, "GPUs each roblm planner actor asks Ray for, whatever the cluster holds at "
-                                "start (an autoscaler adds GPU nodes for it); 0: generation on CPUs")
+    gpus_per_actor: float = opt(0.0, "GPUs each planner actor (roblm, llm --llm-backend hf, a planner class; not fd) "
+                                "asks Ray for, whatever the cluster holds at start (an autoscaler adds GPU nodes for "
+                                "it); 0: on CPUs")
     max_samples: int = opt(0, "only the first N annotations of each split (0: all)")
     seed: int = opt(0, "seed for sampling")
     out: str = opt(os.environ.get("ROBLM_RESULTS", "results"), "results folder, local or s3:// / gs://; the run goes to "
                    "<out>/<run-id>/ (absolute under `ray job submit`)")
     run_id: str = opt("", "run name (default: <planner>-<config hash>)")
     resume: bool = opt(False, "finish an interrupted run: finished shards are kept, only missing ones run")
+    retry_errors: bool = opt(False, "with --resume: also run again every sample of the finished shards that is an "
+                             "error row (a server that was down, a planner time-out); the other rows are kept")
     local: bool = opt(False, "no Ray: the same per-shard work in this process")
     ray_num_cpus: int = opt(0, "CPUs of the Ray instance this job starts when RAY_ADDRESS is unset (0: all cores)")
     git_commit: str = opt("", "commit to record (default: ROBLM_GIT_COMMIT or git rev-parse HEAD)")
     max_error_rate: float = opt(0.01, "exit non-zero when more than this share of rows are errors (after writing them)")
+    llm: dict = field(default_factory=dict, metadata={"help": None})   # the LLM options group (LLMOptions)
 
     def __post_init__(self):
         """Checks that need no Ray and no model: a bad option stops the job before any work starts. The
         configuration's own checks (choices, ranges, paths made absolute) run in EvalConfig."""
+        trained = self.checkpoint if self.planner == "roblm" else llm_checkpoint(self.planner, self.llm)
         if self.planner == "roblm" and self.checkpoint:
             self.checkpoint = absolute(self.checkpoint, "--checkpoint")
+        if trained:
             self.context, self.symbols, self.instructions = resolve_context(
-                self.checkpoint, self.context or None, self.symbols, self.force_context, self.instructions or None)
+                trained, self.context or None, self.symbols, self.force_context, self.instructions or None)
+        elif self.planner == "llm":
+            self.context, self.symbols, self.instructions = (self.context or "none", bool(self.symbols),
+                                                             self.instructions or "goal")
         else:
             self.context, self.symbols, self.instructions = self.context or "none", bool(self.symbols), "goal"
         job = submitted_job_dir()
@@ -118,9 +130,13 @@ class EvalOptions:
         for name in ("planner_actors", "simulator_actors", "generation_threads"):
             if getattr(self, name) < 1:
                 raise OptionError(f"--{name.replace('_', '-')} {getattr(self, name)}: at least 1")
+        if self.retry_errors and not self.resume:
+            raise OptionError("--retry-errors: with --resume (it runs a finished run's error rows again)")
         self.config = EvalConfig(
             data=self.data, alfred=self.alfred, layouts=self.layouts or os.path.join(self.alfred, "layouts"),
-            planner=self.planner, checkpoint=self.checkpoint or None,
+            planner=self.planner, planner_args=planner_args(self.planner_args),
+            planner_timeout=planner_timeout(self.planner_timeout), plans=self.plans or None,
+            llm=self.llm if self.planner == "llm" else {}, checkpoint=self.checkpoint or None,
             ensemble=tuple(c for c in self.ensemble.split(",") if c), splits=tuple(self.splits.split(",")),
             context=self.context, symbols=self.symbols, instructions=self.instructions, decoding=self.decoding,
             num_samples=self.candidates or self.num_samples, select=self.select,
@@ -146,23 +162,17 @@ def submitted_job_dir() -> str | None:
 def build_parser() -> argparse.ArgumentParser:
     """The command line of EvalOptions (names, types, choices; the checks that read files run in EvalOptions)."""
     ap = argparse.ArgumentParser(description=__doc__)
-    for f in fields(EvalOptions):
-        name = "--" + f.name.replace("_", "-")
-        if f.type in ("bool", bool):
-            ap.add_argument(name, action="store_true", default=f.default, help=f.metadata["help"])
-        else:
-            typ = {"int": int, "float": float}.get(str(f.type), str)
-            h = f.metadata["help"]
-            ap.add_argument(name, type=typ, default=f.default, choices=f.metadata.get("choices"),
-                            help=h if "default" in h else f"{h} (default: {f.default})")
+    add_dataclass_args(ap, EvalOptions, skip=("llm",))
+    add_dataclass_args(ap.add_argument_group("--planner llm"), LLMOptions)
     return ap
 
 
 def parse(argv=None) -> EvalOptions:
     ap = build_parser()
-    args = ap.parse_args(argv)
+    args = vars(ap.parse_args(argv))
+    llm = {f.name: args.pop(f.name) for f in llm_fields()}
     try:
-        return EvalOptions(**vars(args))
+        return EvalOptions(**args, llm=llm if args["planner"] == "llm" else {})
     except OptionError as e:
         ap.error(str(e))   # exit 2, before Ray starts
 
@@ -186,7 +196,7 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     try:
         if o.local:
-            info = run_local(cfg, o.out, o.run_id or None, o.resume)
+            info = run_local(cfg, o.out, o.run_id or None, o.resume, retry=o.retry_errors)
         else:
             import ray
             address = os.environ.get("RAY_ADDRESS")
@@ -198,14 +208,14 @@ def main(argv=None) -> int:
                            thor_memory_gb=o.thor_memory_gb, actor_start_timeout=o.actor_start_timeout,
                            generation_threads=o.generation_threads, max_in_flight=o.max_in_flight or None)
             info = run_ray(cfg, o.out, o.run_id or None, o.resume, plan, commit=o.git_commit or None,
-                           timings={"ray_init_s": round(ray_init_s, 2)})
+                           timings={"ray_init_s": round(ray_init_s, 2)}, retry=o.retry_errors)
     except (RuntimeError, ValueError) as e:   # ThorUnavailable, a config clash: the cause, not a traceback
         sys.exit(f"jobs/eval.py: {e}")
     s = info.summary
     seconds = time.perf_counter() - t0
     brief = {"run_id": info.run_id, "run_dir": str(info.out), "rows": s["rows"], "errors": s["errors"],
              "seconds": round(seconds, 1), "rows_per_s": round(s["rows"] / seconds, 2) if seconds else None,
-             "shards_run": len(info.shards), "timings": info.timings,
+             "shards_run": len(info.shards), "retried_samples": info.retried, "timings": info.timings,
              **{split: {k: v[k] for k in ("action_acc", "argument_acc", "full_acc", "success", "goal_fraction")}
                 for split, v in s["by_split"].items()}}
     print(json.dumps(brief, indent=2))

@@ -1,4 +1,5 @@
-"""The `roblm` command: data fetch, prepare, simulate, check-simulator, baseline, train, generate, evaluate, report.
+"""The `roblm` command: data fetch, prepare, simulate, check-simulator, baseline, train, generate, evaluate, prompts,
+report.
 
 Each subcommand's module is imported only to register its options; none of them imports torch before it runs
 (`roblm --help`, `roblm report` and `roblm data fetch` load no torch)."""
@@ -53,6 +54,7 @@ def cmd_prepare(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     from roblm.alfred import fetch as fetch_mod
     from roblm.eval import commands, report
+    from roblm.planners.llm import cli as llm_cli
     from roblm.planners.lm import cli as lm_cli
     from roblm.sim import check_simulator
     ap = argparse.ArgumentParser(prog="roblm", description="RobLM: GPT-2 robot task planning on ALFRED")
@@ -77,6 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     lm_cli.register_train(sub)
     lm_cli.register_generate(sub)
     commands.register_evaluate(sub, _common)
+    llm_cli.register_prompts(sub)
     report.register_cli(sub)
     args = ap.parse_args(argv)
     return args.func(args)

@@ -99,6 +99,13 @@ def domain_words(rows: list[dict]) -> frozenset[str]:
     return frozenset().union(*(scene_words(r) for r in rows)) if rows else frozenset()
 
 
+def splits_domain(data: str, splits) -> frozenset[str]:
+    """The object words of every scene of the splits' prepared samples."""
+    col = ["context_scene_knowledge_words"]
+    return domain_words([r for s in splits for r in
+                         pd.read_parquet(Path(storage.local(data)) / f"{s}.parquet", columns=col).to_dict("records")])
+
+
 def trajectory_row(traj: Trajectory) -> dict:
     """A trajectory as one sample row (its first annotation's goal; no contexts): per-trajectory runs."""
     a = traj.annotations[0] if traj.annotations else None

@@ -23,8 +23,30 @@ def select(rows: list[dict], planned: list[Planned], cfg, planner, sim, call=lam
     # select() counts a sample's planner time as `seconds` per candidate: the greedy plan's and the rest's, shared
     both = [replace(planned[i], texts=planned[i].texts + m.texts,
                     seconds=(planned[i].seconds + m.seconds * len(m.texts)) / (1 + len(m.texts)),
-                    fields=chosen[i].fields) for i, m in zip(need, more)]
+                    fields=joined(planned[i].fields, m.fields, chosen[i].fields)) for i, m in zip(need, more)
+            if not m.fields.get("error")]
+    failed = {i: m for i, m in zip(need, more) if m.fields.get("error")}
+    need = [i for i in need if i not in failed]
     out = list(chosen)
-    for i, p in zip(need, call(sim.select, [rows[i] for i in need], both)):
-        out[i] = p
+    for i, m in failed.items():   # its other candidates could not be had: an error row saying why
+        out[i] = replace(chosen[i], texts=[], fields=chosen[i].fields | m.fields)
+    if need:
+        for i, p in zip(need, call(sim.select, [rows[i] for i in need], both)):
+            out[i] = p
+    return out
+
+
+COUNTERS = ("prompt_tokens", "completion_tokens", "llm_seconds", "llm_retries", "llm_cache_hits")
+
+
+def joined(first: dict, rest: dict, chosen: dict) -> dict:
+    """A sample's fields over all its candidates: the first selection's, each answer's own columns in candidate
+    order, an LLM's counts summed."""
+    out = dict(chosen)
+    a, b = first.get("per_text") or {}, rest.get("per_text") or {}
+    if a or b:
+        out["per_text"] = {c: list(a.get(c, [None] * 1)) + list(b.get(c, [])) for c in {*a, *b}}
+    for c in COUNTERS:
+        if first.get(c) is not None or rest.get(c) is not None:
+            out[c] = (first.get(c) or 0) + (rest.get(c) or 0)
     return out

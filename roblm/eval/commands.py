@@ -8,7 +8,8 @@ import sys
 from pathlib import Path
 
 from roblm import storage
-from roblm.eval.config import FD_SEARCH, EvalConfig, OptionError, resolve_context
+from roblm.eval.config import (FD_SEARCH, EvalConfig, OptionError, llm_checkpoint, planner_args, planner_help,
+                               planner_timeout, resolve_context)
 from roblm.sim.grounding import DEFAULT_CANDIDATE_CAP
 from roblm.sim.reach import REACH_MODES
 
@@ -24,6 +25,9 @@ def _run_options(p, workers_default: int | None) -> None:
         p.add_argument("--workers", type=int, default=workers_default, help="processes (forked; share the loaded scenes)")
     p.add_argument("--out", required=True, help="the run folder to write")
     p.add_argument("--resume", action="store_true", help="finish an interrupted run in --out: finished shards are kept")
+    p.add_argument("--retry-errors", action="store_true",
+                   help="with --resume: also run again every sample of the finished shards that is an error row (a "
+                        "server that was down, a planner time-out); the other rows are kept")
 
 
 def run_preset(cfg_kw: dict, args, brief) -> int:
@@ -37,10 +41,14 @@ def run_preset(cfg_kw: dict, args, brief) -> int:
     if args.workers < 1:
         print(f"roblm {args.command}: --workers {args.workers}: at least 1", file=sys.stderr)
         return 2
+    if args.retry_errors and not args.resume:
+        print(f"roblm {args.command}: --retry-errors: with --resume (it runs a finished run's error rows again)",
+              file=sys.stderr)
+        return 2
     parent, name = (str(args.out).rstrip("/").rsplit("/", 1) if storage.is_uri(args.out)
                     else (Path(args.out).resolve().parent, Path(args.out).resolve().name))
     try:
-        info = run_local(cfg, parent, name, args.resume, args.workers, not args.no_progress)
+        info = run_local(cfg, parent, name, args.resume, args.workers, not args.no_progress, args.retry_errors)
     except ValueError as e:   # a run folder of another configuration, or results without --resume
         print(f"roblm {args.command}: {e}", file=sys.stderr)
         return 2
@@ -111,11 +119,21 @@ def register_baseline(sub, common) -> None:
 
 
 def register_evaluate(sub, common) -> None:
+    from roblm.options import add_dataclass_args
+    from roblm.planners.llm.options import LLMOptions, llm_fields
     from roblm.planners.lm.options import ENSEMBLE_HELP, add_decoding_args
-    p = sub.add_parser("evaluate", help="generate, score and (optionally) simulate plans of a checkpoint")
+    p = sub.add_parser("evaluate", help="plan, score and (optionally) simulate every annotation: a RobLM checkpoint, "
+                                        "plans from a file, a prompted LLM or a planner class")
     common(p)
     p.set_defaults(splits="valid_seen,valid_unseen")
-    p.add_argument("--checkpoint", required=True, help="checkpoint folder from `roblm train`")
+    p.add_argument("--planner", default="roblm", help=planner_help())
+    p.add_argument("--checkpoint", default=None, help="--planner roblm: checkpoint folder from `roblm train`")
+    p.add_argument("--plans", default=None, help="--planner file: the plans file (JSONL, Parquet or CSV: split, "
+                                                 "trial_id, annotation, plan, optionally sample)")
+    p.add_argument("--planner-args", default="", help="a JSON object of settings for a planner class")
+    p.add_argument("--planner-timeout", type=float, default=-1.0,
+                   help="seconds a planner may take for one batch before its samples become error rows (0: no "
+                        "limit; default: 600 for planners from outside, no limit for roblm's own)")
     p.add_argument("--ensemble", default="", metavar="CKPT[,CKPT...]", help=ENSEMBLE_HELP)
     p.add_argument("--data", required=True, help="output folder of `roblm prepare`")
     p.add_argument("--context", default=None, help="context mode (default: the checkpoint's)")
@@ -139,18 +157,28 @@ def register_evaluate(sub, common) -> None:
     p.add_argument("--simulate", action="store_true", help="execute plans in the symbolic simulator")
     _run_options(p, None)
 
+    add_dataclass_args(p.add_argument_group("--planner llm"), LLMOptions)
+
     def run(args) -> int:
-        if not (Path(args.checkpoint) / "model.safetensors").is_file():
-            print(f"roblm evaluate: --checkpoint: {args.checkpoint} holds no model.safetensors", file=sys.stderr)
+        llm = {f.name: getattr(args, f.name) for f in llm_fields()} if args.planner == "llm" else {}
+        if args.planner == "roblm" and not (args.checkpoint and (Path(args.checkpoint) / "model.safetensors").is_file()):
+            print(f"roblm evaluate: --checkpoint: {args.checkpoint} holds no model.safetensors (--planner roblm "
+                  f"needs a checkpoint folder from roblm train)", file=sys.stderr)
             return 2
+        trained = args.checkpoint if args.planner == "roblm" else llm_checkpoint(args.planner, llm)
         try:
-            context, symbols, instructions = resolve_context(args.checkpoint, args.context, args.symbols,
-                                                             args.force_context, args.instructions)
+            if trained:
+                context, symbols, instructions = resolve_context(trained, args.context, args.symbols,
+                                                                 args.force_context, args.instructions)
+            else:
+                context, symbols, instructions = args.context or "none", bool(args.symbols), args.instructions or "goal"
+            extra = dict(planner_args=planner_args(args.planner_args), plans=args.plans, llm=llm,
+                         planner_timeout=planner_timeout(args.planner_timeout))
         except OptionError as e:
             print(f"roblm evaluate: {e}", file=sys.stderr)
             return 2
         paths = _data_paths(args) if args.simulate else {"alfred": None, "layouts": None, "object_types": ""}
-        kw = paths | dict(data=args.data, planner="roblm", checkpoint=args.checkpoint,
+        kw = paths | extra | dict(data=args.data, planner=args.planner, checkpoint=args.checkpoint,
                           ensemble=tuple(c for c in args.ensemble.split(",") if c),
                           splits=tuple(args.splits.split(",")), context=context, symbols=symbols,
                           instructions=instructions,
@@ -159,7 +187,7 @@ def register_evaluate(sub, common) -> None:
                           num_beams=args.num_beams, batch_size=args.batch_size, max_new_tokens=args.max_new_tokens,
                           constrained=args.constrained, decoder=args.decoder, seed=args.seed, simulate=args.simulate,
                           candidate_cap=args.candidate_cap, reach=args.reach, max_samples=args.max_samples)
-        args.workers = 1   # one process: the model decodes on threads
+        args.workers = 1   # one process: a model decodes on threads
         return run_preset(kw, args, lambda s: {
             "mean_over_task_types": {sp: v["mean_over_task_types"] for sp, v in s["by_split"].items()},
             "rows": s["rows"], "errors": s["errors"], "seconds": s["provenance"]["timings"]})

@@ -17,7 +17,8 @@ from roblm.sim.grounding import DEFAULT_CANDIDATE_CAP
 from roblm import storage
 from roblm.sim.reach import REACH_MODES
 
-PLANNER_NAMES = ("roblm", "fd", "expert")   # roblm.planners.PLANNERS, without importing any planner
+PLANNER_NAMES = ("roblm", "fd", "expert", "file", "llm")   # roblm.planners.PLANNERS, without importing any planner
+EXTERNAL_TIMEOUT_S = 600.0   # --planner-timeout's default for planners roblm does not ship (none for its own)
 DECODINGS = ("greedy", "sample", "beam")
 DECODERS = ("roblm", "transformers")   # roblm.planners.lm.options.DECODERS, without importing it
 SIMULATORS = ("symbolic", "thor")
@@ -36,7 +37,11 @@ class EvalConfig:
     data: str | None                      # `roblm prepare`'s folder (None: per-trajectory runs read `alfred`)
     alfred: str | None
     layouts: str | None                   # needed wherever scenes are built (simulation, fd, ids, per-trajectory)
-    planner: str = "roblm"
+    planner: str = "roblm"                # a built-in name, an installed entry point, or package.module:Class
+    planner_args: dict = field(default_factory=dict)   # a user's planner's own settings (cfg.planner_args)
+    planner_timeout: float | None = None  # seconds per planner batch (None: 600 for planners from outside, else none)
+    plans: str | None = None              # --planner file: the plans file (its content is in the hash)
+    llm: dict = field(default_factory=dict)   # roblm.planners.llm.options.LLMOptions fields, for --planner llm
     checkpoint: str | None = None
     ensemble: tuple[str, ...] = ()        # more checkpoints: each token from the mean of all their log-probabilities
     splits: tuple[str, ...] = ("valid_seen", "valid_unseen")
@@ -74,7 +79,7 @@ class EvalConfig:
 
     def __post_init__(self):
         """Choices, ranges and paths (made absolute, so a Ray job's copy of the working dir finds them)."""
-        for name, value, choices in (("planner", self.planner, PLANNER_NAMES), ("decoding", self.decoding, DECODINGS),
+        for name, value, choices in (("decoding", self.decoding, DECODINGS),
                                      ("context", self.context, CONTEXT_MODES), ("simulator", self.simulator, SIMULATORS),
                                      ("instructions", self.instructions, INSTRUCTIONS), ("select", self.select, SELECTS),
                                      ("reach", self.reach, REACH_MODES), ("decoder", self.decoder, DECODERS)):
@@ -85,17 +90,20 @@ class EvalConfig:
                 raise OptionError(f"--{name.replace('_', '-')} {getattr(self, name)}: at least 1")
         if self.decoding == "beam":   # beam search is transformers' (its continuations too)
             self.decoder = "transformers"
-        if self.select == "feasible" and (not self.simulate or self.decoding == "greedy" or self.num_samples < 2):
+        decoded = self.planner != "file"   # a plans file brings its own candidates (its `sample` column)
+        if self.select == "feasible" and (not self.simulate or decoded and (self.decoding == "greedy" or
+                                                                            self.num_samples < 2)):
             raise OptionError("--select feasible: needs simulation and several candidates "
                               "(--decoding sample or beam, --num-samples / --candidates N >= 2)")
-        if self.greedy_first and (self.select != "feasible" or self.planner != "roblm"):
-            raise OptionError("--greedy-first: a choice among a RobLM checkpoint's candidates (--planner roblm "
+        if self.greedy_first and (self.select != "feasible" or self.planner not in ("roblm", "llm")):
+            raise OptionError("--greedy-first: a choice among a model's candidates (--planner roblm or llm "
                               "--select feasible --candidates N)")
         if self.replan < 0:
             raise OptionError(f"--replan {self.replan}: replans per sample, 0 or more")
-        if self.replan and (self.planner != "roblm" or not self.simulate):
-            raise OptionError("--replan: needs a RobLM checkpoint (--planner roblm) and simulation: a step must fail "
-                              "in the simulator before the rest is decoded again")
+        if self.replan and (self.planner in ("fd", "expert", "file") or not self.simulate):
+            raise OptionError("--replan: needs a planner that can continue a plan (roblm, llm, or a planner class with "
+                              "continue_plans) and simulation: a step must fail in the simulator before the rest is "
+                              "planned again")
         if self.replan and self.select == "first" and self.num_samples > 1:
             raise OptionError("--replan: one plan per sample (--select feasible, or --num-samples 1)")
         if self.fd_time_limit <= 0:
@@ -125,6 +133,33 @@ class EvalConfig:
             self._check_ensemble()
         if self.fd_domain:
             self.fd_domain = absolute(self.fd_domain, "--domain")
+        self._check_planner()
+
+    def _check_planner(self) -> None:
+        """The planner exists and accepts its options (a user's class is imported here, before any work)."""
+        from roblm.planners import PlannerNotFound, is_external, planner_class
+        from roblm.planners.base import Planner
+        if self.planner_timeout is None:
+            self.planner_timeout = EXTERNAL_TIMEOUT_S if is_external(self.planner) else 0.0
+        if self.planner_timeout < 0:
+            raise OptionError(f"--planner-timeout {self.planner_timeout}: seconds per batch, 0 for no limit")
+        if not isinstance(self.planner_args, dict):
+            raise OptionError(f"--planner-args: a JSON object of the planner's settings, not {self.planner_args!r}")
+        if self.plans:
+            self.plans = absolute(self.plans, "--plans")
+            if self.planner != "file":
+                raise OptionError("--plans: the plans of --planner file")
+        if self.llm and self.planner != "llm":
+            raise OptionError("--llm-* options: for --planner llm")
+        if self.planner in ("roblm", "fd", "expert"):   # checked above, without importing them
+            return
+        try:
+            cls = planner_class(self.planner)
+            cls.check(self)
+        except (PlannerNotFound, ValueError) as e:
+            raise OptionError(str(e)) from e
+        if self.replan and cls.continue_plans is Planner.continue_plans:
+            raise OptionError(f"--replan: planner {self.planner} has no continue_plans")
 
     def _check_ensemble(self) -> None:
         """Ensemble members: RobLM checkpoints with the first one's tokenizer and training settings, decoded by
@@ -153,8 +188,17 @@ class EvalConfig:
         """What decides the results, by content: the settings, the checkpoint's weights, the prepared data (or
         the archive) and the layouts (not their paths), so retraining into the same folder gives a new hash."""
         d = asdict(self)
-        for k in ("data", "alfred", "layouts", "checkpoint", "ensemble", "object_types", "fd_domain"):
+        for k in ("data", "alfred", "layouts", "checkpoint", "ensemble", "object_types", "fd_domain", "planner_timeout",
+                  "plans", "llm"):
             d.pop(k)
+        if not d["planner_args"]:
+            d.pop("planner_args")
+        if self.plans:   # (these keys are absent where unused: earlier hashes stay as they were)
+            d["plans_digest"] = file_digest(storage.local(self.plans))
+        if self.llm:
+            d["llm"] = llm_identity(self.llm)
+        if self.planner not in PLANNER_NAMES:
+            d["planner_source_digest"] = planner_source_digest(self.planner)
         digest = lambda c: content_digest(storage.local(c), ("*.safetensors", "tokenizer.json"))
         d["checkpoint_digest"] = digest(self.checkpoint) if self.checkpoint else None
         if self.ensemble:   # (absent without one: single-checkpoint hashes stay as they were)
@@ -169,6 +213,68 @@ class EvalConfig:
         if self.planner == "fd" and self.fd_domain:
             d["domain_digest"] = content_digest(Path(self.fd_domain).parent, (Path(self.fd_domain).name,))
         return hashlib.sha1(json.dumps(d, sort_keys=True, default=list).encode()).hexdigest()[:12]
+
+
+def llm_checkpoint(planner: str, llm: dict) -> str | None:
+    """--planner llm with the roblm template on a local RobLM checkpoint: the folder whose training settings are the
+    default context, symbols and instructions."""
+    model = llm.get("llm_model") or ""
+    if planner == "llm" and llm.get("prompt_template", "roblm") == "roblm" and os.path.isfile(
+            os.path.join(model, "roblm_training.json")):
+        return model
+    return None
+
+
+def planner_help() -> str:
+    """--planner's help: every planner installed here."""
+    from roblm.planners import installed_planners
+    names = ", ".join(installed_planners())
+    return (f"who plans: {names} (installed here: roblm needs --checkpoint, fd is Fast Downward, expert the ground "
+            f"truth, file reads --plans, llm prompts a model), or a planner class as package.module:Class "
+            f"(docs/planners.md)")
+
+
+def planner_args(text: str) -> dict:
+    """--planner-args: a JSON object."""
+    if not text:
+        return {}
+    try:
+        d = json.loads(text)
+    except ValueError as e:
+        raise OptionError(f"--planner-args {text!r}: not JSON ({e})") from e
+    if not isinstance(d, dict):
+        raise OptionError(f"--planner-args {text!r}: a JSON object is expected")
+    return d
+
+
+def planner_timeout(value: float | None) -> float | None:
+    """--planner-timeout: a negative value (the command lines' default) leaves the choice to EvalConfig."""
+    return None if value is None or value < 0 else value
+
+
+def llm_identity(llm: dict) -> dict:
+    """The LLM settings that decide answers: the model (a local folder by its content), template (a file by its
+    content), shots, sampling; never the endpoint, the key's variable, concurrency, time-outs or the cache."""
+    from roblm.planners.llm.options import OPERATIONAL, TEMPLATES
+    from roblm.planners.llm.planner import model_identity
+    d = {k: v for k, v in llm.items() if k not in OPERATIONAL}
+    if d.get("llm_model"):
+        d["llm_model"] = model_identity(d["llm_model"]) if Path(d["llm_model"]).is_dir() else d["llm_model"]
+    t = d.get("prompt_template")
+    if t and t not in TEMPLATES:
+        d["prompt_template"] = hashlib.sha256(Path(t).read_bytes()).hexdigest()[:16]
+    return d
+
+
+def planner_source_digest(name: str) -> str | None:
+    """A planner from outside by the content of its module's source: changed code, another hash."""
+    import inspect
+    from roblm.planners import planner_class
+    try:
+        src = inspect.getsourcefile(planner_class(name))
+        return hashlib.sha256(Path(src).read_bytes()).hexdigest()[:16] if src else None
+    except (TypeError, OSError, ValueError):
+        return None
 
 
 def absolute(path: str, option: str) -> str:
@@ -205,20 +311,31 @@ def resolve_context(checkpoint: str, context: str | None, symbols: bool | None, 
 _DIGESTS: dict = {}
 
 
+def file_digest(path: str | os.PathLike) -> str:
+    """sha256 of one file's bytes (not its name)."""
+    return _sha(path)[:16]
+
+
+def _sha(path: str | os.PathLike) -> str:
+    """A file's sha256, cached per size and mtime."""
+    f = Path(path)
+    st = f.stat()
+    key = (str(f.resolve()), st.st_size, st.st_mtime_ns)
+    if key not in _DIGESTS:
+        d = hashlib.sha256()
+        with open(f, "rb") as fh:
+            for chunk in iter(lambda: fh.read(1 << 20), b""):
+                d.update(chunk)
+        _DIGESTS[key] = d.hexdigest()
+    return _DIGESTS[key]
+
+
 def content_digest(folder: str | os.PathLike, patterns) -> str:
     """sha256 over the files of `folder` matching `patterns` (names and bytes), cached per file size and mtime."""
     files = sorted({f for p in patterns for f in Path(folder).glob(p) if f.is_file()})
     h = hashlib.sha256()
     for f in files:
-        st = f.stat()
-        key = (str(f.resolve()), st.st_size, st.st_mtime_ns)
-        if key not in _DIGESTS:
-            d = hashlib.sha256()
-            with open(f, "rb") as fh:
-                for chunk in iter(lambda: fh.read(1 << 20), b""):
-                    d.update(chunk)
-            _DIGESTS[key] = d.hexdigest()
-        h.update(str(f.relative_to(folder)).encode() + b"\0" + _DIGESTS[key].encode())
+        h.update(str(f.relative_to(folder)).encode() + b"\0" + _sha(f).encode())
     return h.hexdigest()[:16]
 
 

@@ -16,7 +16,7 @@ from roblm.eval.workers import PlannerWorker, SimulationWorker, inline
 class RayPlan:
     planner_actors: int = 1                  # RobLM: generation actors (each loads the model); fd: solver actors
     simulator_actors: int = 1
-    gpus_per_planner_actor: float = 0.0      # RobLM: GPUs each generation actor asks for (0: it runs on CPUs)
+    gpus_per_planner_actor: float = 0.0      # GPUs each planner actor asks for (roblm, llm, a class; not fd)
     cpus_per_planner_actor: float = 1.0
     generation_threads: int = 1
     max_in_flight: int | None = None         # shards submitted at once (default: 2 per actor)
@@ -41,7 +41,7 @@ def _start_actors(cfg: EvalConfig, plan: RayPlan, run_id: str) -> tuple[list, li
     opts = dict(max_restarts=plan.retries, max_task_retries=-1)
     planners, planner_res = [], {"num_cpus": plan.cpus_per_planner_actor}
     if not inline(cfg):
-        if cfg.planner == "roblm" and plan.gpus_per_planner_actor > 0:
+        if cfg.planner != "fd" and plan.gpus_per_planner_actor > 0:   # roblm, llm's hf backend, a planner class
             planner_res["num_gpus"] = plan.gpus_per_planner_actor
         Planner = ray.remote(PlannerWorker)
         # Named, so that operators (and the fault tests) can find them: `ray.get_actor("roblm-sim-<run>-0")`.
@@ -65,7 +65,7 @@ def _kill(actors: list) -> None:
 
 def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume: bool = False,
             plan: RayPlan | None = None, progress: bool = True, commit: str | None = None,
-            timings: dict | None = None) -> RunInfo:
+            timings: dict | None = None, retry: bool = False) -> RunInfo:
     """Shard tasks on the connected Ray cluster; finished shards are written as they complete. `timings`: phases
     the caller measured before (ray.init), recorded with the run's."""
     import ray
@@ -76,7 +76,7 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
     # Actors start first: they import and load (the model, the trajectories) while this process cuts the shards.
     planners, sims, planner_res, sim_res = _start_actors(cfg, plan, run_id)
     try:
-        info = prepare_run(cfg, out, run_id, resume, commit)
+        info = prepare_run(cfg, out, run_id, resume, commit, retry=retry)
         t_cut = time.perf_counter() - t0
         starts = ray.get([a.ready.remote() for a in sims + planners], timeout=plan.actor_start_timeout)
     except ray.exceptions.RayActorError as e:   # an actor that cannot start (THOR without a display, say)

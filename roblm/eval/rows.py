@@ -36,9 +36,14 @@ SAMPLE_SCHEMA = pa.schema([
     ("candidates_tried", pa.int32()), ("gen_seconds", pa.float64()), ("sim_seconds", pa.float64()),
     ("shard_seconds", pa.float64()), ("fd_status", pa.string()), ("fd_message", pa.string()),
     ("fd_plan", pa.list_(pa.string())), ("validator_valid", pa.bool_()), ("validator_message", pa.string()),
+    ("completion", pa.string()), ("answer_form", pa.string()), ("answer_errors", pa.list_(pa.string())),
+    ("llm_backend", pa.string()), ("llm_model", pa.string()), ("prompt_template", pa.string()), ("shots", pa.int32()),
+    ("prompt_tokens", pa.int64()), ("completion_tokens", pa.int64()), ("llm_seconds", pa.float64()),
+    ("llm_retries", pa.int32()), ("llm_cache_hits", pa.int32()),
     ("error", pa.string()), ("error_kind", pa.string()), ("traceback", pa.string()),
     ("run_id", pa.string()), ("git_commit", pa.string()), ("config_hash", pa.string()), ("seed", pa.int64()),
 ])
+PROMPTED = ("roblm", "llm")   # planners that read a context and instructions
 METRIC_COLUMNS = ("parsed", "args_in_scene", "action_acc", "argument_acc", "full_acc", "success", "goal_fraction")
 
 
@@ -47,12 +52,20 @@ def base_row(r: dict, sample: int, cfg) -> dict:
     return {"split": r["split"], "trial_id": r["trial_id"], "annotation": int(r["annotation"]), "sample": sample,
             "task": r.get("task"), "task_type": r.get("task_type"), "floor_plan": r.get("floor_plan"),
             "source": r.get("source"), "planner": cfg.planner,
-            "context": cfg.context if cfg.planner == "roblm" else "", "symbols": cfg.symbols,
-            "instructions": cfg.instructions if cfg.planner == "roblm" else "",
+            "context": cfg.context if cfg.planner in PROMPTED else "", "symbols": cfg.symbols,
+            "instructions": cfg.instructions if cfg.planner in PROMPTED else "",
             "decoding": cfg.decoding, "decoder": cfg.decoder,
             "checkpoints": (1 + len(cfg.ensemble)) if cfg.planner == "roblm" else 0, "constrained": cfg.constrained, "use_ids": cfg.use_ids, "reach": cfg.reach,
             "select": cfg.select, "greedy_first": cfg.greedy_first, "replan": cfg.replan,
             "goal": r.get("goal"), "target_plan": r.get("plan"), "simulated": False, "error": None, "error_kind": None}
+
+
+def per_text(fields: dict, k: int) -> dict:
+    """A sample's fields for its k-th plan: `per_text` lists (an answer's own columns) give their k-th value."""
+    out = {c: v for c, v in fields.items() if c != "per_text"}
+    for c, values in (fields.get("per_text") or {}).items():
+        out[c] = values[k] if k < len(values) else None
+    return out
 
 
 def error_fields(e: BaseException, with_traceback: bool = True) -> dict:

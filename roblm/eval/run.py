@@ -30,6 +30,8 @@ class RunInfo:
     commit: str
     config_hash: str
     shards: list[tuple[str, list[dict]]] = field(default_factory=list)
+    kept: dict[str, list[dict]] = field(default_factory=dict)  # --retry-errors: a shard's rows kept, beside the rerun
+    retried: int = 0                                           # --retry-errors: samples run again
     timings: dict[str, float] = field(default_factory=dict)   # seconds per phase: actors_s, shards_s
     metrics: pd.DataFrame | None = None                       # what `finish_run` wrote to metrics.parquet
     summary: dict = field(default_factory=dict)               # what `finish_run` wrote to summary.json
@@ -90,15 +92,44 @@ def process_shard(rows: list[dict], cfg: EvalConfig, planner, sim, call=lambda f
 
 
 def write_shard(path: str | Path, rows: list[dict], info: RunInfo, cfg: EvalConfig) -> None:
+    """A shard's rows written whole; with --retry-errors, beside the rows it kept, in sample order."""
     for r in rows:
         r.update(run_id=info.run_id, git_commit=info.commit, config_hash=info.config_hash, seed=cfg.seed)
+    name = Path(str(path)).stem
+    if name in info.kept:
+        order = {k: i for i, k in enumerate(info.kept[name][0])}
+        rows = sorted(info.kept[name][1] + rows, key=lambda r: (order.get(_key(r), len(order)), r["sample"]))
     write_atomic(sample_table(rows), path)
 
 
+def _key(r: dict) -> tuple:
+    return (r["split"], r["trial_id"], int(r["annotation"]))
+
+
+def retry_errors(info: RunInfo, cfg: EvalConfig, world: World | None) -> None:
+    """Finished shards' samples with an error row run again (every row of such a sample: its other plans too);
+    the rest of each shard's rows are kept as written."""
+    import pyarrow.parquet as pq
+    for name, rows in plan_shards(cfg, world):
+        path = shard_path(info, name)
+        if any(n == name for n, _ in info.shards) or not storage.is_file(path):
+            continue
+        written = pq.read_table(pa.BufferReader(storage.read_bytes(path))).to_pylist()
+        bad = {_key(r) for r in written if r.get("error") is not None}
+        if not bad:
+            continue
+        redo = [r for r in rows if _key(r) in bad]
+        info.kept[name] = ([_key(r) for r in rows], [r for r in written if _key(r) not in bad])
+        info.shards.append((name, redo))
+        info.retried += len(redo)
+    info.shards.sort(key=lambda s: s[0])
+
+
 def prepare_run(cfg: EvalConfig, out: str | Path, run_id: str | None, resume: bool, commit: str | None = None,
-                world: World | None = None) -> RunInfo:
+                world: World | None = None, retry: bool = False) -> RunInfo:
     """The run folder `<out>/<run_id>` (a local folder or a store's prefix, s3://...) with config.yaml; with
-    resume, only shards without a finished file remain."""
+    resume, only shards without a finished file remain, and with `retry` (--retry-errors) the samples of
+    finished shards that are error rows."""
     import yaml
     h = cfg.hash()
     run_id = run_id or f"{cfg.planner}-{h}"
@@ -118,6 +149,8 @@ def prepare_run(cfg: EvalConfig, out: str | Path, run_id: str | None, resume: bo
          "config": json.loads(json.dumps(asdict(cfg)))}, sort_keys=True).encode())
     done = {n.removesuffix(".parquet") for n in storage.list_names(samples, ".parquet")}
     info.shards = [(name, rows) for name, rows in plan_shards(cfg, world) if name not in done]
+    if retry:
+        retry_errors(info, cfg, world)
     return info
 
 
@@ -131,9 +164,10 @@ def finish_run(info: RunInfo, cfg: EvalConfig) -> dict:
     df = read_samples(info.out)
     info.metrics = aggregate(df)
     write_atomic(pa.Table.from_pandas(info.metrics, preserve_index=False), storage.join(info.out, "metrics.parquet"))
-    prov = info.provenance | {"end": now(), "shards_run": len(info.shards), "timings": info.timings}
+    prov = info.provenance | {"end": now(), "shards_run": len(info.shards), "retried_samples": info.retried,
+                              "timings": info.timings}
     summary = {"run_id": info.run_id, "run_dir": str(info.out), "planner": cfg.planner, "config_hash": info.config_hash,
-               "reach": cfg.reach, **summarize(df, info.metrics), **planner_class(cfg.planner).summarize(df),
+               "reach": cfg.reach, **summarize(df, info.metrics), **planner_class(cfg.planner).summarize(df, cfg),
                "provenance": prov}
     storage.write_bytes(storage.join(info.out, "summary.json"), json.dumps(summary, indent=2, default=str).encode())
     runs = storage.join(info.out, "runs.jsonl")   # one line per attempt (rewritten whole: stores cannot append)
@@ -151,13 +185,13 @@ def _fork_shard(rows):
 
 
 def run_local(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume: bool = False, workers: int = 1,
-              progress: bool = False) -> RunInfo:
+              progress: bool = False, retry: bool = False) -> RunInfo:
     """The core in this process (no Ray); `workers` > 1 forks processes that share the loaded trajectories and
     scenes (not for the RobLM planner: its model runs on threads)."""
     from tqdm import tqdm
     t0 = time.perf_counter()
     world = world_for(cfg) if cfg.simulate or needs_world(cfg) or cfg.per_trajectory else None
-    info = prepare_run(cfg, out, run_id, resume, world=world)
+    info = prepare_run(cfg, out, run_id, resume, world=world, retry=retry)
     sim = SimulationWorker(cfg, world)
     planner = None if inline(cfg) else PlannerWorker(cfg, world=world)
     t1 = time.perf_counter()

@@ -5,11 +5,12 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 
-from roblm.dataset.samples import World
-from roblm.eval.rows import base_row, error_fields
+from roblm.dataset.samples import World, splits_domain
+from roblm.eval.rows import base_row, error_fields, per_text
 from roblm.eval.scoring import SymbolicBackend, first_failure, score_sample, select_feasible, simulate_sample
-from roblm.planners import make_planner, planner_class
+from roblm.planners import is_external, make_planner, planner_class
 from roblm.planners.base import Planned
+from roblm.planners.guard import GuardedPlanner
 
 
 def world_for(cfg) -> World:
@@ -25,6 +26,13 @@ def inline(cfg) -> bool:
     return planner_class(cfg.planner).inline
 
 
+def guarded(cfg, planner) -> GuardedPlanner:
+    """Whatever the planner does with a batch, one answer per sample comes back (--planner-timeout per call); a
+    planner from outside has its answers mapped onto the plan grammar, whatever their form."""
+    words = (lambda: splits_domain(cfg.data, cfg.splits) if cfg.data else frozenset()) if is_external(cfg.planner) else None
+    return GuardedPlanner(planner, cfg.planner, cfg.planner_timeout, words)
+
+
 class PlannerWorker:
     """A planner of the run's kind (model loaded, or trajectories and scenes cached): a Ray actor's class."""
 
@@ -32,9 +40,10 @@ class PlannerWorker:
         self.started = time.time()
         if cfg.planner == "roblm":
             from roblm.planners.lm.planner import RobLMPlanner
-            self.planner = RobLMPlanner(cfg, threads=threads)
+            planner = RobLMPlanner(cfg, threads=threads)
         else:
-            self.planner = make_planner(cfg, world or (world_for(cfg) if needs_world(cfg) else None))
+            planner = make_planner(cfg, world or (world_for(cfg) if needs_world(cfg) else None))
+        self.planner = guarded(cfg, planner)
         self.init_seconds = time.time() - self.started
 
     def ready(self) -> dict:
@@ -73,8 +82,11 @@ class SimulationWorker:
     def plan_and_score(self, rows: list[dict]) -> list[dict]:
         """For planners that run beside the simulator (`inline`)."""
         if self._planner is None:
-            self._planner = make_planner(self.cfg, self.world)
-        return self.score(rows, self._planner.plan(rows))
+            self._planner = guarded(self.cfg, make_planner(self.cfg, self.world))
+        planned = self._planner.plan(rows)
+        if self.cfg.select == "feasible":   # a plans file's candidates
+            planned = self.select(rows, planned)
+        return self.score(rows, planned)
 
     def select(self, rows: list[dict], planned: list[Planned]) -> list[Planned]:
         """--select feasible: per sample the candidate chosen by executing each (never checking the goal); a
@@ -95,7 +107,9 @@ class SimulationWorker:
                 out.append(replace(p, texts=[], fields=p.fields | error_fields(e)))
                 continue
             # one row per sample: its planner time is that of all its candidates
+            chosen = {c: [v[rank]] for c, v in (p.fields.get("per_text") or {}).items()}
             out.append(replace(p, texts=[p.texts[rank]], seconds=p.seconds * len(p.texts), fields=p.fields | {
+                "per_text": chosen,
                 "candidates": len(p.texts), "chosen_rank": rank, "candidate_steps_ok": oks, "chosen_feasible": feasible,
                 "select_seconds": p.fields.get("select_seconds", 0.0) + time.perf_counter() - t0}))
         return out
@@ -117,11 +131,11 @@ class SimulationWorker:
         """One result row per (sample row, generated plan); failures become rows with `error` set."""
         out = []
         for r, p in zip(rows, planned):
-            if p.fields.get("error"):   # its selection or replanning failed: the sample is an error row
-                out.append(base_row(r, 0, self.cfg) | {"gen_seconds": p.seconds} | p.fields)
+            if p.fields.get("error"):   # its planner, selection or replanning failed: the sample is an error row
+                out.append(base_row(r, 0, self.cfg) | {"gen_seconds": p.seconds} | per_text(p.fields, 0))
                 continue
             for k, text in enumerate(p.texts or [""]):
-                row = base_row(r, k, self.cfg) | {"gen_seconds": p.seconds} | p.fields
+                row = base_row(r, k, self.cfg) | {"gen_seconds": p.seconds} | per_text(p.fields, k)
                 try:
                     row |= score_sample(r, text)
                     if p.failure:   # no plan to execute: a failure, not an error

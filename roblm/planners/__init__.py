@@ -1,23 +1,69 @@
-"""Planners behind one interface (roblm.planners.base): expert, Fast Downward (fd/), RobLM (lm/).
+"""Planners behind one interface (roblm.planners.base): expert, Fast Downward (fd/), RobLM (lm/), plans from a
+file (file.py), prompted LLMs (llm/), and any planner from outside: `module:Class`, or a name that an installed
+package registers in the entry-point group `roblm.planners`.
 
-A new planner is one module with a `Planner` subclass and one line here; the registry names classes by path so
-that choosing a planner imports only its module (no torch for `expert` or `fd`)."""
+A new built-in planner is one module with a `Planner` subclass and one line here; the registry names classes by
+path so that choosing a planner imports only its module (no torch for `expert`, `fd`, `file` or `llm`)."""
 from __future__ import annotations
 
 import importlib
+import re
 
 PLANNERS = {
     "roblm": "roblm.planners.lm.planner:RobLMPlanner",
     "fd": "roblm.planners.fd.planner:FDPlanner",
     "expert": "roblm.planners.expert:ExpertPlanner",
+    "file": "roblm.planners.file:FilePlanner",
+    "llm": "roblm.planners.llm.planner:LLMPlanner",
 }
+ENTRY_POINTS = "roblm.planners"     # [project.entry-points."roblm.planners"] name = "pkg.module:Class"
+_SPEC = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_]\w*$")
+
+
+class PlannerNotFound(ValueError):
+    """A planner name or `module:Class` that names no planner class (an option error: checked before work)."""
+
+
+def entry_points() -> dict[str, str]:
+    """Planners that installed packages register: name -> `module:Class` (never imported here)."""
+    from importlib.metadata import entry_points as eps
+    return {e.name: e.value for e in eps(group=ENTRY_POINTS)}
+
+
+def installed_planners() -> dict[str, str]:
+    """Every planner a run can name: the built-in ones, then those of installed packages."""
+    return PLANNERS | {k: v for k, v in entry_points().items() if k not in PLANNERS}
+
+
+def is_external(name: str) -> bool:
+    """A planner roblm does not ship: `module:Class` or an installed package's entry point."""
+    return name not in PLANNERS
 
 
 def planner_class(name: str):
-    if name not in PLANNERS:
-        raise ValueError(f"unknown planner {name!r}: one of {', '.join(PLANNERS)}")
-    module, cls = PLANNERS[name].split(":")
-    return getattr(importlib.import_module(module), cls)
+    """The class a planner name, an entry point or `module:Class` names; PlannerNotFound says why not."""
+    path = PLANNERS.get(name)
+    if path is None and ":" in name:
+        if not _SPEC.match(name):
+            raise PlannerNotFound(f"--planner {name!r}: a planner class is named as package.module:Class")
+        path = name
+    if path is None:
+        path = entry_points().get(name)
+    if path is None:
+        raise PlannerNotFound(f"unknown planner {name!r}: one of {', '.join(installed_planners())}, or "
+                              f"package.module:Class")
+    module, cls = path.split(":")
+    try:
+        obj = getattr(importlib.import_module(module), cls)
+    except ImportError as e:
+        raise PlannerNotFound(f"--planner {name}: cannot import {module} ({e}); is its package installed, or on "
+                              f"PYTHONPATH on every node?") from e
+    except AttributeError as e:
+        raise PlannerNotFound(f"--planner {name}: {module} has no {cls}") from e
+    from roblm.planners.base import Planner
+    if not (isinstance(obj, type) and issubclass(obj, Planner)):
+        raise PlannerNotFound(f"--planner {name}: {path} is not a roblm.planners.base.Planner subclass")
+    return obj
 
 
 def make_planner(cfg, world=None):

@@ -42,6 +42,10 @@ class Planner(ABC):
         """Whether it plans from trajectories and scenes (else from the rows' text alone)."""
         return False
 
+    @classmethod
+    def check(cls, cfg) -> None:
+        """Its options, checked before any work starts: raise ValueError naming the option and what is wrong."""
+
     def __init__(self, cfg, world: "World | None" = None):
         self.cfg, self.world = cfg, world
 
@@ -63,6 +67,6 @@ class Planner(ABC):
         raise NotImplementedError(f"the {self.name} planner has no candidates beyond its plan")
 
     @staticmethod
-    def summarize(df) -> dict:
+    def summarize(df, cfg=None) -> dict:
         """Planner-specific figures of a run's sample rows (a pandas DataFrame) for summary.json."""
         return {}

@@ -80,14 +80,14 @@ def _job(*args):
 
 
 @pytest.mark.parametrize("args, says", [
-    (["--planner", "FD"], "invalid choice: 'FD'"),
+    (["--planner", "FD"], "unknown planner 'FD'"),
     (["--planner", "roblm", "--decoding", "gredy"], "invalid choice: 'gredy'"),
     (["--planner", "expert", "--reach", "near"], "invalid choice: 'near'"),
     (["--planner", "roblm"], "needs --checkpoint"),
     (["--planner", "expert", "--data", "/nonexistent"], "--data: /nonexistent not found"),
     (["--planner", "expert", "--shard-size", "0"], "--shard-size 0"),
-    (["--planner", "fd", "--replan", "2"], "--replan: needs a RobLM checkpoint"),
-    (["--planner", "expert", "--greedy-first"], "--greedy-first: a choice among a RobLM checkpoint's candidates"),
+    (["--planner", "fd", "--replan", "2"], "--replan: needs a planner that can continue a plan"),
+    (["--planner", "expert", "--greedy-first"], "--greedy-first: a choice among a model's candidates"),
     (["--planner", "expert", "--max-in-flight", "-1"], "--max-in-flight -1"),
     (["--planner", "expert", "--generation-threads", "0"], "--generation-threads 0"),
 ])

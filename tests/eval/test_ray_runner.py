@@ -116,6 +116,17 @@ def ray_head(tmp_path_factory):
             os.environ["RAY_AUTH_TOKEN_PATH"] = saved
 
 
+def submit(cmd: list[str], env: dict) -> subprocess.CompletedProcess:
+    """`ray job submit ...`, again while the head's job agent is not up (a few seconds after `ray start`, a minute
+    on a busy machine)."""
+    for _ in range(120):
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+        if "No available agent" not in r.stdout + r.stderr:
+            return r
+        time.sleep(2)
+    return r
+
+
 def _eval_args(prepared, checkpoint, out, run_id, extra=()):
     return ["--data", str(prepared), "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--planner", "roblm",
             "--checkpoint", str(checkpoint), "--shard-size", "8", "--out", str(out), "--run-id", run_id, *extra]
@@ -126,11 +137,7 @@ def test_ray_job_submit(ray_head, prepared_sample, tiny_checkpoint, tmp_path):
            "--runtime-env-json", json.dumps({"excludes": [".git/", "results/", "benchmarks/results/"],
                                              "env_vars": {"ROBLM_GIT_COMMIT": git_commit()}}), "--",
            "python", "jobs/eval.py", *_eval_args(prepared_sample, tiny_checkpoint, tmp_path, "job")]
-    for _ in range(120):   # the head's job agent needs a few seconds after `ray start` (a minute on a busy machine)
-        r = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=ray_head["env"])
-        if "No available agent" not in r.stdout + r.stderr:
-            break
-        time.sleep(2)
+    r = submit(cmd, ray_head["env"])
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     df = rows_of(tmp_path / "job")
     assert len(df) == 84 and df.groupby(KEY).size().max() == 1 and df.error.isna().all()
@@ -266,3 +273,26 @@ def test_feasible_candidates_and_replans_are_simulated_across_simulator_actors(r
     timing = ["config_hash", "select_seconds", "replan_seconds"]
     pd.testing.assert_frame_equal(stable(df).drop(columns=timing), stable(rows_of(local.out)).drop(columns=timing))
     assert (df.n_replans > 0).any()
+
+
+def test_a_planner_class_from_outside_runs_on_ray_with_one_row_per_sample(ray_head, prepared_sample, tmp_path):
+    """A package roblm has never seen, shipped to the job (and its actors) with Ray's py_modules; a planner that
+    answers too few for some batches still yields one row per sample."""
+    from tests.planners.test_external import PACKAGE
+    pkg = tmp_path / "site" / "myplanners"
+    pkg.mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "planners.py").write_text(PACKAGE)
+    runtime = {"excludes": [".git/", "results/", "benchmarks/results/", ".venv/", ".venv-ci/"], "py_modules": [str(pkg)],
+               "env_vars": {"ROBLM_GIT_COMMIT": git_commit()}}
+    cmd = ["ray", "job", "submit", "--address", ray_head["dashboard"], "--working-dir", str(ROOT),
+           "--runtime-env-json", json.dumps(runtime), "--", "python", "jobs/eval.py", "--data", str(prepared_sample),
+           "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--planner", "myplanners.planners:TooFew",
+           "--shard-size", "8", "--out", str(tmp_path), "--run-id", "user", "--max-error-rate", "1"]
+    r = submit(cmd, ray_head["env"])
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    df = rows_of(tmp_path / "user")
+    assert len(df) == 84 and df.groupby(KEY).size().max() == 1
+    assert df[df.split == "valid_seen"].error.isna().all() and df[df.split == "valid_seen"].success.mean() > 0.95
+    unseen = df[df.split == "valid_unseen"]
+    assert (unseen.error_kind == "PlannerAnswer").all() and unseen.error.str.contains("TooFew").all()

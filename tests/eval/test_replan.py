@@ -126,8 +126,8 @@ def test_replans_stop_after_r_and_only_for_failures(prepared_sample):
 
 
 @pytest.mark.parametrize("kw, says", [(dict(replan=-1), "--replan -1"),
-                                      (dict(replan=1), "needs a RobLM checkpoint"),
-                                      (dict(replan=1, simulate=False), "needs a RobLM checkpoint")])
+                                      (dict(replan=1), "needs a planner that can continue a plan"),
+                                      (dict(replan=1, simulate=False), "needs a planner that can continue a plan")])
 def test_bad_replan_options_are_refused(prepared_sample, kw, says):
     with pytest.raises(OptionError, match=says):
         _cfg(prepared_sample, **kw)

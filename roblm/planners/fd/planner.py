@@ -48,7 +48,7 @@ class FDPlanner(Planner):
         return Planned([res.plan_text], res.seconds, for_reach(res.step_ids, self.cfg.reach), fields)
 
     @staticmethod
-    def summarize(df) -> dict:
+    def summarize(df, cfg=None) -> dict:
         """Solved share, what solved plans reach in simulation, time per problem, the validator's verdicts."""
         import numpy as np
         if "fd_status" not in df or df.empty:

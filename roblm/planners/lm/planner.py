@@ -2,12 +2,9 @@
 from __future__ import annotations
 
 from dataclasses import replace
-from pathlib import Path
-
-import pandas as pd
 
 from roblm import storage
-from roblm.dataset.samples import context_column, domain_words
+from roblm.dataset.samples import context_column, splits_domain
 from roblm.planners.base import Planned, Planner
 from roblm.planners.lm.options import GenerationConfig
 
@@ -33,10 +30,7 @@ class RobLMPlanner(Planner):
                                     cfg.batch_size, cfg.max_new_tokens, cfg.seed,
                                     rank=cfg.select == "feasible", decoder=cfg.decoder)   # "the highest-ranked executable candidate"
         # what a constrained no-context model may name: the object words of every scene of the run's splits
-        col = ["context_scene_knowledge_words"]
-        self.domain = domain_words([r for s in cfg.splits for r in
-                                    pd.read_parquet(Path(storage.local(cfg.data)) / f"{s}.parquet", columns=col).to_dict("records")]
-                                   ) if cfg.constrained or cfg.replan else frozenset()
+        self.domain = splits_domain(cfg.data, cfg.splits) if cfg.constrained or cfg.replan else frozenset()
         # continuations after a failed step: greedy, constrained (the ban needs the grammar)
         self.continuation = replace(self.gen, decoding="greedy", num_samples=1, constrained=True)
         # --greedy-first: the greedy plan, then the other N-1 candidates where one of its steps fails

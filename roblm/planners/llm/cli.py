@@ -1,0 +1,74 @@
+"""`roblm prompts`: one JSON line per sample with the prompt the `llm` planner would send, so that any model
+anywhere can answer it and its answers come back through `--planner file`."""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+
+from roblm.dataset.graph2nl import CONTEXT_MODES
+
+
+def register_prompts(sub) -> None:
+    p = sub.add_parser("prompts", help="write the llm planner's prompt per sample (JSONL), to answer anywhere and "
+                                       "score with --planner file")
+    p.add_argument("--data", required=True, help="output folder of `roblm prepare`")
+    p.add_argument("--splits", default="valid_seen,valid_unseen", help="comma-separated splits")
+    p.add_argument("--prompt-template", default="fewshot", help="roblm, fewshot or a template file (docs/planners.md)")
+    p.add_argument("--shots", type=int, default=3, help="fewshot: train examples per prompt, nearest in goal")
+    p.add_argument("--context", default="none", choices=list(CONTEXT_MODES), help="the Graph2NL context in the prompt")
+    p.add_argument("--symbols", action="store_true", help="context in 3-letter relation symbols")
+    p.add_argument("--instructions", default="goal", choices=["goal", "steps"],
+                   help="goal, or goal and ALFRED's step descriptions")
+    p.add_argument("--llm-api", default="auto", choices=["auto", "completions", "chat"],
+                   help="completions: a `prompt` text per line; chat: `messages`; auto: the template's own")
+    p.add_argument("--max-samples", type=int, default=None, help="only the first N samples of each split")
+    p.add_argument("--out", required=True, help="the JSONL file to write")
+
+    def run(args) -> int:
+        from roblm.dataset.samples import load_samples
+        from roblm.planners.llm.options import TEMPLATES
+        from roblm.planners.llm.prompts import PromptBuilder, read_template
+        splits = tuple(args.splits.split(","))
+        data = Path(args.data)
+        try:
+            missing = [s for s in splits if not (data / f"{s}.parquet").is_file()]
+            if missing:
+                raise ValueError(f"--data: {data}/{missing[0]}.parquet not found (run roblm prepare, or check --splits)")
+            if args.prompt_template not in TEMPLATES:
+                read_template(args.prompt_template)
+            if args.prompt_template != "roblm" and args.shots:
+                if "train" in splits:
+                    raise ValueError(f"--shots {args.shots}: the examples come from the train split, which is asked for")
+                if not (data / "train.parquet").is_file():
+                    raise ValueError(f"--shots {args.shots}: {data}/train.parquet (the examples' split) not found")
+        except ValueError as e:
+            print(f"roblm prompts: {e}", file=sys.stderr)
+            return 2
+        cfg = SimpleNamespace(data=str(data.resolve()), context=args.context, symbols=args.symbols,
+                              instructions=args.instructions)
+        builder = PromptBuilder(cfg, args.prompt_template, args.shots, args.llm_api)
+        template = args.prompt_template if args.prompt_template in TEMPLATES else Path(args.prompt_template).name
+        shots = 0 if args.prompt_template == "roblm" else args.shots
+        n = 0
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(f"{args.out}.tmp")
+        with open(tmp, "w") as f:
+            for split, rows in load_samples(str(data), splits, args.max_samples).items():
+                for r in rows:
+                    line = {"split": split, "trial_id": r["trial_id"], "annotation": int(r["annotation"]),
+                            "key": f"{split}/{r['trial_id']}/{int(r['annotation'])}", "template": template,
+                            "shots": shots, **prompt_fields(builder.build(r))}
+                    f.write(json.dumps(line) + "\n")
+                    n += 1
+        tmp.replace(args.out)
+        print(json.dumps({"out": str(args.out), "prompts": n, "template": template, "shots": shots,
+                          "api": builder.api}))
+        return 0
+    p.set_defaults(func=run)
+
+
+def prompt_fields(prompt) -> dict:
+    """A prompt as a line's fields: `api` and `prompt` (completions) or `messages` (chat), as the planner sends it."""
+    return {"api": prompt.api, **prompt.body()}

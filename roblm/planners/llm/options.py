@@ -1,0 +1,76 @@
+"""The `llm` planner's options (no torch, no HTTP: the command lines and EvalConfig import this)."""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+from roblm.options import opt
+
+BACKENDS = ("openai", "hf")
+APIS = ("auto", "completions", "chat")
+TEMPLATES = ("roblm", "fewshot")      # or the path of a template file
+# Settings that change how answers are fetched, never what they are: left out of the run's hash and of the cache key
+OPERATIONAL = ("endpoint", "api_key_env", "concurrency", "request_timeout", "max_retries", "llm_cache")
+
+
+def default_cache() -> str:
+    return str(Path(os.environ.get("ROBLM_CACHE", Path.home() / ".cache" / "roblm")) / "llm")
+
+
+@dataclass
+class LLMOptions:
+    llm_backend: str = opt("openai", "llm: openai (any server with the OpenAI completions or chat-completions API: "
+                           "vLLM, TGI, `transformers serve`, hosted APIs) or hf (a local AutoModelForCausalLM in the "
+                           "planner actors)", choices=BACKENDS)
+    endpoint: str = opt("", "llm, openai: the API's base URL, e.g. http://127.0.0.1:8000/v1")
+    llm_model: str = opt("", "llm: the model's name on the server (openai), or a local folder or hub id (hf)")
+    llm_api: str = opt("auto", "llm, openai: completions (raw prompt) or chat (messages); auto: completions for "
+                       "--prompt-template roblm, chat for fewshot, a template file's own choice", choices=APIS)
+    api_key_env: str = opt("", "llm, openai: the environment variable holding the API key (sent as a bearer token; "
+                           "never written to rows, configs, logs or the hash)")
+    prompt_template: str = opt("roblm", "llm: roblm (the checkpoint's own `Goal [<SEP> Context] <BOS>`), fewshot "
+                               "(instructions, the actions, --shots train examples chosen by goal similarity, the "
+                               "--context, the goal), or the path of a template file (docs/planners.md)")
+    shots: int = opt(3, "llm, fewshot: train examples per prompt, chosen by the similarity of their goal to this goal")
+    concurrency: int = opt(4, "llm, openai: requests in flight per planner actor")
+    request_timeout: float = opt(60.0, "llm, openai: seconds per request before it is retried")
+    max_retries: int = opt(4, "llm, openai: retries of a request after a 429, a 5xx, a time-out or a refused "
+                           "connection (exponential backoff with jitter; Retry-After honoured)")
+    llm_cache: str = opt("", "llm: response cache folder, keyed by model, prompt and sampling settings (default: "
+                         "$ROBLM_CACHE/llm, else ~/.cache/roblm/llm; `off`: none)")
+    temperature: float = opt(1.0, "llm, --decoding sample: the sampling temperature (greedy sends 0)")
+
+    def __post_init__(self):
+        if self.llm_backend not in BACKENDS:
+            raise ValueError(f"--llm-backend {self.llm_backend!r}: one of {', '.join(BACKENDS)}")
+        if self.llm_api not in APIS:
+            raise ValueError(f"--llm-api {self.llm_api!r}: one of {', '.join(APIS)}")
+        if not self.llm_model:
+            raise ValueError("--llm-model: the model to prompt (its name on the server, or a local folder with "
+                             "--llm-backend hf)")
+        if self.llm_backend == "openai" and not self.endpoint.startswith(("http://", "https://")):
+            raise ValueError(f"--endpoint {self.endpoint!r}: the server's base URL, http(s)://host:port/v1")
+        if self.api_key_env and self.api_key_env not in os.environ:
+            raise ValueError(f"--api-key-env {self.api_key_env}: that environment variable is not set")
+        if self.prompt_template not in TEMPLATES and not Path(self.prompt_template).is_file():
+            raise ValueError(f"--prompt-template {self.prompt_template!r}: roblm, fewshot, or a template file "
+                             f"(not found)")
+        for name in ("concurrency",):
+            if getattr(self, name) < 1:
+                raise ValueError(f"--{name.replace('_', '-')} {getattr(self, name)}: at least 1")
+        for name in ("shots", "max_retries"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"--{name.replace('_', '-')} {getattr(self, name)}: 0 or more")
+        if self.request_timeout <= 0 or self.temperature < 0:
+            raise ValueError("--request-timeout: more than 0 seconds; --temperature: 0 or more")
+        if self.prompt_template not in TEMPLATES:
+            self.prompt_template = str(Path(self.prompt_template).resolve())
+
+    @property
+    def cache_dir(self) -> str | None:
+        return None if self.llm_cache == "off" else (self.llm_cache or default_cache())
+
+
+def llm_fields() -> list:
+    return list(fields(LLMOptions))

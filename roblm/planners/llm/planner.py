@@ -1,0 +1,177 @@
+"""The `llm` planner: a prompted language model behind an OpenAI-compatible server or in this process; its
+answers mapped onto the plan grammar, fetched concurrently, retried, and cached."""
+from __future__ import annotations
+
+import os
+from collections import Counter
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import asdict
+from pathlib import Path
+
+from roblm import storage
+from roblm.dataset.plan import parse_plan
+from roblm.dataset.samples import scene_words, splits_domain
+from roblm.planners.base import Planned, Planner
+from roblm.planners.llm.answers import Vocabulary, map_answer, mapped_plans
+from roblm.planners.llm.client import Answer, LLMRequestError, OpenAIClient, ResponseCache, cache_key
+from roblm.planners.llm.options import TEMPLATES, LLMOptions
+from roblm.planners.llm.prompts import PromptBuilder, continued, read_template
+
+
+class LLMPlanner(Planner):
+    """Per sample, one prompt per candidate (greedy: temperature 0; sampled: candidate k seeded seed + k)."""
+
+    name = "llm"
+
+    @classmethod
+    def check(cls, cfg) -> None:
+        o = LLMOptions(**cfg.llm)
+        cfg.llm = asdict(o)   # paths resolved: a Ray job's copy of the working dir finds them
+        if cfg.decoding == "beam" or cfg.constrained:
+            raise ValueError("--planner llm: --decoding greedy or sample, unconstrained (a server takes no grammar)")
+        if o.prompt_template != "roblm" and o.shots:
+            if "train" in cfg.splits:
+                raise ValueError(f"--shots {o.shots}: the examples come from the train split, which this run "
+                                 f"evaluates; evaluate other splits, or --shots 0")
+            if not storage.is_file(storage.join(cfg.data, "train.parquet")):
+                raise ValueError(f"--shots {o.shots}: {cfg.data}/train.parquet (the examples' split) not found")
+        if o.prompt_template not in TEMPLATES:
+            read_template(o.prompt_template)
+        if o.llm_backend == "hf" and Path(o.llm_model).exists() and not (Path(o.llm_model) / "config.json").is_file():
+            raise ValueError(f"--llm-model {o.llm_model}: no config.json (a transformers model folder is expected)")
+
+    def __init__(self, cfg, world=None):
+        super().__init__(cfg, world)
+        self.o = o = LLMOptions(**cfg.llm)
+        self.prompts = PromptBuilder(cfg, o.prompt_template, o.shots, o.llm_api)
+        self.cache = ResponseCache(o.cache_dir)
+        self.local = self.client = None
+        if o.llm_backend == "openai":
+            key = os.environ.get(o.api_key_env) if o.api_key_env else None
+            self.client = OpenAIClient(o.endpoint, o.llm_model, key, o.request_timeout, o.max_retries)
+            self.pool = ThreadPoolExecutor(o.concurrency, thread_name_prefix="llm-request")
+            self.model_id = o.llm_model
+        else:
+            from roblm.planners.llm.hf import LocalModel
+            self.local = LocalModel(o.llm_model, cfg.batch_size)
+            self.model_id = f"hf:{model_identity(o.llm_model)}"
+        self.domain = splits_domain(cfg.data, cfg.splits)
+        self.template = o.prompt_template if o.prompt_template in TEMPLATES else Path(o.prompt_template).name
+
+    def sampling(self, k: int) -> dict:
+        """The request's sampling settings for candidate k (part of the cache key)."""
+        cfg = self.cfg
+        if cfg.decoding == "greedy" or (cfg.greedy_first and k == 0):
+            return {"temperature": 0.0, "max_tokens": cfg.max_new_tokens}
+        return {"temperature": self.o.temperature, "top_p": cfg.top_p, "max_tokens": cfg.max_new_tokens,
+                "seed": cfg.seed + k}
+
+    def plan(self, rows: list[dict]) -> list[Planned]:
+        return self._planned(rows, range(1 if self.cfg.greedy_first else self.cfg.num_samples))
+
+    def more_candidates(self, rows: list[dict]) -> list[Planned]:
+        return self._planned(rows, range(1, self.cfg.num_samples))
+
+    def continue_plans(self, rows: list[dict], prefixes: list[str], bans: list) -> tuple[list[str], float]:
+        """Per row, the steps carried out and the model's rest of the plan (with the roblm template the failed step
+        cannot be banned on a server: the model continues greedily after the steps carried out)."""
+        prompts = [self.prompts.build(r, p, b) for r, p, b in zip(rows, prefixes, bans)]
+        got = self.fetch([(p, self.sampling(0)) for p in prompts])
+        bad = [a for a in got if isinstance(a, LLMRequestError)]
+        if bad:
+            raise bad[0]
+        out = []
+        for r, prefix, a in zip(rows, prefixes, got):
+            vocab = self.vocab(r)
+            if self.o.prompt_template == "roblm":
+                out.append(map_answer(f"{prefix} {a.text}".strip(), vocab).text)
+            else:
+                m = map_answer(a.text, vocab)
+                out.append(continued(prefix, parse_plan(m.text).plan if m.form != "unmapped" else None, a.text))
+        return out, sum(a.seconds for a in got)
+
+    def vocab(self, row: dict) -> Vocabulary:
+        return Vocabulary(self.domain, scene_words(row) if row.get("context_scene_knowledge_words") else None)
+
+    def fetch(self, items: list) -> list:
+        """An Answer (or the LLMRequestError that ended it) per (prompt, sampling), in order; the cache first."""
+        keys = [cache_key(self.model_id, p, s) for p, s in items]
+        out: list = [self.cache.get(k) for k in keys]
+        todo = [i for i, a in enumerate(out) if a is None]
+        if self.client is not None:
+            def one(i):
+                try:
+                    return self.client.complete(*items[i])
+                except LLMRequestError as e:
+                    return e
+            fetched = list(self.pool.map(one, todo))
+        else:
+            fetched = []
+            groups: dict = {}
+            for i in todo:   # a batch per sampling setting (a candidate's seed)
+                groups.setdefault(repr(sorted(items[i][1].items())), []).append(i)
+            got = {}
+            for idx in groups.values():
+                for i, a in zip(idx, self.local.complete_batch([items[i][0] for i in idx], items[idx[0]][1])):
+                    got[i] = a
+            fetched = [got[i] for i in todo]
+        for i, a in zip(todo, fetched):
+            out[i] = a
+            if isinstance(a, Answer):
+                self.cache.put(keys[i], a)
+        return out
+
+    def _planned(self, rows: list[dict], ks: range) -> list[Planned]:
+        ks = list(ks)
+        prompts = [self.prompts.build(r) for r in rows]
+        got = self.fetch([(p, self.sampling(k)) for p in prompts for k in ks])
+        out = []
+        for i, r in enumerate(rows):
+            answers = got[i * len(ks):(i + 1) * len(ks)]
+            ok = [a for a in answers if isinstance(a, Answer)]
+            fields = {"llm_backend": self.o.llm_backend, "llm_model": self.o.llm_model,
+                      "prompt_template": self.template, "shots": 0 if self.o.prompt_template == "roblm" else self.o.shots,
+                      "prompt_tokens": _total(a.prompt_tokens for a in ok),
+                      "completion_tokens": _total(a.completion_tokens for a in ok),
+                      "llm_seconds": sum(a.seconds for a in answers), "llm_retries": sum(a.retries for a in answers),
+                      "llm_cache_hits": sum(a.cached for a in ok)}
+            failed = [a for a in answers if isinstance(a, LLMRequestError)]
+            if failed:   # the sample is an error row (resumed with --retry-errors once the server answers)
+                out.append(Planned([], fields=fields | {"error": f"llm {self.o.endpoint or self.o.llm_model}: "
+                                                                 f"{failed[0]}", "error_kind": "LLMRequestError",
+                                                        "success": False}))
+                continue
+            texts, per_text = mapped_plans([a.text for a in ok], self.vocab(r))
+            seconds = sum(a.seconds for a in ok) / len(ok)
+            out.append(Planned(texts, seconds, fields=fields | {"per_text": per_text}))
+        return out
+
+    @staticmethod
+    def summarize(df, cfg=None) -> dict:
+        """Answer forms, tokens, retries, cache hits and request errors of a run's rows."""
+        if "llm_backend" not in df or df.empty:
+            return {}
+        n = len(df)
+        num = lambda c: float(df[c].dropna().astype(float).sum()) if c in df else 0.0
+        return {"llm": {"answer_form": dict(Counter(df.answer_form.fillna("none"))),
+                        "prompt_tokens_mean": round(num("prompt_tokens") / n, 1),
+                        "completion_tokens_mean": round(num("completion_tokens") / n, 1),
+                        "retries": int(num("llm_retries")), "cache_hits": int(num("llm_cache_hits")),
+                        "request_errors": int((df.error_kind == "LLMRequestError").sum())}}
+
+
+def _total(values) -> int | None:
+    vals = [v for v in values if v is not None]
+    return sum(vals) if vals else None
+
+
+def model_identity(model: str) -> str:
+    """A local model folder by its content (weights and tokenizer), a hub id by its name."""
+    p = Path(model)
+    if not p.is_dir():
+        return model
+    import hashlib
+    h = hashlib.sha256()
+    for f in sorted(p.glob("*.safetensors")) + sorted(p.glob("tokenizer*.json")):
+        h.update(f.name.encode() + b"\0" + hashlib.sha256(f.read_bytes()).digest())
+    return h.hexdigest()[:16]
