@@ -1,5 +1,14 @@
 # roblm: the two quick-start commands are `make demo` and `make test`.
-PY ?= python3
+# Python: the active virtual environment's, else the project's own .venv (made with `python3 -m venv` on first use and
+# put first on the PATH of every recipe), so that an externally managed python3 (Debian's, Ubuntu's: PEP 668) is never
+# installed into.
+VENV ?= .venv
+ifeq ($(VIRTUAL_ENV),)
+OWN_VENV := $(VENV)/bin/python
+export VIRTUAL_ENV := $(abspath $(VENV))
+export PATH := $(VIRTUAL_ENV)/bin:$(PATH)
+endif
+PY ?= python
 # ALFRED's files: ROBLM_ALFRED, else ../shared/alfred where it exists, else a cache folder the `data` step fills
 CACHE ?= $(or $(ROBLM_CACHE),$(HOME)/.cache/roblm)
 ALFRED ?= $(abspath $(or $(ROBLM_ALFRED),$(wildcard ../shared/alfred),$(CACHE)/alfred))
@@ -8,9 +17,13 @@ RUN ?= demo
 OUT ?= results/$(RUN)
 
 .PHONY: install data demo prepare expert model test bench
-install:
+install: $(OWN_VENV)
+	@echo "roblm installs into $$($(PY) -c 'import sys; print(sys.prefix, "(Python", sys.version.split()[0] + ")")')"
 	$(PY) -m pip install -q torch==2.13.0
 	$(PY) -m pip install -q -c cluster/constraints.txt -e '.[test]'
+
+$(VENV)/bin/python:
+	python3 -m venv $(VENV)
 
 # No ALFRED data found: download the official files (resumable, progress bar, sha256 recorded) and say where.
 data: install

@@ -39,11 +39,15 @@ case "${1:-}" in
     ;;
   kill-worker)
     pid="$(pgrep -f -- "raylet.*--node_manager_port=$((WORKER_PORT0 + ${2:?worker index}))( |$)" || true)"
-    [[ -n "$pid" ]] || { echo "no worker node $2 (node manager port $((WORKER_PORT0 + $2)))" >&2; exit 1; }
+    [[ -n "$pid" ]] || { echo "cluster/local.sh: no worker node $2 (node manager port $((WORKER_PORT0 + $2)))" >&2; exit 2; }
     kill -9 $pid
     ;;
   submit)
     shift
+    python3 - "$DASH" <<'PY' || { echo "cluster/local.sh: no Ray head answers on 127.0.0.1:$DASH (start one: cluster/local.sh start)" >&2; exit 2; }
+import socket, sys
+socket.create_connection(("127.0.0.1", int(sys.argv[1])), timeout=2).close()
+PY
     [[ "${1:-}" == "--" ]] && shift
     commit="$(git rev-parse HEAD 2>/dev/null || echo unknown)"
     # The job runs in a copy of this folder: relative defaults are pinned to absolute paths here.
@@ -57,7 +61,7 @@ case "${1:-}" in
     ray stop --force
     ;;
   *)
-    echo "usage: $0 start [--workers N] | submit -- <jobs/eval.py options> | kill-worker K | stop" >&2
+    echo "cluster/local.sh: unknown command '${1:-}' (usage: cluster/local.sh start [--workers N] | submit -- <jobs/eval.py options> | kill-worker K | stop)" >&2
     exit 2
     ;;
 esac

@@ -43,6 +43,7 @@ class EvalOptions:
     decoding: str = opt("greedy", "greedy, sample or beam", choices=("greedy", "sample", "beam"))
     num_samples: int = opt(1, "sample: plans per goal")
     constrained: bool = opt(False, "grammar- and scene-constrained decoding")
+    max_new_tokens: int = opt(256, "longest plan, in tokens (roblm; the llm planner sends it as max_tokens)")
     decoder: str = opt("roblm", "greedy and sample: roblm's loop (one model call per choice: the tokens the plan "
                        "grammar forces go with the chosen one; finished rows leave the batch) or transformers' "
                        "generate, one call per token (beam search always)", choices=DECODERS)
@@ -141,7 +142,7 @@ class EvalOptions:
             context=self.context, symbols=self.symbols, instructions=self.instructions, decoding=self.decoding,
             num_samples=self.candidates or self.num_samples, select=self.select,
             greedy_first=self.greedy_first, replan=self.replan,
-            constrained=self.constrained, decoder=self.decoder, candidate_cap=self.candidate_cap, fd_time_limit=self.fd_time_limit,
+            constrained=self.constrained, max_new_tokens=self.max_new_tokens, decoder=self.decoder, candidate_cap=self.candidate_cap, fd_time_limit=self.fd_time_limit,
             validate=self.fd_validate, use_ids=self.use_ids, per_trajectory=self.per_trajectory, seed=self.seed,
             shard_size=self.shard_size, max_samples=self.max_samples or None, simulator=self.simulator,
             reach=self.reach, thor=thor_options(self) if self.simulator == "thor" else {})
@@ -164,17 +165,28 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__)
     add_dataclass_args(ap, EvalOptions, skip=("llm",))
     add_dataclass_args(ap.add_argument_group("--planner llm"), LLMOptions)
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar (or log lines)")
+    ap.add_argument("-q", "--quiet", action="store_const", const=-1, dest="verbosity", default=0, help="warnings only")
+    ap.add_argument("-v", "--verbose", action="store_const", const=1, dest="verbosity", help="debug messages")
+    ap.add_argument("--debug", action="store_true", help="show the traceback of a user's error too")
     return ap
 
 
-def parse(argv=None) -> EvalOptions:
+MANNERS = ("no_progress", "verbosity", "debug")
+
+
+def parse(argv=None) -> tuple[EvalOptions, dict]:
+    """The options, and how the job speaks (progress, verbosity, debug); a bad option: one line, exit 2, before
+    Ray starts."""
     ap = build_parser()
     args = vars(ap.parse_args(argv))
     llm = {f.name: args.pop(f.name) for f in llm_fields()}
+    manners = {k: args.pop(k) for k in MANNERS}
     try:
-        return EvalOptions(**args, llm=llm if args["planner"] == "llm" else {})
+        return EvalOptions(**args, llm=llm if args["planner"] == "llm" else {}), manners
     except OptionError as e:
-        ap.error(str(e))   # exit 2, before Ray starts
+        print(f"jobs/eval.py: {e}", file=sys.stderr)
+        sys.exit(2)
 
 
 def thor_options(o: EvalOptions) -> dict:
@@ -189,14 +201,21 @@ def thor_options(o: EvalOptions) -> dict:
 
 
 def main(argv=None) -> int:
+    from roblm.errors import run_command
+    from roblm.progress import setup_logging
+    o, manners = parse(argv)
+    setup_logging(manners["verbosity"])
+    return run_command("jobs/eval.py", lambda: run(o, not manners["no_progress"]), manners["debug"])
+
+
+def run(o: EvalOptions, progress: bool) -> int:
     from roblm.eval.ray_runner import RayPlan, run_ray
     from roblm.eval.run import run_local
-    o = parse(argv)
     cfg = o.config
     t0 = time.perf_counter()
     try:
         if o.local:
-            info = run_local(cfg, o.out, o.run_id or None, o.resume, retry=o.retry_errors)
+            info = run_local(cfg, o.out, o.run_id or None, o.resume, progress=progress, retry=o.retry_errors)
         else:
             import ray
             address = os.environ.get("RAY_ADDRESS")
@@ -207,9 +226,9 @@ def main(argv=None) -> int:
             plan = RayPlan(o.planner_actors, o.simulator_actors, o.gpus_per_actor, thor_gpus=o.thor_gpus,
                            thor_memory_gb=o.thor_memory_gb, actor_start_timeout=o.actor_start_timeout,
                            generation_threads=o.generation_threads, max_in_flight=o.max_in_flight or None)
-            info = run_ray(cfg, o.out, o.run_id or None, o.resume, plan, commit=o.git_commit or None,
+            info = run_ray(cfg, o.out, o.run_id or None, o.resume, plan, progress=progress, commit=o.git_commit or None,
                            timings={"ray_init_s": round(ray_init_s, 2)}, retry=o.retry_errors)
-    except (RuntimeError, ValueError) as e:   # ThorUnavailable, a config clash: the cause, not a traceback
+    except RuntimeError as e:   # ThorUnavailable, actors that cannot start: the cause, not a traceback (exit 1)
         sys.exit(f"jobs/eval.py: {e}")
     s = info.summary
     seconds = time.perf_counter() - t0

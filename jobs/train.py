@@ -14,7 +14,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the working dir 
 
 def main(argv: list[str] | None = None) -> int:
     from roblm.cli import main as roblm_main
-    return roblm_main(["train", *(sys.argv[1:] if argv is None else argv)])
+    return roblm_main(["train", *(sys.argv[1:] if argv is None else argv)], prog="jobs/train.py")
 
 
 if __name__ == "__main__":

@@ -25,17 +25,31 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 
 def _locations(args: argparse.Namespace) -> tuple[str, str]:
+    from roblm.errors import UserError
     if not args.alfred:
-        sys.exit(f"roblm {args.command}: no data location: pass --alfred or set ROBLM_ALFRED")
+        raise UserError("no data location: pass --alfred or set ROBLM_ALFRED")
+    if not os.path.exists(args.alfred):
+        raise UserError(f"--alfred {args.alfred}: not found")
     layouts = args.layouts or os.path.join(args.alfred, "layouts")
     if not os.path.isdir(layouts):
-        sys.exit(f"roblm {args.command}: layouts folder {layouts!r} not found: pass --layouts or set ROBLM_LAYOUTS")
+        raise UserError(f"layouts folder {layouts!r} not found: pass --layouts or set ROBLM_LAYOUTS")
     return args.alfred, layouts
+
+
+def _manners(p: argparse.ArgumentParser, top: bool = False) -> None:
+    """-q, -v and --debug, before or after the subcommand (a subcommand's own copy never resets the main one's)."""
+    d = (lambda v: v) if top else (lambda v: argparse.SUPPRESS)
+    p.add_argument("-q", "--quiet", action="store_const", const=-1, dest="verbosity", default=d(0),
+                   help="warnings only")
+    p.add_argument("-v", "--verbose", action="store_const", const=1, dest="verbosity", default=d(0),
+                   help="debug messages")
+    p.add_argument("--debug", action="store_true", default=d(False),
+                   help="show the traceback of a user's error too (a bug always shows its own)")
 
 
 def cmd_fetch(args: argparse.Namespace) -> int:
     from roblm.alfred.fetch import fetch
-    r = fetch(args.dest, args.json_url, args.layouts_url, args.sha256)
+    r = fetch(args.dest, args.json_url, args.layouts_url, args.sha256, progress=not args.no_progress)
     print(json.dumps({"json_root": str(r.json_root), "layouts": str(r.layouts), "files": r.files, "sha256": r.sha256}))
     return 0
 
@@ -51,13 +65,19 @@ def cmd_prepare(args: argparse.Namespace) -> int:
     return 0
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, prog: str | None = None) -> int:
+    """The roblm command; `prog` names it in messages where another entry point runs it (jobs/train.py)."""
     from roblm.alfred import fetch as fetch_mod
     from roblm.eval import commands, report
     from roblm.planners.llm import cli as llm_cli
     from roblm.planners.lm import cli as lm_cli
     from roblm.sim import check_simulator
+    from roblm.eval.config import version_string
+    from roblm.errors import run_command
+    from roblm.progress import setup_logging
     ap = argparse.ArgumentParser(prog="roblm", description="RobLM: GPT-2 robot task planning on ALFRED")
+    ap.add_argument("--version", action="version", version=version_string())
+    _manners(ap, top=True)
     sub = ap.add_subparsers(dest="command", required=True)
 
     data = sub.add_parser("data", help="data management").add_subparsers(dest="data_command", required=True)
@@ -66,6 +86,8 @@ def main(argv: list[str] | None = None) -> int:
     f.add_argument("--json-url", default=fetch_mod.ALFRED_JSON_TAR_URL, help="trajectory archive URL (file:// works)")
     f.add_argument("--layouts-url", default=fetch_mod.LAYOUTS_URL, help="layouts archive URL (zip or tar)")
     f.add_argument("--sha256", default=None, help="expected sha256 of the trajectory archive")
+    f.add_argument("--no-progress", action="store_true", help="no progress bars")
+    _manners(f)
     f.set_defaults(func=cmd_fetch)
 
     p = sub.add_parser("prepare", help="build the RobLM dataset: <out>/<split>.parquet")
@@ -81,8 +103,13 @@ def main(argv: list[str] | None = None) -> int:
     commands.register_evaluate(sub, _common)
     llm_cli.register_prompts(sub)
     report.register_cli(sub)
+    for name, p in sub.choices.items():
+        if name != "data":
+            _manners(p)
     args = ap.parse_args(argv)
-    return args.func(args)
+    setup_logging(args.verbosity)
+    prog = prog or f"roblm {args.command}" + (f" {args.data_command}" if args.command == "data" else "")
+    return run_command(prog, lambda: args.func(args), args.debug)
 
 
 if __name__ == "__main__":

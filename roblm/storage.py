@@ -118,3 +118,18 @@ def local(path: str | os.PathLike | None) -> str | None:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return str(dest)
+
+
+def read_parquet(path, **kw):
+    """pandas.read_parquet, a missing or corrupt file said as a user's error naming it (roblm.errors)."""
+    import pandas as pd
+    from roblm.errors import CorruptFile
+    try:
+        return pd.read_parquet(path, **kw)
+    except FileNotFoundError:
+        raise
+    except Exception as e:   # pyarrow's ArrowInvalid, OSError on a truncated file, ...
+        import pyarrow as pa
+        if isinstance(e, (pa.ArrowException, OSError)):
+            raise CorruptFile(path, "Parquet file", e) from e
+        raise

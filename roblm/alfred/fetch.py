@@ -9,13 +9,15 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
+from roblm.errors import UserError
+
 # ALFRED's official download locations (alfred/data/download_data.sh and the alfred repo's layouts folder).
 ALFRED_JSON_URL = "https://ai2-vision-alfred.s3-us-west-2.amazonaws.com/json_2.1.0.7z"
 ALFRED_JSON_TAR_URL = "https://ai2-vision-alfred.s3-us-west-2.amazonaws.com/json_2.1.0.tar.xz"
 LAYOUTS_URL = "https://github.com/askforalfred/alfred/archive/refs/heads/master.zip"
 
 
-class FetchError(RuntimeError):
+class FetchError(UserError):
     """A download or archive that failed its checks; names the URL or member."""
 
 
@@ -31,7 +33,7 @@ def download(url: str, dest: Path, progress: bool = True) -> Path:
     """Fetch `url` (http(s) or file://) to `dest` through `dest.part`: a download cut off resumes where it
     stopped (an HTTP Range request; a server that ignores it sends the whole file again); a finished `dest` is
     kept. A progress bar on stderr."""
-    from tqdm import tqdm
+    from roblm.progress import progress as bar_for
     if dest.is_file():
         return dest
     dest.parent.mkdir(parents=True, exist_ok=True)
@@ -43,9 +45,9 @@ def download(url: str, dest: Path, progress: bool = True) -> Path:
             resumed = have and getattr(r, "status", None) == 206
             size = r.headers.get("Content-Length")
             total = (int(size) + (have if resumed else 0)) if size else None
-            with open(part, "ab" if resumed else "wb") as f, tqdm(
+            with open(part, "ab" if resumed else "wb") as f, bar_for(
                     total=total, initial=have if resumed else 0, unit="B", unit_scale=True,
-                    desc=dest.name, disable=not progress) as bar:
+                    desc=dest.name, enabled=progress) as bar:
                 for chunk in iter(lambda: r.read(1 << 20), b""):
                     f.write(chunk)
                     bar.update(len(chunk))

@@ -12,6 +12,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Iterator
 
+from roblm.errors import CorruptFile, UserError
+
 TASK_TYPES = (
     "pick_and_place_simple",
     "pick_two_obj_and_place",
@@ -31,7 +33,7 @@ HIGH_ACTIONS = (
 STATE_CHANGES = ("CleanObject", "HeatObject", "CoolObject")   # high-level steps on the object held
 
 
-class DataError(ValueError):
+class DataError(UserError):
     """A trajectory file that cannot be read; names the file and the field."""
 
     def __init__(self, source: str, field_name: str, message: str):
@@ -362,6 +364,15 @@ def iter_trajectories(alfred: str | os.PathLike, splits: tuple[str, ...] | list[
 
 def _tar_members(archive: Path, splits: tuple[str, ...]) -> Iterator[tuple[str, str, Any]]:
     # Streamed: the archive is read once front to back, no unpacking to disk.
+    try:
+        yield from _tar_stream(archive, splits)
+    except (tarfile.TarError, EOFError, OSError) as e:   # lzma's and gzip's errors are OSErrors
+        if isinstance(e, (FileNotFoundError, PermissionError)):
+            raise
+        raise CorruptFile(archive, "tar archive of ALFRED's json files", e) from e
+
+
+def _tar_stream(archive: Path, splits: tuple[str, ...]) -> Iterator[tuple[str, str, Any]]:
     with tarfile.open(archive, "r|*") as tf:
         for m in tf:
             parts = Path(m.name).parts

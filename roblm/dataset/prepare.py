@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pyarrow as pa
 import pyarrow.parquet as pq
-from tqdm import tqdm
+from roblm.progress import progress
 
 from roblm.alfred.trajectories import SkipReport, Trajectory, iter_trajectories, save_trajectories
 from roblm.dataset.graph2nl import CONTEXT_MODES, graph2nl
@@ -65,12 +65,12 @@ def prepare(opts: PrepareOptions) -> dict:
     """Write `<out>/<split>.parquet` and return the summary (rows per split, skips, containment agreement)."""
     t0 = time.perf_counter()
     report = SkipReport()
-    trajs = list(tqdm(iter_trajectories(opts.alfred, opts.splits, report), desc="load", disable=not opts.progress))
+    trajs = list(progress(iter_trajectories(opts.alfred, opts.splits, report), desc="load", enabled=opts.progress))
     builder = SceneBuilder(opts.layouts, opts.object_types or default_object_types(opts.layouts), trajs)
     rows: dict[str, list[dict]] = defaultdict(list)
     checks: dict[str, ContainmentCheck] = defaultdict(ContainmentCheck)
     no_annotation = Counter()
-    for traj in tqdm(trajs, desc="scenes", disable=not opts.progress):
+    for traj in progress(trajs, desc="scenes", enabled=opts.progress):
         checks[traj.split].add(builder, traj)
         if not traj.annotations:
             no_annotation[traj.split] += 1

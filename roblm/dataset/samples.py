@@ -8,7 +8,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import pandas as pd
 
 from roblm import storage
 from roblm.alfred.scene import Scene, SceneBuilder
@@ -103,7 +102,7 @@ def splits_domain(data: str, splits) -> frozenset[str]:
     """The object words of every scene of the splits' prepared samples."""
     col = ["context_scene_knowledge_words"]
     return domain_words([r for s in splits for r in
-                         pd.read_parquet(Path(storage.local(data)) / f"{s}.parquet", columns=col).to_dict("records")])
+                         storage.read_parquet(Path(storage.local(data)) / f"{s}.parquet", columns=col).to_dict("records")])
 
 
 def trajectory_row(traj: Trajectory) -> dict:
@@ -168,5 +167,5 @@ def load_samples(data: str | None, splits, max_samples: int | None = None, world
             out.setdefault(r["split"], []).append(r)
     else:
         for s in splits:
-            out[s] = pd.read_parquet(Path(storage.local(data)) / f"{s}.parquet").to_dict("records")
+            out[s] = storage.read_parquet(Path(storage.local(data)) / f"{s}.parquet").to_dict("records")
     return {s: rows[:max_samples] if max_samples else rows for s, rows in out.items()}

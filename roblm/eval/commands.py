@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from roblm import storage
+from roblm.errors import UserError
 from roblm.eval.config import (FD_SEARCH, EvalConfig, OptionError, llm_checkpoint, planner_args, planner_help,
                                planner_timeout, resolve_context)
 from roblm.sim.grounding import DEFAULT_CANDIDATE_CAP
@@ -67,7 +68,7 @@ def _data_paths(args) -> dict:
     alfred = args.alfred or os.environ.get("ROBLM_ALFRED")
     layouts = args.layouts or os.environ.get("ROBLM_LAYOUTS") or (alfred and os.path.join(alfred, "layouts"))
     if not layouts:
-        raise SystemExit(f"roblm {args.command}: no data location: pass --alfred or set ROBLM_ALFRED")
+        raise UserError("no data location: pass --alfred or set ROBLM_ALFRED")
     return {"alfred": alfred, "layouts": layouts, "object_types": args.object_types or ""}
 
 

@@ -15,6 +15,7 @@ from roblm.dataset.graph2nl import CONTEXT_MODES
 from roblm.dataset.samples import INSTRUCTIONS
 from roblm.sim.grounding import DEFAULT_CANDIDATE_CAP
 from roblm import storage
+from roblm.errors import UserError
 from roblm.sim.reach import REACH_MODES
 
 PLANNER_NAMES = ("roblm", "fd", "expert", "file", "llm")   # roblm.planners.PLANNERS, without importing any planner
@@ -26,7 +27,7 @@ SELECTS = ("first", "feasible")
 FD_SEARCH = "lazy_greedy([ff()], preferred=[ff()])"
 
 
-class OptionError(ValueError):
+class OptionError(UserError):
     """A bad option: commands exit 2 naming it, before any work (or Ray) starts."""
 
 
@@ -356,6 +357,17 @@ PACKAGES = ("roblm", "torch", "transformers", "tokenizers", "ray", "pyarrow", "p
             "unified-planning", "ai2thor")
 
 
+def version_string() -> str:
+    """What `roblm --version` prints and runs.jsonl records: the package version and the commit."""
+    from importlib import metadata
+    try:
+        v = metadata.version("roblm")
+    except metadata.PackageNotFoundError:
+        v = "unknown"
+    dirty = _git("status", "--porcelain", "--untracked-files=no")
+    return f"roblm {v} (commit {git_commit()[:12]}{'-dirty' if dirty else ''})"
+
+
 def provenance() -> dict:
     """Where and with what a run ran: package versions, cores, GPU, host, commit and whether the tree was dirty."""
     from importlib import metadata
@@ -370,7 +382,7 @@ def provenance() -> dict:
         r = subprocess.run(["nvidia-smi", "-L"], capture_output=True, text=True)
         gpu = r.stdout.strip() or "none"
     status = _git("status", "--porcelain", "--untracked-files=no")
-    return {"packages": versions, "python": platform.python_version(), "platform": platform.platform(),
+    return {"roblm_version": version_string(), "packages": versions, "python": platform.python_version(), "platform": platform.platform(),
             "host": platform.node(), "cores": os.cpu_count(), "gpu": gpu, "git_commit": git_commit(),
             "git_dirty": None if status is None else bool(status), "start": now()}
 

@@ -69,7 +69,7 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
     """Shard tasks on the connected Ray cluster; finished shards are written as they complete. `timings`: phases
     the caller measured before (ray.init), recorded with the run's."""
     import ray
-    from tqdm import tqdm
+    from roblm.progress import progress as bar_for
     plan = plan or RayPlan()
     run_id = run_id or f"{cfg.planner}-{cfg.hash()}"
     t0, created = time.perf_counter(), time.time()
@@ -97,7 +97,7 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
     limit = plan.max_in_flight or 2 * max(len(planners), len(sims))
     todo = list(info.shards)
     running: dict = {}
-    bar = tqdm(total=len(todo), desc=f"shards ({info.run_id})", disable=not progress)
+    bar = bar_for(total=len(todo), desc=f"shards ({info.run_id})", enabled=progress)
     load = {"planner": [0] * len(planners), "sim": [0] * len(sims)}   # shards in flight per actor
     while todo or running:
         while todo and len(running) < limit:

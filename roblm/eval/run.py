@@ -13,6 +13,7 @@ import pandas as pd
 import pyarrow as pa
 
 from roblm import storage
+from roblm.errors import UserError
 from roblm.dataset.samples import World, load_samples
 from roblm.eval.candidates import select
 from roblm.eval.config import EvalConfig, git_commit, now, provenance
@@ -138,10 +139,10 @@ def prepare_run(cfg: EvalConfig, out: str | Path, run_id: str | None, resume: bo
     if storage.is_file(storage.join(run_dir, "config.yaml")):
         old = yaml.safe_load(storage.read_bytes(storage.join(run_dir, "config.yaml")))
         if old.get("config_hash") != h:
-            raise ValueError(f"{run_dir} holds a run with another configuration ({old.get('config_hash')} != {h}: "
+            raise UserError(f"{run_dir} holds a run with another configuration ({old.get('config_hash')} != {h}: "
                              f"other settings, checkpoint weights or data); choose another run folder (--out, --run-id)")
         if not resume and storage.list_names(samples, ".parquet"):
-            raise ValueError(f"{run_dir} already has results: pass --resume to finish it, or choose another run folder")
+            raise UserError(f"{run_dir} already has results: pass --resume to finish it, or choose another run folder")
     storage.make_dirs(samples)
     info = RunInfo(run_id, run_dir, commit or git_commit(), h, provenance=provenance())
     storage.write_bytes(storage.join(run_dir, "config.yaml"), yaml.safe_dump(
@@ -188,14 +189,14 @@ def run_local(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resum
               progress: bool = False, retry: bool = False) -> RunInfo:
     """The core in this process (no Ray); `workers` > 1 forks processes that share the loaded trajectories and
     scenes (not for the RobLM planner: its model runs on threads)."""
-    from tqdm import tqdm
+    from roblm.progress import progress as bar_for
     t0 = time.perf_counter()
     world = world_for(cfg) if cfg.simulate or needs_world(cfg) or cfg.per_trajectory else None
     info = prepare_run(cfg, out, run_id, resume, world=world, retry=retry)
     sim = SimulationWorker(cfg, world)
     planner = None if inline(cfg) else PlannerWorker(cfg, world=world)
     t1 = time.perf_counter()
-    bar = tqdm(total=len(info.shards), desc=f"{cfg.planner} shards", disable=not progress)
+    bar = bar_for(total=len(info.shards), desc=f"{cfg.planner} shards", enabled=progress)
     if workers > 1 and cfg.planner != "roblm" and len(info.shards) > 1:
         import multiprocessing as mp
         _LOCAL.update(cfg=cfg, planner=planner, sim=sim)   # inherited by the forked workers, not pickled

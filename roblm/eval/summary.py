@@ -23,7 +23,10 @@ def read_samples(run_dir: str | Path) -> pd.DataFrame:
     if not names:
         raise FileNotFoundError(f"{run_dir}: no samples/*.parquet (not a roblm run folder?)")
     if not storage.is_uri(samples):
-        return pd.read_parquet(samples)
+        try:
+            return pd.read_parquet(samples)
+        except Exception:   # which shard: read them one by one, the corrupt one is named
+            return pd.concat([storage.read_parquet(Path(samples) / n) for n in sorted(names)], ignore_index=True)
     import pyarrow.dataset as pads
     fs, path = storage.filesystem(str(samples))
     return pads.dataset([f"{path}/{n}" for n in names], filesystem=fs, format="parquet").to_table().to_pandas()

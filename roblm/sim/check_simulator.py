@@ -151,10 +151,10 @@ class CheckOptions:
 
 def check(trajs: list[Trajectory], builder, reach: str, seed: int = 0, progress: bool = False) -> dict:
     """Success rate of every corruption, overall and per task type (corruptions that do not apply are skipped)."""
-    from tqdm import tqdm
+    from roblm.progress import progress as bar_for
     counts: dict[str, dict[str, list[int]]] = {k: defaultdict(lambda: [0, 0]) for k in CORRUPTIONS}
     accepted: dict[str, list[str]] = defaultdict(list)
-    for traj in tqdm(trajs, desc=f"check-simulator ({reach})", disable=not progress):
+    for traj in bar_for(trajs, desc=f"check-simulator ({reach})", enabled=progress):
         scene = builder.build(traj)
         truth = Plan.of(traj)
         for name, corrupt in CORRUPTIONS.items():

@@ -127,7 +127,7 @@ def test_grammar_states(checkpoint):
     assert not admits("2.PutObject(soapbar,sink)", 2) and not admits("2.PutObject(soapbar,cloth)", 2)
 
 
-def test_generate_cli_goals_and_constraints(checkpoint, tmp_path):
+def test_generate_cli_goals_and_constraints(checkpoint, tmp_path, capsys):
     import json
     from roblm.cli import main
     checkpoint = checkpoint[0]
@@ -142,8 +142,11 @@ def test_generate_cli_goals_and_constraints(checkpoint, tmp_path):
         assert p.ok and p.plan.steps
         assert {a for s in p.plan.steps for a in s.args} <= {"apple", "fridge", "sinkbasin", "countertop", "book",
                                                              "desklamp"}
-    with pytest.raises(SystemExit, match="needs --objects"):
-        main(["generate", "--checkpoint", str(checkpoint), "--goal", "x", "--constrained"])
+    capsys.readouterr()
+    assert main(["generate", "--checkpoint", str(checkpoint), "--goal", "x", "--constrained"]) == 2   # a user's error
+    assert capsys.readouterr().err.strip().splitlines()[-1] == "roblm generate: --constrained with --goal needs --objects"
+    assert main(["generate", "--checkpoint", str(checkpoint), "--goal", "x", "--constrained", "--debug"]) == 2
+    assert "Traceback" in capsys.readouterr().err
 
 
 def test_generate_cli_on_prepared_rows_matches_generate(prepared, checkpoint, tmp_path):
@@ -317,7 +320,7 @@ def test_own_loop_gives_transformers_plans_in_fewer_model_calls(prepared, checkp
                                             words, prefixes=prefixes).texts
 
 
-def test_an_ensemble_chooses_from_the_mean_of_its_checkpoints_log_probabilities(prepared, checkpoint, monkeypatch):
+def test_an_ensemble_chooses_from_the_mean_of_its_checkpoints_log_probabilities(prepared, checkpoint, monkeypatch, capsys):
     """A checkpoint with itself writes its own plans (greedy, constrained, ranked samples, and rows dropped mid-way,
     each member's cache re-indexed); two checkpoints' logits are the mean of their log-softmax; transformers'
     generate is refused."""
@@ -350,6 +353,7 @@ def test_an_ensemble_chooses_from_the_mean_of_its_checkpoints_log_probabilities(
     with pytest.raises(ValueError, match="roblm's loop only"):
         generate(two, prompts[:2], GenerationConfig(decoding="beam", num_samples=2))
     from roblm.cli import main
-    with pytest.raises(SystemExit, match="--ensemble: roblm's loop only"):
-        main(["generate", "--checkpoint", str(checkpoint[0]), "--ensemble", str(checkpoint[0]), "--goal", "x",
-              "--decoder", "transformers"])
+    capsys.readouterr()
+    assert main(["generate", "--checkpoint", str(checkpoint[0]), "--ensemble", str(checkpoint[0]), "--goal", "x",
+                 "--decoder", "transformers"]) == 2
+    assert "--ensemble: roblm's loop only" in capsys.readouterr().err

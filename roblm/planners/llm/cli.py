@@ -3,7 +3,6 @@ anywhere can answer it and its answers come back through `--planner file`."""
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -28,6 +27,7 @@ def register_prompts(sub) -> None:
 
     def run(args) -> int:
         from roblm.dataset.samples import load_samples
+        from roblm.errors import UserError
         from roblm.planners.llm.options import TEMPLATES
         from roblm.planners.llm.prompts import PromptBuilder, read_template
         splits = tuple(args.splits.split(","))
@@ -44,8 +44,7 @@ def register_prompts(sub) -> None:
                 if not (data / "train.parquet").is_file():
                     raise ValueError(f"--shots {args.shots}: {data}/train.parquet (the examples' split) not found")
         except ValueError as e:
-            print(f"roblm prompts: {e}", file=sys.stderr)
-            return 2
+            raise UserError(str(e)) from e
         cfg = SimpleNamespace(data=str(data.resolve()), context=args.context, symbols=args.symbols,
                               instructions=args.instructions)
         builder = PromptBuilder(cfg, args.prompt_template, args.shots, args.llm_api)

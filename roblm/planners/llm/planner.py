@@ -48,6 +48,10 @@ class LLMPlanner(Planner):
         self.local = self.client = None
         if o.llm_backend == "openai":
             key = os.environ.get(o.api_key_env) if o.api_key_env else None
+            if o.api_key_env and key is None:
+                import platform
+                raise RuntimeError(f"--api-key-env {o.api_key_env}: not set on {platform.node()}, where this planner "
+                                   f"runs (set it on every node, or in the job's runtime_env env_vars)")
             self.client = OpenAIClient(o.endpoint, o.llm_model, key, o.request_timeout, o.max_retries)
             self.pool = ThreadPoolExecutor(o.concurrency, thread_name_prefix="llm-request")
             self.model_id = o.llm_model

@@ -10,7 +10,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from string import Template
 
-import pandas as pd
 
 from roblm import storage
 from roblm.dataset.plan import BOS, SEP, Plan, parse_plan
@@ -127,7 +126,7 @@ class PromptBuilder:
         self.examples = None
         if template != "roblm" and shots:
             train = Path(storage.local(cfg.data)) / "train.parquet"
-            self.examples = Examples(pd.read_parquet(train, columns=["trial_id", "goal", "plan"]).to_dict("records"))
+            self.examples = Examples(storage.read_parquet(train, columns=["trial_id", "goal", "plan"]).to_dict("records"))
 
     def build(self, row: dict, prefix: str = "", ban=None) -> Prompt:
         """The prompt for a row; with `prefix` (steps carried out) and `ban` (the step that failed), the prompt

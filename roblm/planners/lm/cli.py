@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 from roblm.dataset.graph2nl import CONTEXT_MODES
@@ -64,17 +65,21 @@ def register_generate(sub) -> None:
 
     def run(args) -> int:
         import json
-        import sys
+
+        from roblm.errors import UserError
         from roblm.planners.lm.generate import generate, generate_for
         from roblm.planners.lm.ensemble import load_models
         cfg = decoding_config(args)
         ensemble = [c for c in args.ensemble.split(",") if c]
         if ensemble and (cfg.decoding == "beam" or cfg.decoder != "roblm"):
-            sys.exit("roblm generate: --ensemble: roblm's loop only (--decoding greedy or sample, --decoder roblm)")
+            raise UserError("--ensemble: roblm's loop only (--decoding greedy or sample, --decoder roblm)")
+        for option, c in [("--checkpoint", args.checkpoint)] + [("--ensemble", c) for c in ensemble]:
+            if not (Path(c) / "model.safetensors").is_file():
+                raise UserError(f"{option} {c}: no model.safetensors (a checkpoint folder from roblm train)")
         try:
             m, training = load_models([args.checkpoint, *ensemble])
         except (ValueError, OSError) as e:
-            sys.exit(f"roblm generate: --ensemble: {e}")
+            raise UserError(f"--ensemble: {e}") from e
         if args.data:   # the prepared rows, exactly as `roblm evaluate` prompts them
             from roblm.dataset.samples import context_column, domain_words, load_samples
             col = context_column(training.get("context", "none"), training.get("symbols", False))
@@ -85,13 +90,13 @@ def register_generate(sub) -> None:
         elif args.goal:
             allowed = frozenset(w.strip().lower() for w in args.objects.split(",") if w.strip())
             if args.constrained and not allowed:
-                sys.exit("roblm generate: --constrained with --goal needs --objects")
+                raise UserError("--constrained with --goal needs --objects")
             g = generate(m, [(goal, args.context) for goal in args.goal], cfg,
                          [allowed] * len(args.goal) if cfg.constrained else None)
             texts, seconds = g.texts, g.seconds
             keys = [{"goal": goal} for goal in args.goal]
         else:
-            sys.exit("roblm generate: give --goal TEXT or --data DIR")
+            raise UserError("give --goal TEXT or --data DIR")
         lines = [json.dumps(k | {"plans": t}) for k, t in zip(keys, texts)]
         if args.out:
             Path(args.out).write_text("\n".join(lines) + "\n")

@@ -5,11 +5,11 @@ import time
 from dataclasses import dataclass, field
 
 import torch
-from tqdm import tqdm
 from transformers import Cache, LogitsProcessor, LogitsProcessorList
 from transformers.cache_utils import DynamicLayer
 
 from roblm.planners.base import Ban
+from roblm.progress import progress as bar_for
 from roblm.planners.lm.model import LoadedModel, encode_sample
 from roblm.dataset.plan import parse_plan
 from roblm.planners.lm.decoder import Constraint, decode, sample_tokens
@@ -146,7 +146,7 @@ def generate(m: LoadedModel, prompts: list[tuple[str, ...]], cfg: GenerationConf
     torch.manual_seed(cfg.seed)
     t0 = time.perf_counter()
     new_tokens = 0
-    for k in tqdm(range(0, len(order), cfg.batch_size), desc="generate", disable=not progress):
+    for k in bar_for(range(0, len(order), cfg.batch_size), desc="generate", enabled=progress):
         idx = order[k:k + cfg.batch_size]
         n = max(len(enc[i]) for i in idx)
         ids = torch.full((len(idx), n), tok.pad_token_id, dtype=torch.long)

@@ -12,9 +12,10 @@ import numpy as np
 import pandas as pd
 import torch
 from safetensors.torch import load_file, save_file
-from tqdm import tqdm
 from transformers import get_linear_schedule_with_warmup
 
+from roblm import storage
+from roblm.progress import progress
 from roblm.planners.lm.model import LoadedModel, build_model, encode_sample, load_checkpoint, load_pretrained, save_checkpoint, train_tokenizer
 from roblm.dataset.samples import INSTRUCTIONS, context_column, prompt
 
@@ -117,10 +118,10 @@ def train(opts: TrainOptions) -> dict:
     t0 = time.perf_counter()
     data = Path(opts.data)
     col = context_column(opts.context, opts.symbols)
-    train_df = pd.read_parquet(data / "train.parquet")
+    train_df = storage.read_parquet(data / "train.parquet")
     if opts.max_train_samples:
         train_df = train_df.sample(n=min(opts.max_train_samples, len(train_df)), random_state=opts.seed)
-    valid_df = pd.read_parquet(data / "valid_seen.parquet") if (data / "valid_seen.parquet").is_file() else train_df[:0]
+    valid_df = storage.read_parquet(data / "valid_seen.parquet") if (data / "valid_seen.parquet").is_file() else train_df[:0]
     train_texts, valid_texts = _texts(train_df, col, opts.instructions), _texts(valid_df, col, opts.instructions)[: opts.eval_samples]
 
     out = Path(opts.out)
@@ -160,7 +161,7 @@ def train(opts: TrainOptions) -> dict:
         sched.load_state_dict(state["scheduler"])
     training = {**asdict(opts), "epochs": epochs, "lr": lr, "total_steps": total_steps, "source": m.source,
                 "context_column": col, "train_samples": len(train_s), "dropped_too_long": dropped}
-    bar = tqdm(total=total_steps, initial=step, desc="train", disable=not opts.progress)
+    bar = progress(total=total_steps, initial=step, desc="train", enabled=opts.progress)
     stopped_early = False
     epoch = step // per_epoch
     loss = torch.tensor(float("nan"))

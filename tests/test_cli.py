@@ -1,0 +1,144 @@
+"""Command-line manners: a user's error is one line on stderr and exit 2 (no traceback; `--debug` shows it), long
+commands log a few lines when not on a terminal, and `roblm --version` is the string runs record."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from tests.conftest import LAYOUTS, SAMPLE
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+
+
+def run(*args, timeout=300, **kw) -> subprocess.CompletedProcess:
+    env = {"PATH": f"{BIN}:/usr/bin:/bin", "HOME": os.environ.get("HOME", "/root"), **kw.pop("env", {})}
+    return subprocess.run(list(args), capture_output=True, text=True, timeout=timeout, cwd=ROOT, env=env, **kw)
+
+
+def roblm(*args, **kw):
+    return run(sys.executable, "-m", "roblm.cli", *args, **kw)
+
+
+def job(script, *args, **kw):
+    return run(sys.executable, str(ROOT / "jobs" / script), *args, **kw)
+
+
+def one_line(r: subprocess.CompletedProcess, prog: str) -> str:
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2, (r.returncode, r.stderr[-3000:])
+    assert "Traceback" not in r.stderr and len(lines) == 1, r.stderr[-3000:]
+    assert lines[0].startswith(f"{prog}: "), lines[0]
+    return lines[0]
+
+
+MISSING = "/nonexistent/roblm-test"
+
+
+@pytest.mark.parametrize("prog, cmd", [
+    ("roblm prepare", lambda o: roblm("prepare", "--alfred", MISSING, "--out", o)),
+    ("roblm report", lambda o: roblm("report", MISSING, "--out", o)),
+    ("roblm simulate", lambda o: roblm("simulate", "--alfred", MISSING, "--layouts", str(LAYOUTS), "--out", o)),
+    ("roblm baseline", lambda o: roblm("baseline", "--alfred", MISSING, "--layouts", str(LAYOUTS), "--out", o)),
+    ("roblm check-simulator", lambda o: roblm("check-simulator", "--alfred", MISSING, "--layouts", str(LAYOUTS),
+                                              "--summary-json", o)),
+    ("roblm train", lambda o: roblm("train", "--data", MISSING, "--out", o, "--model-config", "tiny")),
+    ("roblm generate", lambda o: roblm("generate", "--checkpoint", MISSING, "--goal", "put a mug away")),
+    ("roblm evaluate", lambda o: roblm("evaluate", "--checkpoint", MISSING, "--data", MISSING, "--out", o)),
+    ("roblm prompts", lambda o: roblm("prompts", "--data", MISSING, "--out", o)),
+    ("roblm data fetch", lambda o: roblm("data", "fetch", "--dest", o, "--json-url", f"file://{MISSING}.tar.xz",
+                                         "--layouts-url", f"file://{MISSING}.zip")),
+    ("jobs/eval.py", lambda o: job("eval.py", "--local", "--planner", "expert", "--data", MISSING, "--out", o)),
+    ("jobs/train.py", lambda o: job("train.py", "--data", MISSING, "--out", o, "--model-config", "tiny")),
+    ("cluster/local.sh", lambda o: run("bash", str(ROOT / "cluster" / "local.sh"), "kill-worker", "7")),
+    ("cluster/local.sh", lambda o: run("bash", str(ROOT / "cluster" / "local.sh"), "restart")),
+])
+def test_a_missing_input_is_one_line_and_exit_2(prog, cmd, tmp_path):
+    line = one_line(cmd(str(tmp_path / "out")), prog)
+    print(line)   # the closing note lists them
+
+
+def _corrupt_data(tmp_path: Path, prepared: Path) -> Path:
+    data = tmp_path / "data"
+    data.mkdir()
+    for f in prepared.iterdir():
+        if f.is_file():
+            (data / f.name).write_bytes(f.read_bytes())
+    (data / "valid_seen.parquet").write_bytes(b"PAR1 this is not parquet")
+    return data
+
+
+def test_a_corrupt_input_is_one_line_and_exit_2(prepared_sample, tmp_path):
+    data = _corrupt_data(tmp_path, prepared_sample)
+    line = one_line(job("eval.py", "--local", "--planner", "expert", "--data", str(data), "--alfred", str(SAMPLE),
+                        "--layouts", str(LAYOUTS), "--out", str(tmp_path / "runs")), "jobs/eval.py")
+    assert "valid_seen.parquet" in line
+    line = one_line(roblm("train", "--data", str(data), "--out", str(tmp_path / "ckpt"), "--model-config", "tiny",
+                          "--no-progress"), "roblm train")
+    assert "parquet" in line.lower()
+    run_dir = tmp_path / "run" / "samples"
+    run_dir.mkdir(parents=True)
+    (run_dir / "valid_seen-0000.parquet").write_bytes(b"garbage")
+    line = one_line(roblm("report", str(tmp_path / "run"), "--out", str(tmp_path / "rep")), "roblm report")
+    assert "valid_seen-0000.parquet" in line or "samples" in line
+    archive = tmp_path / "alfred"
+    archive.mkdir()
+    (archive / "json_2.1.0.tar.xz").write_bytes(b"not an xz archive")
+    line = one_line(roblm("prepare", "--alfred", str(archive), "--layouts", str(LAYOUTS), "--out",
+                          str(tmp_path / "prep"), "--no-progress"), "roblm prepare")
+    assert "json_2.1.0.tar.xz" in line
+
+
+def test_debug_shows_the_traceback_of_a_users_error_and_a_bug_keeps_its_own(tmp_path):
+    r = roblm("--debug", "prompts", "--data", MISSING, "--out", str(tmp_path / "p"))
+    assert r.returncode == 2 and "Traceback" in r.stderr and r.stderr.strip().splitlines()[-1].startswith("roblm prompts:")
+
+
+def test_version_is_the_string_runs_record(prepared_sample, tmp_path):
+    r = roblm("--version")
+    assert r.returncode == 0 and r.stdout.startswith("roblm ")
+    out = tmp_path / "runs"
+    j = job("eval.py", "--local", "--planner", "expert", "--data", str(prepared_sample), "--alfred", str(SAMPLE),
+            "--layouts", str(LAYOUTS), "--out", str(out), "--run-id", "v", "--max-samples", "2", "-q")
+    assert j.returncode == 0, j.stderr[-2000:]
+    recorded = json.loads((out / "v" / "runs.jsonl").read_text().splitlines()[-1])["roblm_version"]
+    assert recorded == r.stdout.strip()
+    assert j.stderr.strip() == ""   # -q: warnings only
+
+
+def test_prepare_into_a_file_logs_a_few_lines(tmp_path):
+    log = tmp_path / "prepare.log"
+    with open(log, "w") as f:
+        r = subprocess.run([sys.executable, "-m", "roblm.cli", "prepare", "--alfred", str(SAMPLE), "--layouts",
+                            str(LAYOUTS), "--out", str(tmp_path / "prep")], stdout=f, stderr=subprocess.STDOUT,
+                           cwd=ROOT, timeout=600)
+    assert r.returncode == 0, log.read_text()[-3000:]
+    text = log.read_text()
+    assert len(text.encode()) < 4096, text[-2000:]
+    assert "scenes:" in text and "\r" not in text            # lines, not a redrawn bar
+    quiet = tmp_path / "quiet.log"
+    with open(quiet, "w") as f:
+        subprocess.run([sys.executable, "-m", "roblm.cli", "prepare", "--alfred", str(SAMPLE), "--layouts",
+                        str(LAYOUTS), "--out", str(tmp_path / "prep2"), "--no-progress"], stdout=f,
+                       stderr=subprocess.STDOUT, cwd=ROOT, timeout=600, check=True)
+    assert "scenes:" not in quiet.read_text()
+
+
+def test_make_uses_a_project_venv_unless_one_is_active(tmp_path):
+    env = {"PATH": "/usr/bin:/bin", "HOME": os.environ.get("HOME", "/root")}
+    venv = tmp_path / "venv"
+    r = subprocess.run(["make", "-n", "install", f"VENV={venv}"], capture_output=True, text=True, cwd=ROOT, env=env)
+    assert r.returncode == 0, r.stderr
+    assert f"python3 -m venv {venv}" in r.stdout and "python -m pip install" in r.stdout
+    where = subprocess.run(["make", "-s", f"VENV={venv}", "--eval", "where:; @echo $$PATH", "where"],
+                           capture_output=True, text=True, cwd=ROOT, env=env)
+    assert where.stdout.strip().split(":")[0] == str(venv / "bin")    # the project's venv comes first
+    active = subprocess.run(["make", "-n", "install", f"VENV={venv}"], capture_output=True, text=True, cwd=ROOT,
+                            env=env | {"VIRTUAL_ENV": str(Path(sys.executable).parents[1]),
+                                       "PATH": f"{BIN}:/usr/bin:/bin"})
+    assert "-m venv" not in active.stdout and "python -m pip install" in active.stdout
