@@ -44,7 +44,7 @@ case "${1:-}" in
     ;;
   submit)
     shift
-    python3 - "$DASH" <<'PY' || { echo "cluster/local.sh: no Ray head answers on 127.0.0.1:$DASH (start one: cluster/local.sh start)" >&2; exit 2; }
+    python3 - "$DASH" 2>/dev/null <<'PY' || { echo "cluster/local.sh: no Ray head answers on 127.0.0.1:$DASH (start one: cluster/local.sh start)" >&2; exit 2; }
 import socket, sys
 socket.create_connection(("127.0.0.1", int(sys.argv[1])), timeout=2).close()
 PY

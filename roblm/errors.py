@@ -28,7 +28,12 @@ def user_message(e: BaseException) -> str | None:
     if isinstance(e, UserError):
         return " ".join(str(e).split("\n"))
     if isinstance(e, PATH_ERRORS):
-        return f"{e.filename}: {e.strerror}" if e.filename else str(e)
+        what = e.strerror or {FileNotFoundError: "not found", NotADirectoryError: "not a folder",
+                              IsADirectoryError: "a folder, not a file", PermissionError: "permission denied"}[type(e)]
+        if e.filename:
+            return f"{e.filename}: {what}"
+        # pyarrow's and pandas' errors carry only a message; a bare path is said with what is wrong with it
+        return f"{e}: {what}" if len(e.args) == 1 and str(e).startswith(("/", ".")) and " " not in str(e) else str(e)
     if isinstance(e, json.JSONDecodeError):
         return f"not valid JSON: {e}"
     try:
