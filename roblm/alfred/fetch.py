@@ -76,7 +76,10 @@ def safe_extract_tar(archive: Path, dest: Path) -> int:
             _safe_name(m.name)
             if not (m.isfile() or m.isdir()):
                 raise FetchError(f"{archive}: refusing {m.name!r}: not a plain file or folder")
-        tf.extractall(dest, members=members, filter="data")
+        # every member was checked above; the stdlib's own filter as well where it has one (Python >= 3.11.4:
+        # Debian 12's 3.11.2 has none)
+        extra = {"filter": "data"} if hasattr(tarfile, "data_filter") else {}
+        tf.extractall(dest, members=members, **extra)
         n = sum(m.isfile() for m in members)
     return n
 
