@@ -257,10 +257,10 @@ def llm_identity(llm: dict) -> dict:
     """The LLM settings that decide answers: the model (a local folder by its content), template (a file by its
     content), shots, sampling; never the endpoint, the key's variable, concurrency, time-outs or the cache."""
     from roblm.planners.llm.options import OPERATIONAL, TEMPLATES
-    from roblm.planners.llm.planner import model_identity
     d = {k: v for k, v in llm.items() if k not in OPERATIONAL}
     if d.get("llm_model"):
-        d["llm_model"] = model_identity(d["llm_model"]) if Path(d["llm_model"]).is_dir() else d["llm_model"]
+        model = d["llm_model"]   # a local folder by its weights and tokenizer (cached per file), a hub id by name
+        d["llm_model"] = content_digest(model, ("*.safetensors", "tokenizer*.json")) if Path(model).is_dir() else model
     t = d.get("prompt_template")
     if t and t not in TEMPLATES:
         d["prompt_template"] = hashlib.sha256(Path(t).read_bytes()).hexdigest()[:16]

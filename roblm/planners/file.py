@@ -9,7 +9,7 @@ from pathlib import Path
 import pandas as pd
 
 from roblm import storage
-from roblm.dataset.samples import scene_words, splits_domain
+from roblm.dataset.samples import splits_domain
 from roblm.planners.base import Planned, Planner
 from roblm.planners.guard import error_planned
 from roblm.planners.llm.answers import Vocabulary, mapped_plans
@@ -88,8 +88,7 @@ class FilePlanner(Planner):
                 out.append(error_planned("file", "MissingPlan", f"no plan in {self.cfg.plans} for split={key[0]} "
                                                                 f"trial_id={key[1]} annotation={key[2]}"))
                 continue
-            scene = scene_words(r) if r.get("context_scene_knowledge_words") else None
-            mapped, per_text = mapped_plans(texts, Vocabulary(self.domain, scene))
+            mapped, per_text = mapped_plans(texts, Vocabulary.for_row(self.domain, r))
             out.append(Planned(mapped, 0.0, fields={"per_text": per_text}))
         return out
 

@@ -108,14 +108,12 @@ class GuardedPlanner:
 
 
     def _mapped(self, row: dict, p: Planned) -> Planned:
-        from roblm.dataset.samples import scene_words
         from roblm.planners.llm.answers import Vocabulary, mapped_plans
         if p.fields.get("error") or "per_text" in p.fields or not p.texts:
             return p
         if self._domain is None:
             self._domain = self.vocabulary()
-        scene = scene_words(row) if row.get("context_scene_knowledge_words") else None
-        p.texts, per_text = mapped_plans(p.texts, Vocabulary(self._domain, scene))
+        p.texts, per_text = mapped_plans(p.texts, Vocabulary.for_row(self._domain, row))
         p.fields = p.fields | {"per_text": per_text}
         return p
 

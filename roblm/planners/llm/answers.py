@@ -7,6 +7,7 @@ import re
 from dataclasses import dataclass
 
 from roblm.dataset.plan import ARITY, EOS, Plan, PlanStep, parse_plan
+from roblm.dataset.samples import scene_words
 
 # Action names as models write them (lowercased, letters only) -> ALFRED's high-level action.
 ALIASES = {
@@ -39,7 +40,7 @@ IMPLIED = ("open", "close", "look", "face", "turn around", "turn left", "turn ri
 SYNONYMS = {"refrigerator": "fridge", "counter": "countertop", "trash": "garbagecan", "trashcan": "garbagecan",
             "bin": "garbagecan", "computer": "laptop", "tv": "television", "keys": "keychain", "key": "keychain",
             "sink": "sinkbasin", "phone": "cellphone", "remote": "remotecontrol", "couch": "sofa", "oven": "stoveburner",
-            "stove": "stoveburner", "knife": "butterknife", "cd": "cd", "lamp": "desklamp", "plant": "houseplant"}
+            "stove": "stoveburner", "knife": "butterknife", "lamp": "desklamp", "plant": "houseplant"}
 STOP = {"the", "a", "an", "of", "to", "in", "into", "on", "onto", "at", "from", "with", "and", "it", "its", "that",
         "this", "then", "next", "now", "first", "finally", "up", "back", "over", "inside", "top", "near", "by"}
 _OWN = re.compile(r"^0\.[A-Z][A-Za-z]*\(")
@@ -66,6 +67,11 @@ class Vocabulary:
     def __init__(self, domain: frozenset[str], scene: frozenset[str] | None = None):
         self.domain, self.scene = domain, scene or frozenset()
         self.known = self.domain | self.scene
+
+    @classmethod
+    def for_row(cls, domain: frozenset[str], row: dict) -> "Vocabulary":
+        """The domain's words and those of the row's scene (its scene-knowledge context, where it has one)."""
+        return cls(domain, scene_words(row) if row.get("context_scene_knowledge_words") else None)
 
     def word(self, text: str) -> tuple[str | None, str | None]:
         """(the ALFRED word a phrase names, None) or (None, why not)."""

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from roblm import storage
 from roblm.dataset.plan import parse_plan
-from roblm.dataset.samples import scene_words, splits_domain
+from roblm.dataset.samples import splits_domain
 from roblm.planners.base import Planned, Planner
 from roblm.planners.llm.answers import Vocabulary, map_answer, mapped_plans
 from roblm.planners.llm.client import Answer, LLMRequestError, OpenAIClient, ResponseCache, cache_key
@@ -95,7 +95,7 @@ class LLMPlanner(Planner):
         return out, sum(a.seconds for a in got)
 
     def vocab(self, row: dict) -> Vocabulary:
-        return Vocabulary(self.domain, scene_words(row) if row.get("context_scene_knowledge_words") else None)
+        return Vocabulary.for_row(self.domain, row)
 
     def fetch(self, items: list) -> list:
         """An Answer (or the LLMRequestError that ended it) per (prompt, sampling), in order; the cache first."""
