@@ -6,7 +6,7 @@ import json
 import os
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the working dir Ray ships holds roblm/
@@ -100,6 +100,10 @@ class EvalOptions:
     ray_num_cpus: int = opt(0, "CPUs of the Ray instance this job starts when RAY_ADDRESS is unset (0: all cores)")
     git_commit: str = opt("", "commit to record (default: ROBLM_GIT_COMMIT or git rev-parse HEAD)")
     max_error_rate: float = opt(0.01, "exit non-zero when more than this share of rows are errors (after writing them)")
+    sweep: str = opt("", "a YAML file of configurations run as one job, sharing actors: base: (options as here, "
+                     "without the dashes), runs: (a list of option sets merged over base), grid: (option -> list of "
+                     "values: their product); each writes the run folder it writes alone, and <out>/sweep-<name>/ "
+                     "indexes them (docs/sweeps.md)")
     llm: dict = field(default_factory=dict, metadata={"help": None})   # the LLM options group (LLMOptions)
 
     def __post_init__(self):
@@ -175,13 +179,20 @@ def build_parser() -> argparse.ArgumentParser:
 MANNERS = ("no_progress", "verbosity", "debug")
 
 
-def parse(argv=None) -> tuple[EvalOptions, dict]:
+@dataclass
+class SweepRequest:
+    sweep: str
+
+
+def parse(argv=None) -> tuple[EvalOptions | SweepRequest, dict]:
     """The options, and how the job speaks (progress, verbosity, debug); a bad option: one line, exit 2, before
     Ray starts."""
     ap = build_parser()
     args = vars(ap.parse_args(argv))
     llm = {f.name: args.pop(f.name) for f in llm_fields()}
     manners = {k: args.pop(k) for k in MANNERS}
+    if args["sweep"]:   # the command line is the sweep's base: each configuration is checked whole (sweep_entries)
+        return SweepRequest(args["sweep"]), manners
     try:
         return EvalOptions(**args, llm=llm if args["planner"] == "llm" else {}), manners
     except OptionError as e:
@@ -205,11 +216,115 @@ def main(argv=None) -> int:
     from roblm.progress import setup_logging
     o, manners = parse(argv)
     setup_logging(manners["verbosity"])
-    return run_command("jobs/eval.py", lambda: run(o, not manners["no_progress"]), manners["debug"])
+    progress = not manners["no_progress"]
+    if o.sweep:
+        return run_command("jobs/eval.py", lambda: run_sweep(o, argv, progress), manners["debug"])
+    return run_command("jobs/eval.py", lambda: run(o, progress), manners["debug"])
+
+
+# Options of the job, not of a configuration: a sweep takes them from the command line and its base only
+JOB_OPTIONS = ("planner_actors", "simulator_actors", "generation_threads", "max_in_flight", "actor_start_timeout",
+               "gpus_per_actor", "thor_gpus", "thor_memory_gb", "local", "ray_num_cpus", "out", "resume",
+               "retry_errors", "git_commit", "max_error_rate", "sweep")
+
+
+def _coerce(name: str, value, source: str):
+    """A YAML value as the option's type (lists of splits or checkpoints joined with commas)."""
+    from roblm.errors import UserError
+    f = next((f for f in fields(EvalOptions) if f.name == name), None)
+    typ = str(f.type) if f is not None else ""
+    if typ == "str":
+        return ",".join(map(str, value)) if isinstance(value, list) else str(value)
+    if typ == "bool" and not isinstance(value, bool):
+        raise UserError(f"--sweep {source}: {name}: true or false, not {value!r}")
+    if typ in ("int", "float"):
+        try:
+            return int(value) if typ == "int" else float(value)
+        except (TypeError, ValueError):
+            raise UserError(f"--sweep {source}: {name}: a number, not {value!r}") from None
+    return value
+
+
+def sweep_entries(o: SweepRequest, argv) -> tuple[str, list[EvalOptions], list]:
+    """The sweep file's configurations as options, each validated before any work (a bad one: a UserError naming
+    it), and as SweepEntry."""
+    import yaml
+
+    from roblm.errors import UserError
+    from roblm.eval.sweep import SweepEntry, check_entries, expand
+    try:
+        doc = yaml.safe_load(Path(o.sweep).read_text())
+    except (OSError, yaml.YAMLError) as e:
+        raise UserError(f"--sweep {o.sweep}: cannot be read ({type(e).__name__}: {str(e)[:200]})") from None
+    name, base, sets = expand(doc, o.sweep)
+    defaults = vars(build_parser().parse_args(argv))
+    names = set(defaults)
+    out, entries = [], []
+    for i, raw in enumerate(sets):
+        merged = {k.replace("-", "_"): v for k, v in base.items()} | {k.replace("-", "_"): v for k, v in raw.items()}
+        what = ", ".join(f"{k}={v}" for k, v in raw.items()) or "base"
+        bad = sorted(set(merged) - names)
+        if bad:
+            raise UserError(f"--sweep {o.sweep}: configuration {i} ({what}): unknown option(s) {', '.join(bad)}")
+        job = sorted(k for k in raw if k.replace("-", "_") in JOB_OPTIONS)
+        if job:
+            raise UserError(f"--sweep {o.sweep}: configuration {i} ({what}): {', '.join(job)} is the job's, "
+                            f"not a configuration's: set it on the command line or in base")
+        args = defaults | {k: _coerce(k, v, o.sweep) for k, v in merged.items()} | {"sweep": ""}
+        llm = {f.name: args.pop(f.name) for f in llm_fields()}
+        for k in MANNERS:
+            args.pop(k)
+        try:
+            eo = EvalOptions(**args, llm=llm if args["planner"] == "llm" else {})
+        except OptionError as e:
+            raise UserError(f"--sweep {o.sweep}: configuration {i} ({what}): {e}") from None
+        out.append(eo)
+        entries.append(SweepEntry(eo.config, eo.run_id or f"{eo.config.planner}-{eo.config.hash()}", dict(raw)))
+    check_entries(entries, o.sweep)
+    return name, out, entries
+
+
+def _init_ray(o: EvalOptions) -> float:
+    import ray
+    address = os.environ.get("RAY_ADDRESS")
+    t = time.perf_counter()
+    ray.init(address=address, include_dashboard=False, log_to_driver=False,
+             num_cpus=None if address or not o.ray_num_cpus else o.ray_num_cpus)
+    return round(time.perf_counter() - t, 2)
+
+
+def _ray_plan(o: EvalOptions):
+    from roblm.eval.ray_runner import RayPlan
+    return RayPlan(o.planner_actors, o.simulator_actors, o.gpus_per_actor, thor_gpus=o.thor_gpus,
+                   thor_memory_gb=o.thor_memory_gb, actor_start_timeout=o.actor_start_timeout,
+                   generation_threads=o.generation_threads, max_in_flight=o.max_in_flight or None)
+
+
+def run_sweep(o: SweepRequest, argv, progress: bool) -> int:
+    from roblm.eval.sweep import run_sweep_local, run_sweep_ray, write_index
+    name, options, entries = sweep_entries(o, argv)
+    job = options[0]   # the command line and base: what the job is
+    t0 = time.perf_counter()
+    try:
+        if job.local:
+            infos = run_sweep_local(entries, job.out, job.resume, progress, job.retry_errors)
+        else:
+            init_s = _init_ray(job)
+            infos = run_sweep_ray(entries, job.out, job.resume, _ray_plan(job), name, progress,
+                                  job.git_commit or None, job.retry_errors, {"ray_init_s": init_s})
+    except RuntimeError as e:
+        sys.exit(f"jobs/eval.py: {e}")
+    seconds = time.perf_counter() - t0
+    index = write_index(storage.join(job.out, f"sweep-{name}"), name, entries, infos, seconds)
+    print(json.dumps({"sweep": name, "dir": str(storage.join(job.out, f"sweep-{name}")),
+                      "configurations": len(entries), "seconds": round(seconds, 1),
+                      "runs": [{k: r[k] for k in ("run_id", "rows", "errors")} for r in index["runs"]]}, indent=2))
+    worst = max((r["errors"] / r["rows"] for r in index["runs"] if r["rows"]), default=0.0)
+    return 1 if worst > job.max_error_rate else 0
 
 
 def run(o: EvalOptions, progress: bool) -> int:
-    from roblm.eval.ray_runner import RayPlan, run_ray
+    from roblm.eval.ray_runner import run_ray
     from roblm.eval.run import run_local
     cfg = o.config
     t0 = time.perf_counter()
@@ -217,17 +332,9 @@ def run(o: EvalOptions, progress: bool) -> int:
         if o.local:
             info = run_local(cfg, o.out, o.run_id or None, o.resume, progress=progress, retry=o.retry_errors)
         else:
-            import ray
-            address = os.environ.get("RAY_ADDRESS")
-            t_init = time.perf_counter()
-            ray.init(address=address, include_dashboard=False, log_to_driver=False,
-                     num_cpus=None if address or not o.ray_num_cpus else o.ray_num_cpus)
-            ray_init_s = time.perf_counter() - t_init
-            plan = RayPlan(o.planner_actors, o.simulator_actors, o.gpus_per_actor, thor_gpus=o.thor_gpus,
-                           thor_memory_gb=o.thor_memory_gb, actor_start_timeout=o.actor_start_timeout,
-                           generation_threads=o.generation_threads, max_in_flight=o.max_in_flight or None)
-            info = run_ray(cfg, o.out, o.run_id or None, o.resume, plan, progress=progress, commit=o.git_commit or None,
-                           timings={"ray_init_s": round(ray_init_s, 2)}, retry=o.retry_errors)
+            ray_init_s = _init_ray(o)
+            info = run_ray(cfg, o.out, o.run_id or None, o.resume, _ray_plan(o), progress=progress,
+                           commit=o.git_commit or None, timings={"ray_init_s": ray_init_s}, retry=o.retry_errors)
     except RuntimeError as e:   # ThorUnavailable, actors that cannot start: the cause, not a traceback (exit 1)
         sys.exit(f"jobs/eval.py: {e}")
     s = info.summary

@@ -1,5 +1,5 @@
 """The `roblm` command: data fetch, prepare, simulate, check-simulator, baseline, train, generate, evaluate, prompts,
-report.
+report, compare.
 
 Each subcommand's module is imported only to register its options; none of them imports torch before it runs
 (`roblm --help`, `roblm report` and `roblm data fetch` load no torch)."""
@@ -68,7 +68,7 @@ def cmd_prepare(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     """The roblm command; `prog` names it in messages where another entry point runs it (jobs/train.py)."""
     from roblm.alfred import fetch as fetch_mod
-    from roblm.eval import commands, report
+    from roblm.eval import commands, compare, report
     from roblm.planners.llm import cli as llm_cli
     from roblm.planners.lm import cli as lm_cli
     from roblm.sim import check_simulator
@@ -103,6 +103,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     commands.register_evaluate(sub, _common)
     llm_cli.register_prompts(sub)
     report.register_cli(sub)
+    compare.register_cli(sub)
     for name, p in sub.choices.items():
         if name != "data":
             _manners(p)

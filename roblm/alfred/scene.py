@@ -8,7 +8,7 @@ import os
 from collections import defaultdict
 from dataclasses import asdict, astuple, dataclass, field, replace
 from pathlib import Path
-from typing import Iterable
+from typing import Callable, Iterable
 
 import numpy as np
 
@@ -204,6 +204,42 @@ def _already_in_mrecep(traj: Trajectory, poses: dict, found: list[Evidence]) -> 
     return [Evidence(traj.trial_id, k, o.type, o.position, next(i for i, h in poses.items() if h is holder), False)]
 
 
+# Tasks whose goal is where objects are, nothing else: an object the expert moves into a receptacle type was in
+# none of that type (else the goal would not need it moved); a heated or cleaned object may go back where it was.
+PLACING_TASKS = ("pick_and_place_simple", "pick_two_obj_and_place", "pick_and_place_with_movable_recep")
+
+
+def _basin(t: str) -> str:
+    return t + "Basin" if t in ("Sink", "Bathtub") else t   # goals name a sink or its basin alike
+
+
+def impossible_starts(traj: Trajectory) -> Callable[[SceneObject, str], bool]:
+    """Whether an object cannot have started in a receptacle, by what ALFRED guarantees: an episode never starts
+    with its goal met. So an object the plan puts into a receptacle did not start in it (else an empty plan might
+    succeed); in a task of placing alone, in no receptacle of that type; and in a pick-and-place or pick-two task
+    no object of the target type started in the goal's receptacle type (unless the goal wants it sliced). Receptacles are compared by type and position (plans
+    write -00.00 as 00.00)."""
+    places: dict[str, tuple] = {}
+    for s in traj.steps:   # the scene's ids are the plan's
+        if s.action == "PutObject" and s.object_id and s.receptacle_id and "Sliced" not in s.object_id:
+            places.setdefault(s.object_id, parse_object_id(s.receptacle_id))
+    placing = traj.task_type in PLACING_TASKS
+    p = traj.pddl_params or {}
+    target, parent = p.get("object_target", ""), _basin(p.get("parent_target", ""))
+    # pick two: the expert moves two, so none was there (one would have needed one move). Not where the goal
+    # wants slices: the whole object may lie in the goal's receptacle, to be sliced there
+    simple = traj.task_type in ("pick_and_place_simple", "pick_two_obj_and_place") and target and parent \
+        and not p.get("object_sliced")
+
+    def banned(o: SceneObject, rid: str) -> bool:
+        t, pos = parse_object_id(rid)
+        put = places.get(o.object_id)
+        if put is not None and (put == (t, pos) or (placing and _basin(put[0]) == _basin(t))):
+            return True
+        return bool(simple and o.type == target and _basin(t) == parent)
+    return banned
+
+
 def _fix_sink_id(rid: str, known: Iterable[str]) -> str:
     # Coordinates of a sink basin give `SinkBasin|...`; THOR names it `Sink|...|SinkBasin`.
     for k in known:
@@ -351,6 +387,9 @@ class SceneBuilder:
         others = [e for e in self.evidence.get(traj.floor_plan, []) if e.trial_id != traj.trial_id]
         ev_pos = np.array([e.position for e in others]) if others else np.zeros((0, 3))
         fixed = [o for o in objects.values() if o.receptacle and not o.movable]
+        # ALFRED never starts an episode with its goal met: the inference never places an object where that
+        # would make it so (own evidence comes from the episode itself and stands)
+        banned = impossible_starts(traj) if own else (lambda o, rid: False)
         for o in objects.values():
             if not o.movable:
                 continue
@@ -366,13 +405,13 @@ class SceneBuilder:
                 for i in order[:3]:
                     e = others[i]
                     if d[i] < 0.5 and e.receptacle_id in objects and e.receptacle_id != o.object_id \
-                            and not objects[e.receptacle_id].movable:
+                            and not objects[e.receptacle_id].movable and not banned(o, e.receptacle_id):
                         rid = e.receptacle_id
                         break
             if rid is not None:
                 containment[o.object_id], source[o.object_id] = rid, "floorplan"
                 continue
-            rid = self._nearest_receptacle(o, fixed)
+            rid = self._nearest_receptacle(o, [r for r in fixed if not banned(o, r.object_id)])
             if rid is not None:
                 containment[o.object_id], source[o.object_id] = rid, "geometry"
         return containment, source

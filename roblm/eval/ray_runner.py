@@ -32,6 +32,22 @@ def _ray_shard(rows: list[dict], cfg: EvalConfig, planner, sim) -> list[dict]:
     return process_shard(rows, cfg, planner, sim, lambda method, *a: ray.get(method.remote(*a)))
 
 
+def planner_resources(cfg: EvalConfig, plan: RayPlan) -> dict:
+    """What a planner actor asks Ray for: a CPU, and its GPU share (roblm, llm's hf backend, a class; not fd)."""
+    res = {"num_cpus": plan.cpus_per_planner_actor}
+    if cfg.planner != "fd" and plan.gpus_per_planner_actor > 0:
+        res["num_gpus"] = plan.gpus_per_planner_actor
+    return res
+
+
+def simulator_resources(cfg: EvalConfig, plan: RayPlan) -> dict:
+    """What a simulator actor asks for: a CPU; a THOR actor renders, so its GPU share and memory."""
+    if cfg.simulator != "thor":
+        return {"num_cpus": 1}
+    res = {"num_cpus": plan.thor_cpus, "num_gpus": plan.thor_gpus, "memory": int(plan.thor_memory_gb * 2**30)}
+    return {k: v for k, v in res.items() if v}
+
+
 def _start_actors(cfg: EvalConfig, plan: RayPlan, run_id: str) -> tuple[list, list, dict, dict]:
     """The planner and simulator actors, created (not yet ready), with the resources each asks for: what the
     plan states, never what the cluster happens to hold now (an autoscaler adds nodes for what is asked)."""
@@ -39,18 +55,13 @@ def _start_actors(cfg: EvalConfig, plan: RayPlan, run_id: str) -> tuple[list, li
     # A call to an actor being restarted (its node lost, say) waits for the new one (-1: retried for as long as the
     # actor can restart, which `retries` bounds); a fixed count is spent in the seconds a lost node takes to notice.
     opts = dict(max_restarts=plan.retries, max_task_retries=-1)
-    planners, planner_res = [], {"num_cpus": plan.cpus_per_planner_actor}
+    planners, planner_res = [], planner_resources(cfg, plan)
     if not inline(cfg):
-        if cfg.planner != "fd" and plan.gpus_per_planner_actor > 0:   # roblm, llm's hf backend, a planner class
-            planner_res["num_gpus"] = plan.gpus_per_planner_actor
         Planner = ray.remote(PlannerWorker)
         # Named, so that operators (and the fault tests) can find them: `ray.get_actor("roblm-sim-<run>-0")`.
         planners = [Planner.options(name=f"roblm-{cfg.planner}-{run_id}-{i}", **planner_res, **opts)
                     .remote(cfg, plan.generation_threads) for i in range(plan.planner_actors)]
-    sim_res: dict = {"num_cpus": 1}
-    if cfg.simulator == "thor":   # a THOR actor renders: it asks for its GPU share and memory
-        sim_res = {"num_cpus": plan.thor_cpus, "num_gpus": plan.thor_gpus, "memory": int(plan.thor_memory_gb * 2**30)}
-        sim_res = {k: v for k, v in sim_res.items() if v}
+    sim_res = simulator_resources(cfg, plan)
     Sim = ray.remote(SimulationWorker)
     sims = [Sim.options(name=f"roblm-sim-{run_id}-{i}", **sim_res, **opts).remote(cfg)
             for i in range(plan.simulator_actors)]

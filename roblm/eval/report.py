@@ -7,6 +7,7 @@ from pathlib import Path
 import pandas as pd
 
 from roblm.eval.summary import BOOTSTRAP, aggregate, intervals, read_samples, scored
+from roblm.sim.failures import DESCRIPTIONS, FAILURE_CLASSES
 
 TASK_ORDER = ["pick_and_place_simple", "pick_two_obj_and_place", "look_at_obj_in_light",
               "pick_clean_then_place_in_recep", "pick_heat_then_place_in_recep", "pick_cool_then_place_in_recep",
@@ -85,6 +86,20 @@ def subtask_table(runs: dict[str, pd.DataFrame]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def failure_table(runs: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """Share of each run's rows per failure class (roblm.sim.failures), per split; goal_at_start: rows whose goal
+    held before any step (a scene defect)."""
+    rows = []
+    for label, df in runs.items():
+        for split in sorted(df.split.unique()):
+            d = df[df.split == split]
+            fc = d["failure_class"].fillna("unknown") if "failure_class" in d else pd.Series(["unknown"] * len(d))
+            rows.append({"run": label, "split": split, "n": len(d),
+                         **{c: float((fc == c).mean()) for c in (*FAILURE_CLASSES, "unknown")},
+                         "goal_at_start": int(d["goal_at_start"].fillna(False).astype(bool).sum()) if "goal_at_start" in d else 0})
+    return pd.DataFrame(rows)
+
+
 def speed_table(runs: dict[str, pd.DataFrame]) -> pd.DataFrame:
     rows = []
     for label, df in runs.items():
@@ -121,8 +136,34 @@ def plot(runs: dict[str, pd.DataFrame], path: Path) -> None:
     plt.close(fig)
 
 
-def report(run_dirs: list[str], out: str | None = None) -> Path:
-    """Write `report.md` and `accuracy.png` (into `out`, default the first run's folder)."""
+def failure_plot(runs: dict[str, pd.DataFrame], path: Path) -> None:
+    """Share of rows per failure class, a stacked bar per run and split."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    t = failure_table(runs)
+    classes = [c for c in (*FAILURE_CLASSES, "unknown") if c in t and t[c].sum() > 0]
+    labels = [f"{r['run']}\n{r['split']}" for _, r in t.iterrows()]
+    fig, ax = plt.subplots(figsize=(11, 0.55 * len(t) + 1.4))
+    left = [0.0] * len(t)
+    for c in classes:
+        ax.barh(labels, t[c], left=left, label=c)
+        left = [a + b for a, b in zip(left, t[c])]
+    ax.set_xlim(0, 1)
+    ax.set_xlabel("share of rows")
+    ax.invert_yaxis()
+    ax.legend(fontsize=8, ncol=min(5, len(classes)), loc="upper center", bbox_to_anchor=(0.5, -0.12 - 0.3 / len(t)))
+    ax.set_title("why plans failed (failure class)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def report(run_dirs: list[str], out: str | None = None, html: bool = False, layouts: str | None = None) -> Path:
+    """Write `report.md`, `accuracy.png` and `failures.png` (into `out`, default the first run's folder); with
+    `html`, also the static `report.html` (roblm.eval.html_report). A sweep folder stands for its runs."""
+    from roblm.eval.sweep import run_dirs as expand_sweeps
+    run_dirs = expand_sweeps(run_dirs)
     runs: dict[str, pd.DataFrame] = {}
     for d in run_dirs:
         label, df = load_run(d)
@@ -130,27 +171,48 @@ def report(run_dirs: list[str], out: str | None = None) -> Path:
     out_dir = Path(out or run_dirs[0])
     out_dir.mkdir(parents=True, exist_ok=True)
     parts = ["# roblm report", "", "Runs: " + ", ".join(f"`{d}`" for d in run_dirs), ""]
+    tables = []
     for split in sorted({s for df in runs.values() for s in df.split.unique()}):
+        acc, iv = accuracy_table(runs, split), interval_table(runs, split)
+        tables += [(f"Accuracy per task type, {split}", acc), (f"Per sample (micro) and over task types (macro), {split}", iv)]
         parts += [f"## Accuracy per task type, {split}", "",
                   "act / arg / full: action, argument and full-plan accuracy; SR: task success in simulation.", "",
-                  _md(accuracy_table(runs, split)), "",
+                  _md(acc), "",
                   f"### Per sample (micro) and over task types (macro), {split}", "",
                   "Value [95% bootstrap interval, 1000 resamples within task types]; full_acc is the plan's exact match.",
-                  "", _md(interval_table(runs, split)), ""]
-    parts += ["## Sub-task success per action type", "", _md(subtask_table(runs)), "",
-              "## Speed", "", _md(speed_table(runs)), "", "![accuracy per task type](accuracy.png)", ""]
+                  "", _md(iv), ""]
+    fails, subs, speed = failure_table(runs), subtask_table(runs), speed_table(runs)
+    tables += [("Why plans failed (share of rows per failure class)", fails), ("Sub-task success per action type", subs),
+               ("Speed", speed)]
+    parts += ["## Why plans failed", "", "Share of rows per failure class (docs/analysis.md): " +
+              "; ".join(f"{c}: {d}" for c, d in DESCRIPTIONS.items()) + ".", "", _md(fails), "",
+              "![failure classes](failures.png)", "",
+              "## Sub-task success per action type", "", _md(subs), "",
+              "## Speed", "", _md(speed), "", "![accuracy per task type](accuracy.png)", ""]
     plot(runs, out_dir / "accuracy.png")
+    failure_plot(runs, out_dir / "failures.png")
     path = out_dir / "report.md"
     path.write_text("\n".join(parts))
+    if html:
+        from roblm.eval.html_report import write_html
+        write_html(runs, run_dirs, tables, [out_dir / "accuracy.png", out_dir / "failures.png"], out_dir, layouts)
     return path
 
 
 def register_cli(sub) -> None:
-    p = sub.add_parser("report", help="tables and plots from result runs")
-    p.add_argument("runs", nargs="+", help="results/<run> folders")
-    p.add_argument("--out", default=None, help="folder for report.md and accuracy.png (default: the first run)")
+    p = sub.add_parser("report", help="tables and plots from result runs (and a static HTML report)")
+    p.add_argument("runs", nargs="+", help="results/<run> folders (a sweep's folder: its runs)")
+    p.add_argument("--out", default=None, help="folder for report.md and its plots (default: the first run)")
+    p.add_argument("--html", action="store_true",
+                   help="also write report.html: the tables, the plots and every sample (goal, context, plan against "
+                        "the expert's, step outcomes, a map of the floor plan); opens from disk")
+    p.add_argument("--layouts", default=None,
+                   help="layouts folder for the maps (default: the run's own, else ROBLM_LAYOUTS or $ROBLM_ALFRED/layouts)")
 
     def run(args) -> int:
-        print(report(args.runs, args.out))
+        path = report(args.runs, args.out, args.html, args.layouts)
+        print(path)
+        if args.html:
+            print(path.with_name("report.html"))
         return 0
     p.set_defaults(func=run)

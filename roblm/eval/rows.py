@@ -11,7 +11,7 @@ from roblm import storage
 
 _STEP = pa.struct([("index", pa.int32()), ("action", pa.string()), ("args", pa.list_(pa.string())),
                    ("ok", pa.bool_()), ("reason", pa.string()), ("instance", pa.string()),
-                   ("candidates", pa.int32()), ("low_actions", pa.int32())])
+                   ("candidates", pa.int32()), ("low_actions", pa.int32()), ("pose", pa.list_(pa.float64()))])
 _REPLAN = pa.struct([("step", pa.int32()), ("action", pa.string()), ("args", pa.list_(pa.string())),
                      ("reason", pa.string()), ("banned", pa.string()), ("plan", pa.string())])
 _ACTION_OK = pa.list_(pa.struct([("action", pa.string()), ("ok", pa.bool_())]))
@@ -33,6 +33,8 @@ SAMPLE_SCHEMA = pa.schema([
     ("goal_total", pa.int32()), ("goal_fraction", pa.float64()), ("sim_steps", pa.list_(_STEP)),
     ("steps_ok", pa.int32()), ("subtask", _ACTION_OK), ("failure_reason", pa.string()), ("low_actions", pa.int32()),
     ("expert_low_actions", pa.int32()), ("path_m", pa.float64()),
+    ("failure_class", pa.string()), ("extra_steps", pa.int32()), ("missing_steps", pa.int32()),
+    ("goal_at_start", pa.bool_()), ("start_pose", pa.list_(pa.float64())),
     ("candidates_tried", pa.int32()), ("gen_seconds", pa.float64()), ("sim_seconds", pa.float64()),
     ("shard_seconds", pa.float64()), ("fd_status", pa.string()), ("fd_message", pa.string()),
     ("fd_plan", pa.list_(pa.string())), ("validator_valid", pa.bool_()), ("validator_message", pa.string()),

@@ -19,6 +19,7 @@ from roblm.eval.candidates import select
 from roblm.eval.config import EvalConfig, git_commit, now, provenance
 from roblm.eval.replan import replan
 from roblm.eval.rows import base_row, error_fields, sample_table, write_atomic
+from roblm.sim.failures import row_class
 from roblm.eval.summary import aggregate, read_samples, summarize
 from roblm.eval.workers import PlannerWorker, SimulationWorker, inline, needs_world, world_for
 from roblm.planners import planner_class
@@ -89,6 +90,7 @@ def process_shard(rows: list[dict], cfg: EvalConfig, planner, sim, call=lambda f
             for r in bad]
     for row in out:
         row["shard_seconds"] = time.perf_counter() - t0
+        row["failure_class"] = row_class(row)
     return out
 
 

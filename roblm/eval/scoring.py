@@ -4,7 +4,9 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 from roblm.alfred.trajectories import Trajectory
-from roblm.sim.grounding import DEFAULT_CANDIDATE_CAP, Executor, subtask_success
+from roblm.sim.failures import failure_class, step_diff
+from roblm.sim.goals import goal_conditions
+from roblm.sim.grounding import DEFAULT_CANDIDATE_CAP, Executor, subtask_success, where
 from roblm.dataset.plan import Plan, parse_plan, plan_accuracy
 from roblm.dataset.samples import scene_words
 from roblm.alfred.scene import Scene
@@ -18,10 +20,12 @@ def score_sample(row: dict, text: str) -> dict:
     acc = plan_accuracy(parsed.plan, truth)
     words = scene_words(row) if row.get("context_scene_knowledge_words") else None
     in_scene = all(a in words for s in parsed.plan.steps for a in s.args) if words is not None else None
+    extra, missing = step_diff(parsed.plan, truth)
     return {"generated": text, "parsed_plan": parsed.plan.text(), "parsed": parsed.ok, "args_in_scene": in_scene,
             "parse_errors": list(parsed.errors), "n_steps_pred": len(parsed.plan.steps), "n_steps_true": len(truth.steps),
             "action_acc": acc.action, "argument_acc": acc.argument, "full_acc": acc.full,
-            "step_acc": [{"action": a, "ok": ok} for a, ok in acc.step_action]}
+            "step_acc": [{"action": a, "ok": ok} for a, ok in acc.step_action],
+            "extra_steps": extra, "missing_steps": missing}
 
 
 @dataclass(frozen=True)
@@ -44,18 +48,24 @@ def simulate_sample(scene: Scene, traj: Trajectory, text: str, truth_text: str,
     Downward's plans; `executed`: the steps carried out before the last replan (Executor.continue_from).
     """
     backend = backend or SymbolicBackend()
-    plan, truth = parse_plan(text).plan, parse_plan(truth_text).plan
-    ex = Executor(backend(scene, traj), candidate_cap)
+    parsed, truth = parse_plan(text), parse_plan(truth_text).plan
+    plan, sim = parsed.plan, backend(scene, traj)
+    # ALFRED never starts with its goal met: where the reconstructed scene meets it, the scene is wrong
+    at_start = goal_conditions(sim, traj.task_type, traj.pddl_params).success if traj.pddl_params else None
+    start = list(where(sim))
+    ex = Executor(sim, candidate_cap)
     ex = ex.continue_from(plan, executed, traj.task_type, traj.pddl_params) if executed \
         else ex.run(plan, ids, traj.task_type, traj.pddl_params)
     sub = subtask_success(backend(scene, traj), ex, plan, truth, ids)
     return {"simulated": True, "success": ex.success, "goal_satisfied": ex.goal.satisfied if ex.goal else None,
             "goal_total": ex.goal.total if ex.goal else None, "goal_fraction": ex.goal.fraction if ex.goal else 0.0,
-            "sim_steps": [asdict(s) | {"args": list(s.args)} for s in ex.steps], "steps_ok": sum(s.ok for s in ex.steps),
+            "sim_steps": [asdict(s) | {"args": list(s.args), "pose": list(s.pose)} for s in ex.steps],
+            "steps_ok": sum(s.ok for s in ex.steps),
             "path_m": round(ex.path_m, 3), "expert_low_actions": traj.low_action_count,
             "subtask": [{"action": gt.action, "ok": ok} for gt, ok in zip(truth.steps, sub)],
             "failure_reason": ex.failure_reason, "low_actions": ex.low_actions, "candidates_tried": ex.candidates_tried,
-            "sim_seconds": ex.seconds}
+            "sim_seconds": ex.seconds, "goal_at_start": at_start, "start_pose": start,
+            "failure_class": failure_class(parsed.ok, plan, ex.steps, ex.success, scene)}
 
 
 def first_failure(scene: Scene, traj: Trajectory, text: str, executed: list[dict],

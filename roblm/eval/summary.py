@@ -10,6 +10,7 @@ import pandas as pd
 
 from roblm import storage
 from roblm.eval.rows import METRIC_COLUMNS
+from roblm.sim.failures import FAILURE_CLASSES
 
 FAILURES_LISTED = 200
 RUN_COLUMNS = ("run_id", "git_commit", "config_hash", "seed", "context", "symbols", "instructions", "decoding",
@@ -98,6 +99,12 @@ def aggregate(df: pd.DataFrame) -> pd.DataFrame:
     return m
 
 
+def failure_counts(g: pd.DataFrame) -> dict:
+    """Rows per failure class (roblm.sim.failures), in the classes' order; `unknown`: rows never simulated."""
+    c = Counter(g["failure_class"].fillna("unknown"))
+    return {k: c[k] for k in (*FAILURE_CLASSES, "unknown") if c[k]}
+
+
 def summarize(df: pd.DataFrame, metrics: pd.DataFrame) -> dict:
     """summary.json: per split the overall means, the mean over task types (the paper's figure), per task type,
     step accuracy and sub-task success per action; failure reasons; every failed sample."""
@@ -122,10 +129,20 @@ def summarize(df: pd.DataFrame, metrics: pd.DataFrame) -> dict:
             "step_accuracy_by_action": {a: round(sum(v) / len(v), 4) for a, v in sorted(steps.items())},
             "subtask_success_by_action": {a: round(sum(v) / len(v), 4) for a, v in sorted(subs.items())},
         }
+        if "failure_class" in g:
+            out["by_split"][split]["failure_classes"] = failure_counts(g)
+            out["by_split"][split]["failure_classes_by_task_type"] = {
+                t: failure_counts(x) for t, x in g[g.task_type.notna()].groupby("task_type")}
         if "replan" in g and g["replan"].fillna(0).max() > 0:   # --replan R: how often it replanned
             n = g["n_replans"].fillna(0)
             out["by_split"][split]["replanning"] = {"samples_replanned": round(float((n > 0).mean()), 4),
                                                     "replans_per_sample": round(float(n.mean()), 4)}
+    if "failure_class" in s:
+        out["failure_classes"] = failure_counts(s)
+    if "goal_at_start" in s:   # scenes whose goal holds before any step: a reconstruction defect (docs/analysis.md)
+        at_start = s[s["goal_at_start"].fillna(False).astype(bool)]
+        out["goal_at_start"] = {"rows": len(at_start), "trajectories": int(at_start.trial_id.nunique()),
+                                "examples": sorted(set(at_start.split + "/" + at_start.trial_id))[:20]}
     failed = s[(s["success"] == 0.0)]
     reasons = Counter(("error: " + r.error_kind) if r.is_error else str(r.failure_reason).split(": ")[-1]
                       for r in failed.itertuples())

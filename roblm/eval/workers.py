@@ -148,3 +148,59 @@ class SimulationWorker:
                     row |= error_fields(e)
                 out.append(row)
         return out
+
+
+class SweepWorker:
+    """The workers of several configurations in one actor (a sweep's): each configuration keeps its own planner
+    or simulator worker, while what they load is loaded once: the trajectories and scenes (one World per data,
+    layouts and splits) and a RobLM checkpoint (roblm.planners.lm.planner.loaded_model). A Ray actor's class."""
+
+    def __init__(self, kind: str, cfgs: dict, threads: int | None = None):
+        self.started = time.time()
+        worlds: dict = {}
+
+        def world(cfg) -> World:
+            key = (cfg.alfred, cfg.layouts, cfg.data, tuple(cfg.splits), cfg.object_types)
+            if key not in worlds:
+                worlds[key] = world_for(cfg)
+            return worlds[key]
+        self.workers = {}
+        for key, cfg in cfgs.items():
+            if kind == "planner":
+                self.workers[key] = PlannerWorker(cfg, threads, world(cfg) if needs_world(cfg) else None)
+            else:
+                wants = cfg.simulate or (inline(cfg) and needs_world(cfg))
+                self.workers[key] = SimulationWorker(cfg, world(cfg) if wants else None)
+        self.init_seconds = time.time() - self.started
+
+    def ready(self) -> dict:
+        return {"started": self.started, "init_s": self.init_seconds}
+
+    def call(self, key: str, method: str, *args):
+        """`method` of configuration `key`'s worker."""
+        return getattr(self.workers[key], method)(*args)
+
+
+class Routed:
+    """One configuration's view of a SweepWorker actor: `routed.plan.remote(rows)` calls its worker's `plan`
+    (what process_shard's `call` expects of an actor's method)."""
+
+    def __init__(self, actor, key: str):
+        self.actor, self.key = actor, key
+
+    def method(self, name: str):
+        actor, key = self.actor, self.key
+
+        class _Method:
+            @staticmethod
+            def remote(*args):
+                return actor.call.remote(key, name, *args)
+        return _Method
+
+    plan = property(lambda self: self.method("plan"))
+    more_candidates = property(lambda self: self.method("more_candidates"))
+    continue_plans = property(lambda self: self.method("continue_plans"))
+    plan_and_score = property(lambda self: self.method("plan_and_score"))
+    select = property(lambda self: self.method("select"))
+    first_failures = property(lambda self: self.method("first_failures"))
+    score = property(lambda self: self.method("score"))

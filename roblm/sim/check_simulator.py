@@ -12,9 +12,12 @@ from typing import Callable
 from roblm.alfred.trajectories import SkipReport, Trajectory
 from roblm.sim.grounding import Executor
 from roblm.dataset.plan import Plan, PlanStep
+from roblm.sim.failures import FAILURE_CLASSES, failure_class
+from roblm.sim.goals import goal_conditions
 from roblm.sim.reach import REACH_MODES, check_mode
 from roblm.alfred.scene import Scene
 from roblm.sim.symbolic import SymbolicSimulator
+from roblm.dataset.plan import parse_plan
 
 STATE_CHANGES = ("HeatObject", "CoolObject", "CleanObject", "SliceObject", "ToggleObject")
 
@@ -115,7 +118,52 @@ def goto_wrong_instance(plan: Plan, scene: Scene, rng: random.Random) -> Plan | 
     return Plan(tuple(steps))
 
 
-CORRUPTIONS: dict[str, Callable[[Plan, Scene, random.Random], Plan | None]] = {
+def garbage(plan: Plan, scene: Scene, rng: random.Random) -> str | None:
+    """(i) text that is no plan: the plan's characters shuffled."""
+    text = plan.text()
+    return "".join(rng.sample(text, len(text)))
+
+
+def hallucinated_object(plan: Plan, scene: Scene, rng: random.Random, pickupable: tuple[str, ...] = ()) -> Plan | None:
+    """(j) the first PickupObject's object replaced, everywhere the plan names it, by a movable type of the domain
+    (`pickupable`: the object-type table's) that the scene does not have."""
+    first = next((s for s in plan.steps if s.action == "PickupObject"), None)
+    present = {o.word for o in scene.objects.values()}
+    # `applesliced` is no hallucination where the scene has an apple: it exists once the apple is sliced
+    pool = [w for w in pickupable if w.removesuffix("sliced") not in present and w + "sliced" not in present]
+    if first is None or not pool:
+        return None
+    old, w = first.args[0], rng.choice(pool)
+    return Plan(tuple(PlanStep(s.action, tuple(w if a == old else a for a in s.args)) for s in plan.steps))
+
+
+def fixed_pickup(plan: Plan, scene: Scene, rng: random.Random) -> Plan | None:
+    """(k) the first PickupObject made to pick up fixed furniture: what the agent went to (a fixed type), else
+    another fixed type of the scene."""
+    steps = list(plan.steps)
+    k = next((i for i, s in enumerate(steps) if s.action == "PickupObject"), None)
+    if k is None:
+        return None
+    fixed = _words(scene, movable=False)
+    goto = next((steps[i].args[0] for i in range(k - 1, -1, -1) if steps[i].action == "GotoLocation"), None)
+    w = goto if goto in fixed and goto not in _words(scene, movable=True) else _other(rng, fixed, steps[k].args[0])
+    if w is None:
+        return None
+    steps[k] = PlanStep("PickupObject", (w,))
+    return Plan(tuple(steps))
+
+
+def put_before_pickup(plan: Plan, scene: Scene, rng: random.Random) -> Plan | None:
+    """(l) the first PutObject moved to just before the first PickupObject: putting with an empty hand."""
+    steps = list(plan.steps)
+    k = next((i for i, s in enumerate(steps) if s.action == "PickupObject"), None)
+    j = next((i for i, s in enumerate(steps) if s.action == "PutObject" and k is not None and i > k), None)
+    if j is None:
+        return None
+    return Plan(tuple(steps[:k] + [steps[j]] + steps[k:j] + steps[j + 1:]))
+
+
+CORRUPTIONS: dict[str, Callable[[Plan, Scene, random.Random], Plan | str | None]] = {
     "unchanged": lambda plan, scene, rng: plan,
     "no_goto": no_goto,
     "goto_swapped": goto_swapped,
@@ -125,7 +173,15 @@ CORRUPTIONS: dict[str, Callable[[Plan, Scene, random.Random], Plan | None]] = {
     "first_goto_dropped": first_goto_dropped,
     "state_change_dropped": state_change_dropped,
     "goto_wrong_receptacle": goto_wrong_instance,
+    "garbage": garbage,
+    "hallucinated_object": hallucinated_object,
+    "fixed_pickup": fixed_pickup,
+    "put_before_pickup": put_before_pickup,
 }
+# The failure class each corruption is (roblm.sim.failures), and the share of its plans that must land there.
+CLASS_TARGETS = {"unchanged": ("none", 0.97), "garbage": ("parse", 1.0), "hallucinated_object": ("hallucination", 0.9),
+                 "fixed_pickup": ("affordance", 0.9), "put_before_pickup": ("precondition", 0.9),
+                 "drop_last": ("goal_unmet", 0.9), "no_goto": ("unreachable", 0.75)}
 # What the issue asks of a faithful simulator (share of corrupted plans reaching the goal, at most).
 BOUNDS = {"visible": {"no_goto": 0.02, "goto_swapped": 0.08, "drop_last": 0.01, "pickup_swapped": 0.01,
                       "put_swapped": 0.01},
@@ -144,38 +200,75 @@ class CheckOptions:
     seed: int = 0
     summary_json: str | None = None
     progress: bool = True
+    plans_out: str | None = None
 
     def __post_init__(self):
         check_mode(self.reach)
 
 
-def check(trajs: list[Trajectory], builder, reach: str, seed: int = 0, progress: bool = False) -> dict:
-    """Success rate of every corruption, overall and per task type (corruptions that do not apply are skipped)."""
-    from roblm.progress import progress as bar_for
-    counts: dict[str, dict[str, list[int]]] = {k: defaultdict(lambda: [0, 0]) for k in CORRUPTIONS}
-    accepted: dict[str, list[str]] = defaultdict(list)
-    for traj in bar_for(trajs, desc=f"check-simulator ({reach})", enabled=progress):
+def corrupted(trajs: list[Trajectory], builder, seed: int = 0):
+    """Every (trajectory, scene, corruption name, corrupted plan text) that applies, in a fixed order."""
+    pickupable = tuple(sorted(t.word for t in builder.types.types.values() if t.has("Pickupable")))
+    for traj in trajs:
         scene = builder.build(traj)
         truth = Plan.of(traj)
         for name, corrupt in CORRUPTIONS.items():
             rng = random.Random(f"{seed}|{traj.trial_id}|{name}")
-            plan = corrupt(truth, scene, rng)
+            plan = corrupt(truth, scene, rng, pickupable) if corrupt is hallucinated_object else corrupt(truth, scene, rng)
             if plan is None or (name != "unchanged" and plan == truth):
                 continue
-            ex = Executor(SymbolicSimulator(scene, reach)).run(plan, None, traj.task_type, traj.pddl_params)
-            for key in (traj.task_type, "all"):
-                counts[name][key][0] += ex.success
-                counts[name][key][1] += 1
-            if ex.success and name != "unchanged":
-                accepted[name].append(f"{traj.trial_id} {plan.text()}")
-            if not ex.success and name == "unchanged":
-                accepted["unchanged_failed"].append(f"{traj.trial_id} {ex.failure_reason}")
+            yield traj, scene, name, plan if isinstance(plan, str) else plan.text()
+
+
+def check(trajs: list[Trajectory], builder, reach: str, seed: int = 0, progress: bool = False,
+          plans_out: list | None = None) -> dict:
+    """Success rate and failure classes of every corruption, overall and per task type (corruptions that do not
+    apply are skipped); trajectories whose goal holds before any step. `plans_out` collects each case as a plans
+    file's rows (one per annotation; `sample`: 0, 1, ... over the corruptions that apply to the trajectory, as a
+    `--planner file` run numbers them)."""
+    from roblm.progress import progress as bar_for
+    counts: dict[str, dict[str, list[int]]] = {k: defaultdict(lambda: [0, 0]) for k in CORRUPTIONS}
+    classes: dict[str, dict[str, int]] = {k: defaultdict(int) for k in CORRUPTIONS}
+    accepted: dict[str, list[str]] = defaultdict(list)
+    at_start: list[str] = []
+    order: dict[str, int] = defaultdict(int)   # per trajectory, its corruptions numbered as a run numbers samples
+    bar = bar_for(total=len(trajs), desc=f"check-simulator ({reach})", enabled=progress)
+    last = None
+    for traj, scene, name, text in corrupted(trajs, builder, seed):
+        if traj is not last:
+            bar.update(1)
+            last = traj
+            if goal_conditions(SymbolicSimulator(scene, reach), traj.task_type, traj.pddl_params).success:
+                at_start.append(f"{traj.split}/{traj.trial_id}")
+        parsed = parse_plan(text)
+        ex = Executor(SymbolicSimulator(scene, reach)).run(parsed.plan, None, traj.task_type, traj.pddl_params)
+        cls = failure_class(parsed.ok, parsed.plan, ex.steps, ex.success, scene)
+        classes[name][cls] += 1
+        if plans_out is not None:
+            plans_out += [{"split": traj.split, "trial_id": traj.trial_id, "annotation": a,
+                           "sample": order[traj.trial_id], "plan": text, "corruption": name, "expected_class": cls}
+                          for a in range(len(traj.annotations))]
+            order[traj.trial_id] += 1
+        for key in (traj.task_type, "all"):
+            counts[name][key][0] += ex.success
+            counts[name][key][1] += 1
+        if ex.success and name != "unchanged":
+            accepted[name].append(f"{traj.trial_id} {text}")
+        if not ex.success and name == "unchanged":
+            accepted["unchanged_failed"].append(f"{traj.trial_id} {cls} {ex.failure_reason}")
+    bar.close()
     table = {name: {k: {"success": v[0], "total": v[1], "rate": round(v[0] / v[1], 4)} for k, v in sorted(c.items())}
              for name, c in counts.items()}
     bounds = BOUNDS[reach]
     verdict = {name: {"rate": table[name]["all"]["rate"] if "all" in table[name] else None, "bound": b,
                       "ok": "all" in table[name] and table[name]["all"]["rate"] <= b} for name, b in bounds.items()}
+    shares = {name: {c: round(n / sum(d.values()), 4) for c, n in sorted(d.items(), key=lambda x: -x[1])}
+              for name, d in classes.items() if d}
+    class_verdict = {name: {"class": c, "share": shares.get(name, {}).get(c, 0.0), "at_least": b,
+                            "ok": shares.get(name, {}).get(c, 0.0) >= b} for name, (c, b) in CLASS_TARGETS.items()}
     return {"reach": reach, "seed": seed, "trajectories": len(trajs), "corruptions": table, "bounds": verdict,
+            "failure_classes": shares, "class_targets": class_verdict,
+            "goal_at_start": {"trajectories": len(at_start), "examples": at_start[:50]},
             "accepted": {k: v[:50] for k, v in accepted.items()}}
 
 
@@ -191,6 +284,16 @@ def render(summary: dict) -> str:
         cells = [f"{c[t]['rate']:.3f}" if t in c else "-" for t in types]
         lines.append(f"| {name} | " + " | ".join(cells) + f" | **{c['all']['rate']:.3f}** | {c['all']['total']} |"
                      if "all" in c else f"| {name} | " + " | ".join(cells) + " | - | 0 |")
+    lines += ["", "Failure classes (roblm.sim.failures): share of each corruption's plans; **bold** the class it is", "",
+              "| corruption | " + " | ".join(FAILURE_CLASSES[:7]) + " | n |", "|---" * 9 + "|"]
+    for name, shares in summary.get("failure_classes", {}).items():
+        want = CLASS_TARGETS.get(name, ("",))[0]
+        cells = [(f"**{shares.get(c, 0):.3f}**" if c == want else f"{shares.get(c, 0):.3f}") for c in FAILURE_CLASSES[:7]]
+        lines.append(f"| {name} | " + " | ".join(cells) + f" | {summary['corruptions'][name]['all']['total']} |")
+    g = summary.get("goal_at_start")
+    if g is not None:
+        lines += ["", f"Goal already met before any step (a scene reconstruction defect): {g['trajectories']} of "
+                      f"{summary['trajectories']} trajectories" + (f" ({', '.join(g['examples'][:5])})" if g['examples'] else "")]
     return "\n".join(lines)
 
 
@@ -200,8 +303,14 @@ def run(opts: CheckOptions) -> dict:
     report = SkipReport()
     trajs = evaluation_trajectories(opts.alfred, opts.data, opts.splits, report)
     builder = evaluation_builder(opts.layouts, opts.object_types, trajs, opts.data)
-    summary = check(trajs, builder, opts.reach, opts.seed, opts.progress)
+    plans = [] if opts.plans_out else None
+    summary = check(trajs, builder, opts.reach, opts.seed, opts.progress, plans)
     summary["splits"] = list(opts.splits)
+    if plans is not None:   # for `--planner file --plans` (its rows' failure_class against expected_class)
+        import pandas as pd
+        Path(opts.plans_out).parent.mkdir(parents=True, exist_ok=True)
+        pd.DataFrame(plans).to_json(opts.plans_out, orient="records", lines=True)
+        summary["plans_out"] = {"path": opts.plans_out, "rows": len(plans)}
     summary["seconds"] = round(time.perf_counter() - t0, 2)
     if opts.summary_json:
         Path(opts.summary_json).parent.mkdir(parents=True, exist_ok=True)
@@ -217,12 +326,15 @@ def register_cli(sub, common, locations) -> None:
     p.add_argument("--reach", default="visible", choices=REACH_MODES,
                    help="visible: THOR's camera view within 1.5 m; location: ALFRED's PDDL locations")
     p.add_argument("--seed", type=int, default=0, help="seed of the corruptions")
+    p.add_argument("--plans-out", default=None, metavar="FILE.jsonl",
+                   help="also write every corrupted plan as a plans file for --planner file (one row per annotation and "
+                        "corruption; columns corruption and expected_class name them)")
 
     def main(args) -> int:
         alfred, layouts = locations(args)
         s = run(CheckOptions(alfred, layouts, args.data, args.object_types, tuple(args.splits.split(",")), args.reach,
-                             args.seed, args.summary_json, not args.no_progress))
+                             args.seed, args.summary_json, not args.no_progress, args.plans_out))
         print(render(s))
-        print(json.dumps({"bounds": s["bounds"], "seconds": s["seconds"]}, indent=2))
-        return 0 if all(v["ok"] for v in s["bounds"].values()) else 1
+        print(json.dumps({"bounds": s["bounds"], "class_targets": s["class_targets"], "seconds": s["seconds"]}, indent=2))
+        return 0 if all(v["ok"] for v in (*s["bounds"].values(), *s["class_targets"].values())) else 1
     p.set_defaults(func=main)

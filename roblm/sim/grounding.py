@@ -42,6 +42,7 @@ class StepOutcome:
     instance: str            # the instance the step was grounded to ("" when none worked)
     candidates: int          # candidates tried for this step
     low_actions: int
+    pose: tuple[float, float, int] = ()   # where the agent stood after the step (x, z, rotation), for maps
 
 
 @dataclass
@@ -66,6 +67,12 @@ class Execution:
         if bad is not None:
             return f"step {bad.index} {bad.action}({','.join(bad.args)}): {bad.reason}"
         return "" if self.success else "goal_not_reached"
+
+
+def where(sim: Simulator) -> tuple[float, float, int]:
+    """The agent's place on the floor plan now: x, z (metres) and rotation (degrees)."""
+    p = sim.agent_pose()
+    return (round(p.x, 3), round(p.z, 3), int(p.rotation))
 
 
 def word_matches(sim: Simulator, oid: str, word: str) -> bool:
@@ -297,9 +304,9 @@ class Attempt:
     instance: str
     candidates: int
 
-    def outcome(self, index: int, step: PlanStep, low_actions: int) -> StepOutcome:
+    def outcome(self, index: int, step: PlanStep, low_actions: int, pose: tuple = ()) -> StepOutcome:
         return StepOutcome(index, step.action, step.args, self.ok, self.reason, self.instance, self.candidates,
-                           low_actions)
+                           low_actions, pose)
 
 
 @dataclass
@@ -347,7 +354,7 @@ class Executor:
         out = []
         for i, st, sid in seg:
             start = self.sim.counters()[0]
-            out.append(self.attempt(st, sid).outcome(i, st, self.sim.counters()[0] - start))
+            out.append(self.attempt(st, sid).outcome(i, st, self.sim.counters()[0] - start, where(self.sim)))
             if stop_on_fail and not out[-1].ok:
                 break
         return out
@@ -375,7 +382,8 @@ class Executor:
                 tried += 1
                 start = sim.counters()[0]
                 if self._apply(step, inst, sid).ok:
-                    first = StepOutcome(i, step.action, step.args, True, "", inst, tried, sim.counters()[0] - start)
+                    first = StepOutcome(i, step.action, step.args, True, "", inst, tried, sim.counters()[0] - start,
+                                       where(sim))
                     rest = self._segment(seg, stop_on_fail=True)
                     self.fresh = False
                     if all(o.ok for o in rest) and (tail := self._search(segs, k + 1, budget)) is not None:
@@ -398,7 +406,8 @@ class Executor:
                 start = sim.counters()[0]
                 r = self._apply(step, inst, sid)
                 if r.ok:
-                    first = StepOutcome(i, step.action, step.args, True, "", inst, tried, sim.counters()[0] - start)
+                    first = StepOutcome(i, step.action, step.args, True, "", inst, tried, sim.counters()[0] - start,
+                                       where(sim))
                     rest = self._segment(seg)
                     score = sum(o.ok for o in rest)
                     if score == len(seg):
@@ -412,12 +421,13 @@ class Executor:
         self.fresh = False
         if best is None:
             bad = Attempt(False, "no_such_object" if tried == 0 else "no_path", "", tried)
-            return [bad.outcome(i, step, 0)] + self._segment(seg)
+            return [bad.outcome(i, step, 0, where(sim))] + self._segment(seg)
         # No candidate lets every following step succeed: take the one that lets the most succeed.
         _, inst, fresh = best
         start = sim.counters()[0]
         self._apply(step, inst, sid)
-        first = StepOutcome(i, step.action, step.args, True, "", inst, tried, sim.counters()[0] - start)
+        first = StepOutcome(i, step.action, step.args, True, "", inst, tried, sim.counters()[0] - start,
+                                       where(sim))
         self.fresh = fresh
         rest = self._segment(seg)
         self.fresh = False
@@ -471,7 +481,7 @@ class Executor:
                 raise RuntimeError(f"{step} carried out with {d['instance']} fails on replay: {r.reason}")
             if d["step"] is not None:
                 out.append(StepOutcome(d["step"], step.action, step.args, True, "", d["instance"], 1,
-                                       self.sim.counters()[0] - start))
+                                       self.sim.counters()[0] - start, where(self.sim)))
         rest = self.run(Plan(tuple(plan.steps[len(out):])), task_type=task_type, pddl=pddl)
         out += [replace(o, index=o.index + len(out)) for o in rest.steps]
         return Execution(out, rest.goal, rest.low_actions, rest.path_m, time.perf_counter() - t0)

@@ -50,4 +50,5 @@ def test_cli_prints_the_table_and_writes_the_summary(tmp_path, capsys):
     assert "| corruption |" in text and "goto_swapped" in text
     s = json.loads(out.read_text())
     assert s["reach"] == "location" and s["trajectories"] == 14 and rc == (0 if all(
-        v["ok"] for v in s["bounds"].values()) else 1)
+        v["ok"] for v in (*s["bounds"].values(), *s["class_targets"].values())) else 1)
+    assert "| corruption | none | parse |" in text and "Goal already met before any step" in text

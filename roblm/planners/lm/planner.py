@@ -1,12 +1,30 @@
 """The RobLM planner: a checkpoint from `roblm train`, decoding plans for batches of sample rows."""
 from __future__ import annotations
 
+import os
 from dataclasses import replace
 
 from roblm import storage
 from roblm.dataset.samples import context_column, splits_domain
 from roblm.planners.base import Planned, Planner
 from roblm.planners.lm.options import GenerationConfig
+
+
+_MODELS: dict = {}
+
+
+def loaded_model(folders: tuple[str, ...], device: str):
+    """The checkpoint(s) loaded once per process and device: the planners of a sweep's configurations that decode
+    with the same checkpoints share one copy (generation leaves the weights as they are)."""
+    # a folder trained again at the same path is another model: its weights file's time and size say so
+    weights = [os.path.join(f, "model.safetensors") for f in folders]
+    key = (folders, device, tuple((os.stat(w).st_mtime_ns, os.stat(w).st_size) for w in weights if os.path.exists(w)))
+    if key not in _MODELS:
+        from roblm.planners.lm.ensemble import load_models
+        m, _ = load_models(list(folders))
+        m.model.to(device)
+        _MODELS[key] = m
+    return _MODELS[key]
 
 
 class RobLMPlanner(Planner):
@@ -19,12 +37,10 @@ class RobLMPlanner(Planner):
         # torch loads here, in whatever process plans with a model: simulator actors and shard tasks start without it
         import torch
 
-        from roblm.planners.lm.ensemble import load_models
         if threads:
             torch.set_num_threads(threads)
-        self.m, _ = load_models([storage.local(c) for c in (cfg.checkpoint, *cfg.ensemble)])
         self.device = device or ("cuda" if torch.cuda.is_available() else "cpu")
-        self.m.model.to(self.device)
+        self.m = loaded_model(tuple(storage.local(c) for c in (cfg.checkpoint, *cfg.ensemble)), self.device)
         self.col = context_column(cfg.context, cfg.symbols)
         self.gen = GenerationConfig(cfg.decoding, cfg.num_samples, cfg.top_k, cfg.top_p, cfg.num_beams, cfg.constrained,
                                     cfg.batch_size, cfg.max_new_tokens, cfg.seed,
