@@ -88,6 +88,10 @@ class EvalOptions:
     gpus_per_actor: float = opt(0.0, "GPUs each planner actor (roblm, llm --llm-backend hf, a planner class; not fd) "
                                 "asks Ray for, whatever the cluster holds at start (an autoscaler adds GPU nodes for "
                                 "it); 0: on CPUs")
+    keep_actors: float = opt(0.0, "leave this job's actors alive (detached, named by what they loaded) for this many "
+                             "minutes without a call: a later job with the same planner settings, checkpoint and data "
+                             "content reuses them instead of loading again (needs a running cluster: ray job submit, "
+                             "or RAY_ADDRESS); 0: they end with the job")
     max_samples: int = opt(0, "only the first N annotations of each split (0: all)")
     seed: int = opt(0, "seed for sampling")
     out: str = opt(os.environ.get("ROBLM_RESULTS", "results"), "results folder, local or s3:// / gs://; the run goes to "
@@ -135,6 +139,11 @@ class EvalOptions:
         for name in ("planner_actors", "simulator_actors", "generation_threads"):
             if getattr(self, name) < 1:
                 raise OptionError(f"--{name.replace('_', '-')} {getattr(self, name)}: at least 1")
+        if self.keep_actors < 0:
+            raise OptionError(f"--keep-actors {self.keep_actors}: minutes, 0 or more")
+        if self.keep_actors and (self.local or not os.environ.get("RAY_ADDRESS")):
+            raise OptionError("--keep-actors: a job on a Ray of its own (or --local) ends it, and its actors with it; "
+                              "submit to a running cluster (ray job submit, or set RAY_ADDRESS)")
         if self.retry_errors and not self.resume:
             raise OptionError("--retry-errors: with --resume (it runs a finished run's error rows again)")
         self.config = EvalConfig(
@@ -225,7 +234,7 @@ def main(argv=None) -> int:
 # Options of the job, not of a configuration: a sweep takes them from the command line and its base only
 JOB_OPTIONS = ("planner_actors", "simulator_actors", "generation_threads", "max_in_flight", "actor_start_timeout",
                "gpus_per_actor", "thor_gpus", "thor_memory_gb", "local", "ray_num_cpus", "out", "resume",
-               "retry_errors", "git_commit", "max_error_rate", "sweep")
+               "retry_errors", "git_commit", "max_error_rate", "sweep", "keep_actors")
 
 
 def _coerce(name: str, value, source: str):
@@ -297,7 +306,8 @@ def _ray_plan(o: EvalOptions):
     from roblm.eval.ray_runner import RayPlan
     return RayPlan(o.planner_actors, o.simulator_actors, o.gpus_per_actor, thor_gpus=o.thor_gpus,
                    thor_memory_gb=o.thor_memory_gb, actor_start_timeout=o.actor_start_timeout,
-                   generation_threads=o.generation_threads, max_in_flight=o.max_in_flight or None)
+                   generation_threads=o.generation_threads, max_in_flight=o.max_in_flight or None,
+                   keep_minutes=o.keep_actors)
 
 
 def run_sweep(o: SweepRequest, argv, progress: bool) -> int:

@@ -129,6 +129,10 @@ def compare(run_dirs: list[str], out: str, intersect: bool = False) -> dict:
     return result
 
 
+def _p(p: float) -> str:
+    return "< 1e-300" if p == 0 else f"{p:.3g}"   # 2^-n underflows past ~1000 discordant pairs
+
+
 def _fmt(g: dict, metric: str) -> str:
     d = g[metric]["difference"]
     if d["value"] is None:
@@ -163,7 +167,7 @@ def render(r: dict) -> str:
             for name, x in list(g["by_task_type"].items()) + [("**all**", g["all"])]:
                 mc = x["success"]["mcnemar"]
                 lines.append(f"| {name} | {x['n']} | {x['success']['a']:.3f} | {x['success']['b']:.3f} | "
-                             f"{_fmt(x, 'success')} | {mc['p']:.4g} ({mc['only_a']} / {mc['only_b']}) | "
+                             f"{_fmt(x, 'success')} | {_p(mc['p'])} ({mc['only_a']} / {mc['only_b']}) | "
                              f"{x['exact_match']['a']:.3f} | {x['exact_match']['b']:.3f} | {_fmt(x, 'exact_match')} |")
             lines.append("")
     lines += ["![per task type differences](compare.png)", ""]
@@ -210,7 +214,7 @@ def register_cli(sub) -> None:
         r = compare(args.runs, args.out, args.intersect)
         for c in r["comparisons"]:
             o = c["overall"]
-            print(f"{c['b']} - {c['a']}: success {_fmt(o, 'success')} (McNemar p {o['success']['mcnemar']['p']:.4g}),"
+            print(f"{c['b']} - {c['a']}: success {_fmt(o, 'success')} (McNemar p {_p(o['success']['mcnemar']['p'])}),"
                   f" exact match {_fmt(o, 'exact_match')}, n {o['n']}")
         print(Path(args.out) / "compare.md")
         return 0

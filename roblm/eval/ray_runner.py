@@ -25,6 +25,7 @@ class RayPlan:
     thor_gpus: float = 0.0
     thor_memory_gb: float = 4.0
     actor_start_timeout: float = 600.0       # seconds for every actor to be placed and ready, else the job stops
+    keep_minutes: float = 0.0                # --keep-actors: actors stay (detached, named) this long idle after the job
 
 
 def _ray_shard(rows: list[dict], cfg: EvalConfig, planner, sim) -> list[dict]:
@@ -68,6 +69,61 @@ def _start_actors(cfg: EvalConfig, plan: RayPlan, run_id: str) -> tuple[list, li
     return planners, sims, planner_res, sim_res
 
 
+WARM_NAMESPACE = "roblm-warm"
+
+
+def warm_key(kind: str, cfg: EvalConfig, res: dict, threads: int | None, commit: str) -> str:
+    """What a kept actor was made for, by content: its kind, roblm's code, what it loads (a planner: its planner,
+    checkpoints and settings of a class or an LLM; a simulator: the data, layouts and backend) and what it asked."""
+    from roblm.eval.config import content_digest, llm_identity
+    from roblm import storage
+    ck = lambda c: content_digest(storage.local(c), ("*.safetensors", "tokenizer.json")) if c else None  # noqa: E731
+    if kind == "planner":
+        what = [cfg.planner, ck(cfg.checkpoint), [ck(c) for c in cfg.ensemble], cfg.planner_args,
+                llm_identity(cfg.llm) if cfg.llm else {}, threads]
+    else:
+        what = [cfg.data and content_digest(storage.local(cfg.data), ("*.parquet", "evidence.json", "trajectories/*")),
+                None if cfg.data else cfg.alfred, content_digest(cfg.layouts, ("*.npy", "*.json")), cfg.simulator,
+                cfg.thor]
+    import hashlib
+    import json
+    blob = json.dumps([kind, commit, what, res], sort_keys=True, default=str)
+    return hashlib.sha1(blob.encode()).hexdigest()[:12]
+
+
+def kept_actors(kind: str, cfgs: dict, plan: RayPlan, res: dict, n: int, commit: str) -> tuple[list, int]:
+    """`--keep-actors`: n actors of `kind` for these configurations that outlive the job, named by warm_key: those
+    an earlier job left are reused (their model and trajectories loaded), the others are started detached; each
+    exits after plan.keep_minutes without a call. Returns them and how many were reused."""
+    import ray
+    from roblm.eval.workers import SweepWorker
+    first = next(iter(cfgs.values()))
+    threads = plan.generation_threads if kind == "planner" else None
+    key = warm_key(kind, first, res, threads, commit)
+    Actor = ray.remote(SweepWorker)
+    actors, reused = [], 0
+    for i in range(n):
+        name = f"roblm-{kind}-{key}-{i}"
+        try:
+            actors.append(ray.get_actor(name, namespace=WARM_NAMESPACE))
+            reused += 1
+        except ValueError:   # none left by an earlier job (or it exited when idle)
+            actors.append(Actor.options(name=name, namespace=WARM_NAMESPACE, lifetime="detached", get_if_exists=True,
+                                        max_restarts=0, **res).remote(kind, {}, threads, plan.keep_minutes * 60))
+    for a in actors:   # held until the job ends (release_kept): the idle clock starts then
+        a.hold.remote()
+    return actors, reused
+
+
+def release_kept(actors: list) -> None:
+    """The job is done with its kept actors: from now on they exit after their idle time."""
+    import ray
+    try:
+        ray.get([a.release.remote() for a in actors], timeout=30)
+    except Exception:   # an actor that already exited needs no release
+        pass
+
+
 def _kill(actors: list) -> None:
     import ray
     for a in actors:
@@ -84,23 +140,42 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
     plan = plan or RayPlan()
     run_id = run_id or f"{cfg.planner}-{cfg.hash()}"
     t0, created = time.perf_counter(), time.time()
-    # Actors start first: they import and load (the model, the trajectories) while this process cuts the shards.
-    planners, sims, planner_res, sim_res = _start_actors(cfg, plan, run_id)
+    reused = 0
+    if plan.keep_minutes:   # actors an earlier job left, or new ones that outlive this job
+        from roblm.eval.config import git_commit
+        from roblm.eval.workers import Routed
+        key, planner_res, sim_res = cfg.hash(), planner_resources(cfg, plan), simulator_resources(cfg, plan)
+        code = commit or git_commit() or ""
+        raw_p, rp = kept_actors("planner", {key: cfg}, plan, planner_res, plan.planner_actors, code) \
+            if not inline(cfg) else ([], 0)
+        raw_s, rs = kept_actors("sim", {key: cfg}, plan, sim_res, plan.simulator_actors, code)
+        reused = rp + rs
+        prepared = [a.ensure.remote(key, cfg) for a in raw_p + raw_s]
+        planners, sims = [Routed(a, key) for a in raw_p], [Routed(a, key) for a in raw_s]
+    else:
+        # Actors start first: they import and load (the model, the trajectories) while this process cuts the shards.
+        planners, sims, planner_res, sim_res = _start_actors(cfg, plan, run_id)
+        raw_p, raw_s = planners, sims
+        prepared = []
     try:
         info = prepare_run(cfg, out, run_id, resume, commit, retry=retry)
         t_cut = time.perf_counter() - t0
-        starts = ray.get([a.ready.remote() for a in sims + planners], timeout=plan.actor_start_timeout)
+        ray.get(prepared, timeout=plan.actor_start_timeout)
+        starts = ray.get([a.ready.remote() for a in raw_s + raw_p], timeout=plan.actor_start_timeout)
     except ray.exceptions.RayActorError as e:   # an actor that cannot start (THOR without a display, say)
-        _kill(sims + planners)
+        _kill(raw_s + raw_p)
         raise RuntimeError(f"actors could not start: {e}") from e
     except ray.exceptions.GetTimeoutError as e:   # not placeable: asking for more than the cluster has, say
-        _kill(sims + planners)
+        _kill(raw_s + raw_p)
         asked = f"{len(planners)} planner actor(s) x {planner_res}, " if planners else ""
         raise RuntimeError(f"actors not ready within {plan.actor_start_timeout:.0f} s: asked for {asked}"
                            f"{len(sims)} simulator actor(s) x {sim_res}; the cluster has "
                            f"{ray.cluster_resources()}") from e
-    except BaseException:   # a run folder that refuses this run: no actor outlives it
-        _kill(sims + planners)
+    except BaseException:   # a run folder that refuses this run: no actor outlives it (kept ones exit when idle)
+        if not plan.keep_minutes:
+            _kill(raw_s + raw_p)
+        else:
+            release_kept(raw_s + raw_p)
         raise
     t1 = time.perf_counter()
     # Shard tasks only orchestrate (they wait on actors), so they hold no CPU.
@@ -109,6 +184,7 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
     todo = list(info.shards)
     running: dict = {}
     bar = bar_for(total=len(todo), desc=f"shards ({info.run_id})", enabled=progress)
+    first_shard = None
     load = {"planner": [0] * len(planners), "sim": [0] * len(sims)}   # shards in flight per actor
     while todo or running:
         while todo and len(running) < limit:
@@ -132,13 +208,17 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
             except Exception as e:   # retries spent: the shard's samples become error rows, none is lost
                 result = [base_row(r, 0, cfg) | error_fields(e, with_traceback=False) for r in rows]
             write_shard(shard_path(info, name), result, info, cfg)
+            first_shard = first_shard or round(time.perf_counter() - t0, 2)
             bar.update(1)
     bar.close()
     # start-up apart: until the slowest actor's construction began (placement, a worker process) and its longest
     # construction (imports, the model, the trajectories)
     info.timings = {**(timings or {}), "actors_s": round(t1 - t0, 2), "cut_s": round(t_cut, 2),
-                    "actor_wait_s": round(max(r["started"] for r in starts) - created, 2),
+                    "actor_wait_s": round(max(0.0, max(r["started"] for r in starts) - created), 2),
                     "actor_init_s": round(max(r["init_s"] for r in starts), 2),
-                    "shards_s": round(time.perf_counter() - t1, 2)}
+                    "shards_s": round(time.perf_counter() - t1, 2), "first_shard_s": first_shard,
+                    **({"kept_actors": len(raw_s + raw_p), "reused_actors": reused} if plan.keep_minutes else {})}
+    if plan.keep_minutes:
+        release_kept(raw_s + raw_p)
     finish_run(info, cfg)
     return info

@@ -87,7 +87,7 @@ def run_sweep_ray(entries: list[SweepEntry], out, resume: bool, plan, sweep: str
     run is finished (metrics, summary) as its last shard is written."""
     import ray
 
-    from roblm.eval.ray_runner import _kill, _ray_shard, planner_resources, simulator_resources
+    from roblm.eval.ray_runner import _kill, _ray_shard, planner_resources, release_kept, simulator_resources
     from roblm.eval.rows import base_row, error_fields
     from roblm.eval.run import prepare_run, shard_path, write_shard
     from roblm.eval.workers import Routed, SweepWorker
@@ -101,22 +101,43 @@ def run_sweep_ray(entries: list[SweepEntry], out, resume: bool, plan, sweep: str
         g = planner_group(e.cfg)
         if g is not None:
             groups[g][e.run_id] = e.cfg
-    sims = [Actor.options(name=f"roblm-sim-{sweep}-{i}", **simulator_resources(entries[0].cfg, plan), **opts)
-            .remote("sim", cfgs) for i in range(plan.simulator_actors)]
-    pools = {g: [Actor.options(name=f"roblm-planner-{sweep}-g{j}-{i}", **planner_resources(next(iter(m.values())), plan),
-                               **opts).remote("planner", m, plan.generation_threads)
-                 for i in range(plan.planner_actors)] for j, (g, m) in enumerate(groups.items())}
+    prepared, reused = [], 0
+    if plan.keep_minutes:   # --keep-actors: actors an earlier job left, or new ones that outlive this sweep
+        from roblm.eval.config import git_commit
+        from roblm.eval.ray_runner import kept_actors
+        code = commit or git_commit() or ""
+        sims, reused = kept_actors("sim", cfgs, plan, simulator_resources(entries[0].cfg, plan),
+                                   plan.simulator_actors, code)
+        pools = {}
+        for g, m in groups.items():
+            pools[g], n = kept_actors("planner", m, plan, planner_resources(next(iter(m.values())), plan),
+                                      plan.planner_actors, code)
+            reused += n
+            prepared += [a.ensure.remote(k, c) for a in pools[g] for k, c in m.items()]
+        prepared += [a.ensure.remote(k, c) for a in sims for k, c in cfgs.items()]
+    else:
+        sims = [Actor.options(name=f"roblm-sim-{sweep}-{i}", **simulator_resources(entries[0].cfg, plan), **opts)
+                .remote("sim", cfgs) for i in range(plan.simulator_actors)]
+        pools = {g: [Actor.options(name=f"roblm-planner-{sweep}-g{j}-{i}",
+                                   **planner_resources(next(iter(m.values())), plan), **opts)
+                     .remote("planner", m, plan.generation_threads) for i in range(plan.planner_actors)]
+                 for j, (g, m) in enumerate(groups.items())}
     actors = sims + [a for p in pools.values() for a in p]
     try:
         infos = {e.run_id: prepare_run(e.cfg, out, e.run_id, resume, commit, retry=retry) for e in entries}
+        ray.get(prepared, timeout=plan.actor_start_timeout)
         starts = ray.get([a.ready.remote() for a in actors], timeout=plan.actor_start_timeout)
-    except BaseException:   # no actor outlives a sweep that cannot start
-        _kill(actors)
+    except BaseException:   # no actor outlives a sweep that cannot start (kept ones exit when idle)
+        if plan.keep_minutes:
+            release_kept(actors)
+        else:
+            _kill(actors)
         raise
     t1 = time.perf_counter()
     shared = {**(timings or {}), "actors_s": round(t1 - t0, 2),
-              "actor_wait_s": round(max(r["started"] for r in starts) - created, 2),
-              "actor_init_s": round(max(r["init_s"] for r in starts), 2), "sweep": sweep}
+              "actor_wait_s": round(max(0.0, max(r["started"] for r in starts) - created), 2),
+              "actor_init_s": round(max(r["init_s"] for r in starts), 2), "sweep": sweep,
+              **({"kept_actors": len(actors), "reused_actors": reused} if plan.keep_minutes else {})}
     task = ray.remote(_ray_shard).options(num_cpus=0, max_retries=plan.retries, retry_exceptions=False)
     todo = [(e.run_id, name, rows) for e in entries for name, rows in infos[e.run_id].shards]
     left = {e.run_id: len(infos[e.run_id].shards) for e in entries}
@@ -156,7 +177,10 @@ def run_sweep_ray(entries: list[SweepEntry], out, resume: bool, plan, sweep: str
             if left[rid] == 0:
                 _finish(infos[rid], cfgs[rid], shared | {"shards_s": round(time.perf_counter() - begun[rid], 2)})
     bar.close()
-    _kill(actors)
+    if plan.keep_minutes:
+        release_kept(actors)
+    else:
+        _kill(actors)
     return [infos[e.run_id] for e in entries]
 
 

@@ -151,34 +151,73 @@ class SimulationWorker:
 
 
 class SweepWorker:
-    """The workers of several configurations in one actor (a sweep's): each configuration keeps its own planner
-    or simulator worker, while what they load is loaded once: the trajectories and scenes (one World per data,
-    layouts and splits) and a RobLM checkpoint (roblm.planners.lm.planner.loaded_model). A Ray actor's class."""
+    """The workers of several configurations in one actor (a sweep's, or actors kept warm between jobs): each
+    configuration keeps its own planner or simulator worker, while what they load is loaded once: the trajectories
+    and scenes (one World per data, layouts and splits) and a RobLM checkpoint
+    (roblm.planners.lm.planner.loaded_model). With `idle_s`, the process exits after that long without a call
+    (an actor kept alive after its job, `--keep-actors`). A Ray actor's class."""
 
-    def __init__(self, kind: str, cfgs: dict, threads: int | None = None):
+    def __init__(self, kind: str, cfgs: dict, threads: int | None = None, idle_s: float = 0.0):
         self.started = time.time()
-        worlds: dict = {}
-
-        def world(cfg) -> World:
-            key = (cfg.alfred, cfg.layouts, cfg.data, tuple(cfg.splits), cfg.object_types)
-            if key not in worlds:
-                worlds[key] = world_for(cfg)
-            return worlds[key]
-        self.workers = {}
+        self.kind, self.threads, self.worlds, self.workers = kind, threads, {}, {}
         for key, cfg in cfgs.items():
-            if kind == "planner":
-                self.workers[key] = PlannerWorker(cfg, threads, world(cfg) if needs_world(cfg) else None)
-            else:
-                wants = cfg.simulate or (inline(cfg) and needs_world(cfg))
-                self.workers[key] = SimulationWorker(cfg, world(cfg) if wants else None)
+            self.ensure(key, cfg)
         self.init_seconds = time.time() - self.started
+        self.last_call, self.busy, self.held = time.time(), 0, 0
+        if idle_s > 0:
+            import threading
+            threading.Thread(target=self._exit_when_idle, args=(idle_s,), daemon=True).start()
+
+    def _world(self, cfg) -> World:
+        key = (cfg.alfred, cfg.layouts, cfg.data, tuple(cfg.splits), cfg.object_types)
+        if key not in self.worlds:
+            self.worlds[key] = world_for(cfg)
+        return self.worlds[key]
+
+    def _exit_when_idle(self, idle_s: float) -> None:
+        import os
+        # a call that takes long is no idleness, nor is a job holding the actor (up to an hour without a call:
+        # a driver that died holding it)
+        while self.busy or time.time() - self.last_call < (idle_s if not self.held else max(idle_s, 3600.0)):
+            time.sleep(min(5.0, idle_s / 4))
+        os._exit(0)   # a detached actor's process: Ray sees it gone, and does not restart it
+
+    def ensure(self, key: str, cfg) -> float:
+        """Configuration `key`'s worker, made if this actor has none yet; the seconds that took."""
+        t0 = time.time()
+        self.busy = getattr(self, "busy", 0) + 1
+        try:
+            if key not in self.workers:
+                if self.kind == "planner":
+                    self.workers[key] = PlannerWorker(cfg, self.threads, self._world(cfg) if needs_world(cfg) else None)
+                else:
+                    wants = cfg.simulate or (inline(cfg) and needs_world(cfg))
+                    self.workers[key] = SimulationWorker(cfg, self._world(cfg) if wants else None)
+        finally:
+            self.busy -= 1
+            self.last_call = time.time()
+        return time.time() - t0
 
     def ready(self) -> dict:
         return {"started": self.started, "init_s": self.init_seconds}
 
+    def hold(self) -> None:
+        """A job uses this actor: it does not exit for idleness until the job lets it go."""
+        self.held += 1
+        self.last_call = time.time()
+
+    def release(self) -> None:
+        self.held = max(0, self.held - 1)
+        self.last_call = time.time()
+
     def call(self, key: str, method: str, *args):
         """`method` of configuration `key`'s worker."""
-        return getattr(self.workers[key], method)(*args)
+        self.busy += 1
+        try:
+            return getattr(self.workers[key], method)(*args)
+        finally:
+            self.busy -= 1
+            self.last_call = time.time()
 
 
 class Routed:

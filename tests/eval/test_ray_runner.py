@@ -296,3 +296,42 @@ def test_a_planner_class_from_outside_runs_on_ray_with_one_row_per_sample(ray_he
     assert df[df.split == "valid_seen"].error.isna().all() and df[df.split == "valid_seen"].success.mean() > 0.95
     unseen = df[df.split == "valid_unseen"]
     assert (unseen.error_kind == "PlannerAnswer").all() and unseen.error.str.contains("TooFew").all()
+
+
+def test_kept_actors_serve_the_next_job_and_exit_when_idle(ray_head, prepared_sample, tiny_checkpoint, tmp_path):
+    """--keep-actors: the first job leaves its planner and simulator actors (detached, named by what they
+    loaded); the next job with the same checkpoint and data reuses both (no loading) and its rows are the same;
+    with nothing calling them they exit."""
+    import ray
+    env = {**ray_head["env"], "RAY_ADDRESS": ray_head["gcs"]}
+    job = lambda run_id, *extra: subprocess.run(   # noqa: E731
+        [sys.executable, str(ROOT / "jobs" / "eval.py"), *_eval_args(prepared_sample, tiny_checkpoint, tmp_path, run_id,
+                                                                     ["--splits", "valid_seen", "--keep-actors", "0.25",
+                                                                      *extra]), "--no-progress"],
+        env=env, capture_output=True, text=True, timeout=600)
+    cold = job("cold")
+    assert cold.returncode == 0, cold.stderr[-3000:]
+    warm = job("warm")
+    assert warm.returncode == 0, warm.stderr[-3000:]
+    t_cold, t_warm = json.loads(cold.stdout)["timings"], json.loads(warm.stdout)["timings"]
+    assert t_cold["reused_actors"] == 0 and t_warm["reused_actors"] == t_warm["kept_actors"] == 2
+    assert t_warm["first_shard_s"] is not None and t_cold["first_shard_s"] is not None
+    pd.testing.assert_frame_equal(stable(rows_of(tmp_path / "cold")), stable(rows_of(tmp_path / "warm")))
+    # another decoding of the same checkpoint reuses the same actors (a new worker beside the loaded model)
+    other = job("constrained", "--constrained")
+    assert other.returncode == 0 and json.loads(other.stdout)["timings"]["reused_actors"] == 2, other.stderr[-2000:]
+    ray.init(address=ray_head["gcs"], log_to_driver=False, namespace="roblm-warm")
+    try:
+        deadline = time.time() + 120
+        names = lambda: [a["name"] for a in ray.util.list_named_actors(all_namespaces=True)   # noqa: E731
+                         if a["namespace"] == "roblm-warm"]
+        assert len(names()) == 2
+        while names() and time.time() < deadline:
+            time.sleep(2)
+        assert names() == [], "kept actors did not exit when idle"
+    finally:
+        ray.shutdown()
+    # without a running cluster the option is refused before any work
+    bad = subprocess.run([sys.executable, str(ROOT / "jobs" / "eval.py"), "--keep-actors", "5", "--local"],
+                         capture_output=True, text=True, env={k: v for k, v in env.items() if k != "RAY_ADDRESS"})
+    assert bad.returncode == 2 and "--keep-actors" in bad.stderr

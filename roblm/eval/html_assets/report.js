@@ -78,7 +78,7 @@ function mapSvg(s) {
   if (!fp) return '<p class="muted">No map: the floor plan\'s layout files were not found when the report was made.</p>';
   const c = fp.cell, xs = fp.grid.map((g) => g[0] * c), zs = fp.grid.map((g) => g[1] * c);
   for (const r of fp.receptacles.concat(s.touched)) { xs.push(r[1]); zs.push(r[2]); }
-  const x0 = Math.min(...xs) - 0.5, x1 = Math.max(...xs) + 0.5, z0 = Math.min(...zs) - 0.5, z1 = Math.max(...zs) + 0.5;
+  const x0 = Math.min(...xs) - 0.5, x1 = Math.max(...xs) + 1.3, z0 = Math.min(...zs) - 0.5, z1 = Math.max(...zs) + 0.5;
   // THOR's z grows away from the agent's start view: drawn upwards (y = -z)
   const cells = fp.grid.map((g) => `<rect class="cell" x="${g[0] * c - c / 2}" y="${-g[1] * c - c / 2}" width="${c * 0.94}" height="${c * 0.94}"/>`).join("");
   const recs = fp.receptacles.map((r) => `<rect class="rec" x="${r[1] - 0.06}" y="${-r[2] - 0.06}" width=".12" height=".12"><title>${esc(r[0])}</title></rect>` +
