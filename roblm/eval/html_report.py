@@ -20,8 +20,8 @@ ASSETS = Path(__file__).with_name("html_assets")
 NEWER = ("failure_class", "extra_steps", "missing_steps", "start_pose", "sim_steps")
 
 
-def _steps(text) -> list[str]:
-    return [str(s) for s in parse_plan(text).plan.steps] if isinstance(text, str) else []
+def _plan(text) -> Plan:
+    return parse_plan(text).plan if isinstance(text, str) else Plan(())
 
 
 def _contexts(data: str | None, kind: str | None, symbols: bool) -> dict[tuple, str]:
@@ -56,13 +56,13 @@ def _floor_plan(layouts: str, fp: str) -> dict | None:
 
 def _sample(i: int, run: int, r, context: str | None) -> dict:
     """One row as the page needs it: identity, class, texts, the aligned plans and each step's outcome."""
-    pred, truth = _steps(r.parsed_plan), _steps(r.target_plan)
+    pred_plan, truth_plan = _plan(r.parsed_plan), _plan(r.target_plan)   # each parsed once
+    pred, truth = [str(x) for x in pred_plan.steps], [str(x) for x in truth_plan.steps]
     steps = []
     for s in (r.sim_steps if r.sim_steps is not None else []):
         pose = list(s["pose"]) if s.get("pose") is not None and len(s["pose"]) else None
         steps.append([int(bool(s["ok"])), s["reason"] or "", s["instance"] or "", pose])
-    aligned = alignment(parse_plan(r.parsed_plan).plan if isinstance(r.parsed_plan, str) else Plan(()),
-                        parse_plan(r.target_plan).plan if isinstance(r.target_plan, str) else Plan(()))
+    aligned = alignment(pred_plan, truth_plan)
     touched = {}
     for s in steps:
         oid = s[2].partition("#")[0]

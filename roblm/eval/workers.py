@@ -160,10 +160,10 @@ class SweepWorker:
     def __init__(self, kind: str, cfgs: dict, threads: int | None = None, idle_s: float = 0.0):
         self.started = time.time()
         self.kind, self.threads, self.worlds, self.workers = kind, threads, {}, {}
+        self.last_call, self.busy, self.held = time.time(), 0, 0
         for key, cfg in cfgs.items():
             self.ensure(key, cfg)
         self.init_seconds = time.time() - self.started
-        self.last_call, self.busy, self.held = time.time(), 0, 0
         if idle_s > 0:
             import threading
             threading.Thread(target=self._exit_when_idle, args=(idle_s,), daemon=True).start()
@@ -185,7 +185,7 @@ class SweepWorker:
     def ensure(self, key: str, cfg) -> float:
         """Configuration `key`'s worker, made if this actor has none yet; the seconds that took."""
         t0 = time.time()
-        self.busy = getattr(self, "busy", 0) + 1
+        self.busy += 1
         try:
             if key not in self.workers:
                 if self.kind == "planner":
