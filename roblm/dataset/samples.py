@@ -154,10 +154,11 @@ class World:
         return self.scenes[key]
 
 
-def load_samples(data: str | None, splits, max_samples: int | None = None, world: World | None = None
-                 ) -> dict[str, list[dict]]:
+def load_samples(data: str | None, splits, max_samples: int | None = None, world: World | None = None,
+                 contexts: tuple[str, ...] | None = None) -> dict[str, list[dict]]:
     """Sample rows per split: the prepared annotations of `data`, or with `world` one row per trajectory (and one
-    per trajectory that could not be read), in load order; `max_samples` keeps the first N of each split."""
+    per trajectory that could not be read), in load order; `max_samples` keeps the first N of each split;
+    `contexts`: of the context_* columns only these (None: all)."""
     out: dict[str, list[dict]] = {s: [] for s in splits}
     if world is not None:
         for t in world.trajectories.values():
@@ -167,5 +168,11 @@ def load_samples(data: str | None, splits, max_samples: int | None = None, world
             out.setdefault(r["split"], []).append(r)
     else:
         for s in splits:
-            out[s] = storage.read_parquet(Path(storage.local(data)) / f"{s}.parquet").to_dict("records")
+            path = Path(storage.local(data)) / f"{s}.parquet"
+            columns = None
+            if contexts is not None and path.is_file():   # rows go to every actor: only the contexts read there
+                import pyarrow.parquet as pq
+                columns = [c for c in pq.read_schema(path).names if not c.startswith("context_") or c in contexts]
+            table = storage.read_parquet(path, columns=columns)
+            out[s] = (table.iloc[:max_samples] if max_samples else table).to_dict("records")
     return {s: rows[:max_samples] if max_samples else rows for s, rows in out.items()}

@@ -124,6 +124,22 @@ def release_kept(actors: list) -> None:
         pass
 
 
+def peak_memory(planners: list, sims: list) -> dict:
+    """peak_rss_mb: the driver's peak resident memory and the largest of each actor kind's, MiB (the actors
+    counted so far, while the driver's rows are still to be aggregated: finish_run adds its own figure)."""
+    import ray
+    from roblm.eval.workers import peak_rss_mb
+    out = {"driver": peak_rss_mb()}
+    for kind, actors in (("planner", planners), ("simulator", sims)):
+        try:
+            got = ray.get([a.peak_memory.remote() for a in actors], timeout=60)
+        except Exception:   # an actor lost at the end: no figure, not a failed run
+            got = []
+        if got:
+            out[kind] = max(got)
+    return {"peak_rss_mb": out}
+
+
 def _kill(actors: list) -> None:
     import ray
     for a in actors:
@@ -181,7 +197,8 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
     # Shard tasks only orchestrate (they wait on actors), so they hold no CPU.
     task = ray.remote(_ray_shard).options(num_cpus=0, max_retries=plan.retries, retry_exceptions=False)
     limit = plan.max_in_flight or 2 * max(len(planners), len(sims))
-    todo = list(info.shards)
+    # the queue owns the samples: a shard's rows are let go once it is written (info.shards keeps the names)
+    todo, info.shards = info.shards, [(name, None) for name, _ in info.shards]
     running: dict = {}
     bar = bar_for(total=len(todo), desc=f"shards ({info.run_id})", enabled=progress)
     first_shard = None
@@ -211,12 +228,13 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
             first_shard = first_shard or round(time.perf_counter() - t0, 2)
             bar.update(1)
     bar.close()
+    memory = peak_memory(raw_p, raw_s)
     # start-up apart: until the slowest actor's construction began (placement, a worker process) and its longest
     # construction (imports, the model, the trajectories)
     info.timings = {**(timings or {}), "actors_s": round(t1 - t0, 2), "cut_s": round(t_cut, 2),
                     "actor_wait_s": round(max(0.0, max(r["started"] for r in starts) - created), 2),
                     "actor_init_s": round(max(r["init_s"] for r in starts), 2),
-                    "shards_s": round(time.perf_counter() - t1, 2), "first_shard_s": first_shard,
+                    "shards_s": round(time.perf_counter() - t1, 2), "first_shard_s": first_shard, **memory,
                     **({"kept_actors": len(raw_s + raw_p), "reused_actors": reused} if plan.keep_minutes else {})}
     if plan.keep_minutes:
         release_kept(raw_s + raw_p)

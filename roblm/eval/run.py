@@ -14,15 +14,15 @@ import pyarrow as pa
 
 from roblm import storage
 from roblm.errors import UserError
-from roblm.dataset.samples import World, load_samples
+from roblm.dataset.samples import World, context_column, load_samples
 from roblm.eval.candidates import select
 from roblm.eval.config import EvalConfig, git_commit, now, provenance
 from roblm.eval.replan import replan
 from roblm.eval.rows import base_row, error_fields, sample_table, write_atomic
 from roblm.sim.failures import row_class
-from roblm.eval.summary import aggregate, read_samples, summarize
-from roblm.eval.workers import PlannerWorker, SimulationWorker, inline, needs_world, world_for
-from roblm.planners import planner_class
+from roblm.eval.summary import action_counts, aggregate, summarize, summary_rows
+from roblm.eval.workers import PlannerWorker, SimulationWorker, inline, needs_world, peak_rss_mb, world_for
+from roblm.planners import is_external, planner_class
 
 
 @dataclass
@@ -40,11 +40,20 @@ class RunInfo:
     provenance: dict = field(default_factory=dict)
 
 
+def sample_contexts(cfg: EvalConfig) -> tuple[str, ...] | None:
+    """The context columns a run's rows carry: a built-in planner's own context and the scene's object list
+    (scoring reads it); a planner from outside gets them all (docs/planners.md)."""
+    if is_external(cfg.planner):
+        return None
+    return tuple(c for c in ("context_scene_knowledge_words", context_column(cfg.context, cfg.symbols)) if c)
+
+
 def plan_shards(cfg: EvalConfig, world: World | None = None) -> list[tuple[str, list[dict]]]:
     """Deterministic shards `<split>-<k>` of the samples (annotations, or trajectories with `per_trajectory`)."""
     if cfg.per_trajectory and world is None:
         world = world_for(cfg)
-    samples = load_samples(cfg.data, cfg.splits, cfg.max_samples, world if cfg.per_trajectory else None)
+    samples = load_samples(cfg.data, cfg.splits, cfg.max_samples, world if cfg.per_trajectory else None,
+                           sample_contexts(cfg))
     if cfg.validate and cfg.validate_per_type is not None:
         # the (slow) validator checks the first N of each task type in load order: deterministic, every type
         seen: Counter = Counter()
@@ -164,14 +173,20 @@ def shard_path(info: RunInfo, name: str):
 def finish_run(info: RunInfo, cfg: EvalConfig) -> dict:
     """metrics.parquet and summary.json from every sample row of the run folder (all attempts), and the attempt's
     provenance appended to runs.jsonl."""
-    df = read_samples(info.out)
+    # the columns aggregation reads, and step accuracy counted shard by shard: no process holds every row whole
+    t0, kind = time.perf_counter(), planner_class(cfg.planner)
+    df = summary_rows(info.out, kind.summary_columns)
     info.metrics = aggregate(df)
     write_atomic(pa.Table.from_pandas(info.metrics, preserve_index=False), storage.join(info.out, "metrics.parquet"))
+    figures = {**summarize(df, info.metrics, action_counts(info.out)), **kind.summarize(df, cfg)}
+    del df
+    info.timings["finish_s"] = round(time.perf_counter() - t0, 2)
+    if "peak_rss_mb" in info.timings:   # the driver's figure with its aggregation counted
+        info.timings["peak_rss_mb"]["driver"] = peak_rss_mb()
     prov = info.provenance | {"end": now(), "shards_run": len(info.shards), "retried_samples": info.retried,
                               "timings": info.timings}
     summary = {"run_id": info.run_id, "run_dir": str(info.out), "planner": cfg.planner, "config_hash": info.config_hash,
-               "reach": cfg.reach, **summarize(df, info.metrics), **planner_class(cfg.planner).summarize(df, cfg),
-               "provenance": prov}
+               "reach": cfg.reach, **figures, "provenance": prov}
     storage.write_bytes(storage.join(info.out, "summary.json"), json.dumps(summary, indent=2, default=str).encode())
     runs = storage.join(info.out, "runs.jsonl")   # one line per attempt (rewritten whole: stores cannot append)
     before = storage.read_bytes(runs) if storage.is_file(runs) else b""
@@ -212,6 +227,7 @@ def run_local(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resum
             write_shard(shard_path(info, name), process_shard(rows, cfg, planner, sim), info, cfg)
             bar.update(1)
     bar.close()
-    info.timings = {"load_s": round(t1 - t0, 2), "shards_s": round(time.perf_counter() - t1, 2)}
+    info.timings = {"load_s": round(t1 - t0, 2), "shards_s": round(time.perf_counter() - t1, 2),
+                    "peak_rss_mb": {"driver": peak_rss_mb()}}
     finish_run(info, cfg)
     return info

@@ -17,20 +17,70 @@ RUN_COLUMNS = ("run_id", "git_commit", "config_hash", "seed", "context", "symbol
                "decoder", "checkpoints", "constrained", "use_ids", "reach")
 
 
-def read_samples(run_dir: str | Path) -> pd.DataFrame:
-    """A run's sample rows as one table (the same as `pandas.read_parquet(<run>/samples)`)."""
+# What a run's aggregation reads of its rows: the keys, metrics and classes, never the plans, steps or tracebacks,
+# so that a run's summary costs a few numbers and shared strings per row (benchmarks/growth.py: 100k rows);
+# step accuracy per action is counted shard by shard (action_counts).
+SUMMARY_COLUMNS = ("split", "trial_id", "annotation", "sample", "task", "task_type", "planner", *METRIC_COLUMNS,
+                   "gen_seconds", "error", "error_kind", "failure_reason", "failure_class", "goal_at_start", "replan",
+                   "n_replans", *RUN_COLUMNS)
+ACTION_COLUMNS = ("step_acc", "subtask")
+
+
+def _shard_names(run_dir) -> tuple[str, list[str]]:
     samples = storage.join(run_dir, "samples")
-    names = storage.list_names(samples, ".parquet")
+    names = sorted(storage.list_names(samples, ".parquet"))
     if not names:
         raise FileNotFoundError(f"{run_dir}: no samples/*.parquet (not a roblm run folder?)")
+    return samples, names
+
+
+def read_samples(run_dir: str | Path, columns: list[str] | tuple | None = None) -> pd.DataFrame:
+    """A run's sample rows as one table (the same as `pandas.read_parquet(<run>/samples)`); `columns`: only those."""
+    samples, names = _shard_names(run_dir)
+    columns = list(columns) if columns is not None else None
     if not storage.is_uri(samples):
         try:
-            return pd.read_parquet(samples)
+            return pd.read_parquet(samples, columns=columns)
         except Exception:   # which shard: read them one by one, the corrupt one is named
-            return pd.concat([storage.read_parquet(Path(samples) / n) for n in sorted(names)], ignore_index=True)
+            return pd.concat([storage.read_parquet(Path(samples) / n)[columns or slice(None)] for n in names],
+                             ignore_index=True)
     import pyarrow.dataset as pads
     fs, path = storage.filesystem(str(samples))
-    return pads.dataset([f"{path}/{n}" for n in names], filesystem=fs, format="parquet").to_table().to_pandas()
+    return pads.dataset([f"{path}/{n}" for n in names], filesystem=fs, format="parquet"
+                        ).to_table(columns=columns).to_pandas()
+
+
+def summary_rows(run_dir: str | Path, extra: tuple = ()) -> pd.DataFrame:
+    """The columns a run's aggregation reads (SUMMARY_COLUMNS and `extra`), those its shards have."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    samples, names = _shard_names(run_dir)
+    have = set(pq.read_schema(pa.BufferReader(storage.read_bytes(storage.join(samples, names[0])))).names)
+    return read_samples(run_dir, [c for c in dict.fromkeys((*SUMMARY_COLUMNS, *extra)) if c in have])
+
+
+def action_counts(run_dir: str | Path) -> dict:
+    """Per split, for step_acc and subtask: action -> [right, all], counted one shard at a time."""
+    import pyarrow as pa
+    import pyarrow.compute as pc
+    import pyarrow.parquet as pq
+    samples, names = _shard_names(run_dir)
+    out: dict = defaultdict(lambda: {c: defaultdict(lambda: [0, 0]) for c in ACTION_COLUMNS})
+    for n in names:
+        t = pq.read_table(pa.BufferReader(storage.read_bytes(storage.join(samples, n))), columns=["split", *ACTION_COLUMNS])
+        for col in ACTION_COLUMNS:
+            lists = t[col].combine_chunks()
+            flat = pc.list_flatten(lists)
+            if not len(flat):
+                continue
+            per = pa.table({"split": pc.take(t["split"], pc.list_parent_indices(lists)),
+                            "action": pc.struct_field(flat, "action"),
+                            "ok": pc.cast(pc.struct_field(flat, "ok"), pa.int64())})
+            for r in per.group_by(["split", "action"]).aggregate([("ok", "sum"), ("ok", "count", pc.CountOptions(mode="all"))]).to_pylist():
+                acc = out[r["split"]][col][r["action"]]
+                acc[0] += r["ok_sum"] or 0
+                acc[1] += r["ok_count"]
+    return out
 
 
 def scored(df: pd.DataFrame) -> pd.DataFrame:
@@ -105,19 +155,30 @@ def failure_counts(g: pd.DataFrame) -> dict:
     return {k: c[k] for k in (*FAILURE_CLASSES, "unknown") if c[k]}
 
 
-def summarize(df: pd.DataFrame, metrics: pd.DataFrame) -> dict:
+def _actions_of(df: pd.DataFrame) -> dict:
+    """action_counts of rows in memory (a table with step_acc and subtask)."""
+    out: dict = defaultdict(lambda: {c: defaultdict(lambda: [0, 0]) for c in ACTION_COLUMNS})
+    for col in ACTION_COLUMNS:
+        for split, lst in zip(df["split"], df[col]):
+            for x in (lst if lst is not None else ()):
+                acc = out[split][col][x["action"]]
+                acc[0] += bool(x["ok"])
+                acc[1] += 1
+    return out
+
+
+def summarize(df: pd.DataFrame, metrics: pd.DataFrame, actions: dict | None = None) -> dict:
     """summary.json: per split the overall means, the mean over task types (the paper's figure), per task type,
-    step accuracy and sub-task success per action; failure reasons; every failed sample."""
+    step accuracy and sub-task success per action; failure reasons; every failed sample. `actions`: action_counts
+    of the run (else counted from df's step_acc and subtask)."""
+    actions = actions if actions is not None else _actions_of(df)
     s = scored(df)
     out: dict = {"rows": len(df), "errors": int(s["is_error"].sum()), "by_split": {}}
     for split, g in s.groupby("split"):
         m = metrics[metrics.split == split]
         typed = m[m.task_type != "(unknown)"]
-        steps, subs = defaultdict(list), defaultdict(list)
-        for col, acc in (("step_acc", steps), ("subtask", subs)):
-            for lst in g[col].dropna():
-                for x in lst:
-                    acc[x["action"]].append(bool(x["ok"]))
+        counts = actions.get(split) or {c: {} for c in ACTION_COLUMNS}
+        rate = lambda col: {a: round(v[0] / v[1], 4) for a, v in sorted(counts[col].items()) if v[1]}  # noqa: E731
         typed_rows = g[g.task_type.notna()]
         out["by_split"][split] = {
             **_means(g),
@@ -126,8 +187,8 @@ def summarize(df: pd.DataFrame, metrics: pd.DataFrame) -> dict:
                                      for c in METRIC_COLUMNS},
             "by_task_type": {r["task_type"]: {k: r[k] for k in ("n", "errors", *METRIC_COLUMNS)}
                              for r in m.to_dict("records")},
-            "step_accuracy_by_action": {a: round(sum(v) / len(v), 4) for a, v in sorted(steps.items())},
-            "subtask_success_by_action": {a: round(sum(v) / len(v), 4) for a, v in sorted(subs.items())},
+            "step_accuracy_by_action": rate("step_acc"),
+            "subtask_success_by_action": rate("subtask"),
         }
         if "failure_class" in g:
             out["by_split"][split]["failure_classes"] = failure_counts(g)

@@ -187,10 +187,10 @@ def run_sweep_ray(entries: list[SweepEntry], out, resume: bool, plan, sweep: str
 def write_index(sweep_dir, name: str, entries: list[SweepEntry], infos: list, seconds: float) -> dict:
     """sweep.json and sweep.md: a line per configuration (what it varies, its run folder, micro and macro success
     and exact match with their 95% intervals over all its rows), read by `roblm report` and `roblm compare`."""
-    from roblm.eval.summary import intervals, read_samples, scored
+    from roblm.eval.summary import intervals, scored, summary_rows
     lines = []
     for e, info in zip(entries, infos):
-        df = scored(read_samples(info.out))
+        df = scored(summary_rows(info.out))
         iv = intervals(df[df.task_type.notna()])
         figure = lambda kind, c: iv[kind].get(c)   # noqa: E731
         lines.append({"run_id": e.run_id, "run_dir": str(info.out), "config_hash": info.config_hash, "varies": e.varies,

@@ -13,6 +13,18 @@ from roblm.planners.base import Planned
 from roblm.planners.guard import GuardedPlanner
 
 
+def peak_rss_mb() -> float:
+    """This process's peak resident memory so far, in MiB (Linux counts ru_maxrss in KiB)."""
+    import resource
+    return round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
+
+
+class _Memory:
+    def peak_memory(self) -> float:
+        """The actor's peak resident memory so far, MiB (recorded with the run's timings)."""
+        return peak_rss_mb()
+
+
 def world_for(cfg) -> World:
     return World(cfg.alfred, cfg.layouts, cfg.data, cfg.splits, cfg.object_types)
 
@@ -33,7 +45,7 @@ def guarded(cfg, planner) -> GuardedPlanner:
     return GuardedPlanner(planner, cfg.planner, cfg.planner_timeout, words)
 
 
-class PlannerWorker:
+class PlannerWorker(_Memory):
     """A planner of the run's kind (model loaded, or trajectories and scenes cached): a Ray actor's class."""
 
     def __init__(self, cfg, threads: int | None = None, world: World | None = None):
@@ -60,7 +72,7 @@ class PlannerWorker:
         return self.planner.more_candidates(rows)
 
 
-class SimulationWorker:
+class SimulationWorker(_Memory):
     """Keeps trajectories and scenes of the splits cached; scores and executes plans (a Ray actor's class)."""
 
     def __init__(self, cfg, world: World | None = None):
@@ -150,7 +162,7 @@ class SimulationWorker:
         return out
 
 
-class SweepWorker:
+class SweepWorker(_Memory):
     """The workers of several configurations in one actor (a sweep's, or actors kept warm between jobs): each
     configuration keeps its own planner or simulator worker, while what they load is loaded once: the trajectories
     and scenes (one World per data, layouts and splits) and a RobLM checkpoint

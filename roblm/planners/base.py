@@ -66,7 +66,11 @@ class Planner(ABC):
         """--greedy-first: per row, the candidates after its greedy plan (`plan` gave that plan alone)."""
         raise NotImplementedError(f"the {self.name} planner has no candidates beyond its plan")
 
+    # the row columns `summarize` reads beyond roblm.eval.summary.SUMMARY_COLUMNS (a run's summary reads no others)
+    summary_columns: tuple[str, ...] = ()
+
     @staticmethod
     def summarize(df, cfg=None) -> dict:
-        """Planner-specific figures of a run's sample rows (a pandas DataFrame) for summary.json."""
+        """Planner-specific figures of a run's sample rows (a pandas DataFrame of SUMMARY_COLUMNS and
+        `summary_columns`) for summary.json."""
         return {}

@@ -92,6 +92,8 @@ class FilePlanner(Planner):
             out.append(Planned(mapped, 0.0, fields={"per_text": per_text}))
         return out
 
+    summary_columns = ("answer_form",)
+
     @staticmethod
     def summarize(df, cfg=None) -> dict:
         """How the file's keys matched the run's samples: plans used, samples without one, keys of no sample."""

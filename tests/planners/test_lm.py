@@ -357,3 +357,31 @@ def test_an_ensemble_chooses_from_the_mean_of_its_checkpoints_log_probabilities(
     assert main(["generate", "--checkpoint", str(checkpoint[0]), "--ensemble", str(checkpoint[0]), "--goal", "x",
                  "--decoder", "transformers"]) == 2
     assert "--ensemble: roblm's loop only" in capsys.readouterr().err
+
+
+def test_configurations_sharing_a_model_share_identical_generations(prepared, checkpoint, monkeypatch):
+    """Two planners of one process (a sweep's configurations) asking for the same batch get the plans the first
+    generated, without decoding again; another decoding or another batch decodes."""
+    from roblm.dataset.samples import load_samples
+    from roblm.eval.config import EvalConfig
+    from roblm.planners.lm import generate as gen_module
+    from roblm.planners.lm import planner as planner_module
+    from roblm.planners.lm.planner import RobLMPlanner
+    from tests.conftest import LAYOUTS, SAMPLE
+    rows = load_samples(str(prepared), ("valid_unseen",))["valid_unseen"][:6]
+    calls = []
+    real = gen_module.generate_for
+    monkeypatch.setattr(gen_module, "generate_for", lambda *a, **k: calls.append(1) or real(*a, **k))
+    monkeypatch.setattr(planner_module, "_GENERATED", type(planner_module._GENERATED)())
+    base = dict(checkpoint=str(checkpoint[0]), data=str(prepared), alfred=str(SAMPLE), layouts=str(LAYOUTS),
+                splits=("valid_unseen",),
+                context="scene_graph", symbols=True, constrained=True)
+    a = RobLMPlanner(EvalConfig(**base))
+    b = RobLMPlanner(EvalConfig(**base, replan=2))          # replanning's first plan: the same request
+    c = RobLMPlanner(EvalConfig(**{**base, "constrained": False}))
+    first = a.plan(rows)
+    assert [p.texts for p in b.plan(rows)] == [p.texts for p in first] and len(calls) == 1
+    assert [p.seconds for p in b.plan(rows)] == [p.seconds for p in first]   # the seconds it took to generate
+    c.plan(rows)
+    a.plan(rows[:3])
+    assert len(calls) == 3

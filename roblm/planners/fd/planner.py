@@ -47,6 +47,8 @@ class FDPlanner(Planner):
         # show the object; the grounding finds where to stand)
         return Planned([res.plan_text], res.seconds, for_reach(res.step_ids, self.cfg.reach), fields)
 
+    summary_columns = ("fd_status", "fd_message", "validator_valid", "validator_message", "generated")
+
     @staticmethod
     def summarize(df, cfg=None) -> dict:
         """Solved share, what solved plans reach in simulation, time per problem, the validator's verdicts."""

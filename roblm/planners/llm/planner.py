@@ -150,6 +150,9 @@ class LLMPlanner(Planner):
             out.append(Planned(texts, seconds, fields=fields | {"per_text": per_text}))
         return out
 
+    summary_columns = ("answer_form", "prompt_tokens", "completion_tokens", "llm_retries", "llm_cache_hits",
+                       "llm_backend")
+
     @staticmethod
     def summarize(df, cfg=None) -> dict:
         """Answer forms, tokens, retries, cache hits and request errors of a run's rows."""

@@ -2,7 +2,8 @@
 from __future__ import annotations
 
 import os
-from dataclasses import replace
+from collections import OrderedDict
+from dataclasses import astuple, replace
 
 from roblm import storage
 from roblm.dataset.samples import context_column, splits_domain
@@ -11,6 +12,11 @@ from roblm.planners.lm.options import GenerationConfig
 
 
 _MODELS: dict = {}
+# Generations this process made, by everything they depend on: configurations of a sweep (or jobs on a warm actor)
+# that ask for the same batch get the same plans and the seconds they took (replanning's first plan is the
+# constrained greedy one, --greedy-first with and without replanning decode the same candidates).
+_GENERATED: OrderedDict = OrderedDict()
+GENERATED_KEPT = 256   # batches
 
 
 def loaded_model(folders: tuple[str, ...], device: str):
@@ -60,15 +66,29 @@ class RobLMPlanner(Planner):
         """--greedy-first: per row, the N-1 candidates after its greedy plan (the run's decoding, ranked)."""
         return self._planned(rows, self.rest)
 
-    def _planned(self, rows: list[dict], gen: GenerationConfig) -> list[Planned]:
+    def _generate(self, rows: list[dict], gen: GenerationConfig, prefixes=None, bans=None):
+        """generate_for, or what this process generated for the very same request."""
         from roblm.planners.lm.generate import generate_for
-        texts, seconds = generate_for(self.m, rows, self.col, gen, self.domain, self.cfg.instructions)
+        key = (id(self.m), astuple(gen), self.col, self.cfg.instructions, self.domain, prefixes and tuple(prefixes),
+               bans and tuple(bans), tuple((r["split"], r["trial_id"], r["annotation"], r.get("goal"),
+                                            r.get(self.col) if self.col else None, r.get("instructions_steps"),
+                                            r.get("context_scene_knowledge_words")) for r in rows))
+        if key in _GENERATED:
+            _GENERATED.move_to_end(key)
+            texts, seconds = _GENERATED[key]
+            return [list(t) for t in texts], seconds
+        texts, seconds = generate_for(self.m, rows, self.col, gen, self.domain, self.cfg.instructions, prefixes, bans)
+        _GENERATED[key] = ([list(t) for t in texts], seconds)
+        while len(_GENERATED) > GENERATED_KEPT:
+            _GENERATED.popitem(last=False)
+        return texts, seconds
+
+    def _planned(self, rows: list[dict], gen: GenerationConfig) -> list[Planned]:
+        texts, seconds = self._generate(rows, gen)
         per = seconds / max(1, sum(len(t) for t in texts))
         return [Planned(list(t), per) for t in texts]
 
     def continue_plans(self, rows: list[dict], prefixes: list[str], bans: list) -> tuple[list[str], float]:
         """Per row, its plan continued after `prefix` (the steps carried out) without the banned failed step."""
-        from roblm.planners.lm.generate import generate_for
-        texts, seconds = generate_for(self.m, rows, self.col, self.continuation, self.domain, self.cfg.instructions,
-                                      prefixes, bans)
+        texts, seconds = self._generate(rows, self.continuation, prefixes, bans)
         return [f"{p} {t[0]}".strip() for p, t in zip(prefixes, texts)], seconds
