@@ -25,7 +25,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks.common import ALFRED, ROOT, save  # noqa: E402
-from benchmarks.sweep_bench import CKPT, DATA, ensure_inputs, stable  # noqa: E402
+from benchmarks.sweep_bench import CKPT, DATA, KEY, ensure_inputs, stable  # noqa: E402
 
 WORK = ROOT / "results" / "bench" / "ray_data"
 MODES = {   # name: (options as on the command line, Ray Data's form of it)
@@ -40,7 +40,7 @@ NUM_CPUS = 3
 
 def config(mode: str):
     spec = importlib.util.spec_from_file_location("eval_job", ROOT / "jobs" / "eval.py")
-    job = importlib.util.module_from_spec(spec)
+    job = sys.modules["eval_job"] = importlib.util.module_from_spec(spec)   # its dataclasses look their module up
     spec.loader.exec_module(job)
     o, _ = job.parse(["--data", str(DATA), "--alfred", str(ALFRED), "--checkpoint", str(CKPT), "--splits",
                       "valid_seen", *MODES[mode][0]])
@@ -67,9 +67,9 @@ class SimStage:
     """Ray Data's simulator stage: selection (--select feasible) and scoring, the shard's rows out as Parquet
     rows; `fused`: the planner in this actor too, the shard's whole loop (roblm.eval.run.process_shard) here."""
 
-    def __init__(self, cfg, fused: bool = False):
+    def __init__(self, cfg, fused: bool = False, commit: str = ""):
         from roblm.eval.workers import PlannerWorker, SimulationWorker
-        self.cfg, self.sim = cfg, SimulationWorker(cfg)
+        self.cfg, self.sim, self.commit, self.hash = cfg, SimulationWorker(cfg), commit, cfg.hash()
         self.planner = PlannerWorker(cfg, 1) if fused else None
 
     def __call__(self, batch: dict):
@@ -90,21 +90,26 @@ class SimStage:
                 result = self.sim.score(rows, planned)
                 for r in result:   # as process_shard sets it
                     r["failure_class"] = row_class(r)
+            for r in result:   # as write_shard sets them
+                r.update(run_id="ray_data", git_commit=self.commit, config_hash=self.hash, seed=self.cfg.seed)
             tables.append(sample_table(result))
         return pa.concat_tables(tables)
 
 
 def killer(match: str, after_s: float, log: dict) -> threading.Thread:
-    """`after_s` seconds from now, the process of the first live actor whose class name holds `match` is killed
-    (SIGKILL, as a crash or a lost node would end it); Ray restarts the actor or gives its calls up."""
+    """`after_s` seconds from now, the process of the first Ray worker whose title (`ray::<class>...`) holds
+    `match` is killed (SIGKILL, as a crash would end it); Ray restarts the actor or gives its calls up."""
     def run():
         import signal
-        from ray.util.state import list_actors
         time.sleep(after_s)
-        for a in list_actors(filters=[("state", "=", "ALIVE")], detail=True):
-            if match in a.class_name and a.pid:
-                os.kill(a.pid, signal.SIGKILL)
-                log["killed"] = a.class_name
+        for proc in Path("/proc").iterdir():
+            try:
+                title = (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            except OSError:
+                continue
+            if title.startswith("ray::") and match in title:
+                os.kill(int(proc.name), signal.SIGKILL)
+                log["killed"] = title.strip()[:80]
                 return
         log["killed"] = None
     t = threading.Thread(target=run, daemon=True)
@@ -115,6 +120,7 @@ def killer(match: str, after_s: float, log: dict) -> threading.Thread:
 def run_variant(variant: str, mode: str, kill_after: float) -> dict:
     """One variant in this process: `scheduler` (run_ray) or `ray_data`; the sample rows under WORK."""
     import ray
+    from roblm.eval.config import git_commit
     from roblm.eval.ray_runner import RayPlan, run_ray
     from roblm.eval.run import plan_shards
     from roblm.eval.workers import peak_rss_mb
@@ -138,7 +144,7 @@ def run_variant(variant: str, mode: str, kill_after: float) -> dict:
         fused = MODES[mode][1] == "fused"
         if not fused:
             ds = ds.map_batches(PlanStage, fn_constructor_args=(cfg,), batch_size=1, concurrency=1, num_cpus=1)
-        ds = ds.map_batches(SimStage, fn_constructor_args=(cfg, fused), batch_size=1, concurrency=1, num_cpus=1,
+        ds = ds.map_batches(SimStage, fn_constructor_args=(cfg, fused, git_commit()), batch_size=1, concurrency=1, num_cpus=1,
                             batch_format="default")
         if kill_after:
             killer("SimStage", kill_after, log)
@@ -147,9 +153,12 @@ def run_variant(variant: str, mode: str, kill_after: float) -> dict:
     seconds = time.perf_counter() - t0
     memory = {"driver": peak_rss_mb()}
     ray.shutdown()
+    import pandas as pd
+    keys = pd.read_parquet(out / "samples", columns=KEY)
+    duplicates = int(keys.duplicated().sum())
     return {"variant": variant, "mode": mode, "rows": rows, "seconds": round(seconds, 1),
             "ray_init_s": round(t_init, 2), "rows_per_s": round(rows / seconds, 2), "first_shard_s": first,
-            "driver_peak_rss_mb": memory["driver"], **({"killed": log.get("killed")} if kill_after else {})}
+            "driver_peak_rss_mb": memory["driver"], "duplicate_rows": duplicates, **({"killed": log.get("killed")} if kill_after else {})}
 
 
 def in_process(variant: str, mode: str, kill_after: float = 0.0) -> dict:

@@ -11,6 +11,7 @@ import pandas as pd
 from roblm import storage
 from roblm.errors import UserError
 from roblm.eval.report import TASK_ORDER, load_run
+from roblm.eval.summary import bootstrap_means
 
 KEY = ["split", "trial_id", "annotation", "sample"]
 METRICS = {"success": "success", "exact_match": "full_acc"}
@@ -32,7 +33,7 @@ def paired_difference(a: np.ndarray, b: np.ndarray, rng: np.random.Generator) ->
     d = b.astype(float) - a.astype(float)
     if len(d) == 0:
         return {"value": None, "ci95": [None, None]}
-    means = d[rng.integers(0, len(d), size=(RESAMPLES, len(d)))].mean(axis=1)
+    means = bootstrap_means(d, rng, RESAMPLES)
     lo, hi = np.percentile(means, [2.5, 97.5])
     return {"value": round(float(d.mean()), 4), "ci95": [round(float(lo), 4), round(float(hi), 4)]}
 

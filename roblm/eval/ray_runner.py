@@ -197,15 +197,15 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
     # Shard tasks only orchestrate (they wait on actors), so they hold no CPU.
     task = ray.remote(_ray_shard).options(num_cpus=0, max_retries=plan.retries, retry_exceptions=False)
     limit = plan.max_in_flight or 2 * max(len(planners), len(sims))
-    # the queue owns the samples: a shard's rows are let go once it is written (info.shards keeps the names)
-    todo, info.shards = info.shards, [(name, None) for name, _ in info.shards]
+    todo = iter(info.shards)   # rows read as shards are submitted, let go once written
+    pending = next(todo, None)
     running: dict = {}
-    bar = bar_for(total=len(todo), desc=f"shards ({info.run_id})", enabled=progress)
+    bar = bar_for(total=len(info.shards), desc=f"shards ({info.run_id})", enabled=progress)
     first_shard = None
     load = {"planner": [0] * len(planners), "sim": [0] * len(sims)}   # shards in flight per actor
-    while todo or running:
-        while todo and len(running) < limit:
-            name, rows = todo.pop(0)
+    while pending is not None or running:
+        while pending is not None and len(running) < limit:
+            (name, rows), pending = pending, next(todo, None)
             # the least loaded actors take the next shard (not actor k mod n): a slow actor holds no one back
             p = min(range(len(planners)), key=lambda i: (load["planner"][i], i)) if planners else None
             m = min(range(len(sims)), key=lambda i: (load["sim"][i], i))

@@ -8,6 +8,8 @@ from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
+from itertools import islice
+from typing import Callable, Iterable, Iterator
 
 import pandas as pd
 import pyarrow as pa
@@ -31,7 +33,7 @@ class RunInfo:
     out: Path | str                            # the run folder: a local Path, or a store's URI
     commit: str
     config_hash: str
-    shards: list[tuple[str, list[dict]]] = field(default_factory=list)
+    shards: "ShardQueue | list" = field(default_factory=list)   # (name, rows) still to run, in order
     kept: dict[str, list[dict]] = field(default_factory=dict)  # --retry-errors: a shard's rows kept, beside the rerun
     retried: int = 0                                           # --retry-errors: samples run again
     timings: dict[str, float] = field(default_factory=dict)   # seconds per phase: actors_s, shards_s
@@ -66,6 +68,72 @@ def plan_shards(cfg: EvalConfig, world: World | None = None) -> list[tuple[str, 
         for k in range(0, len(rows), cfg.shard_size):
             shards.append((f"{split or 'unknown'}-{k // cfg.shard_size:04d}", rows[k:k + cfg.shard_size]))
     return shards
+
+
+def _streamed(cfg: EvalConfig) -> bool:
+    """Shards read from the prepared data one at a time (not per trajectory, nor the validator's first N per type,
+    which need every sample first)."""
+    return bool(cfg.data) and not cfg.per_trajectory and not (cfg.validate and cfg.validate_per_type is not None)
+
+
+def _split_file(cfg: EvalConfig, split: str):
+    import pyarrow.parquet as pq
+    return pq.ParquetFile(Path(storage.local(cfg.data)) / f"{split}.parquet")
+
+
+def shard_names(cfg: EvalConfig, world: World | None = None) -> list[str]:
+    """plan_shards' names, in its order, from the splits' row counts where shards are streamed."""
+    if not _streamed(cfg):
+        return [name for name, _ in plan_shards(cfg, world)]
+    names = []
+    for split in cfg.splits:
+        n = _split_file(cfg, split).metadata.num_rows
+        n = min(n, cfg.max_samples) if cfg.max_samples else n
+        names += [f"{split or 'unknown'}-{k:04d}" for k in range(-(-n // cfg.shard_size))]
+    return names
+
+
+def stream_shards(cfg: EvalConfig, world: World | None = None) -> Iterator[tuple[str, list[dict]]]:
+    """plan_shards' shards, one at a time: read from the prepared data as they are taken, so that no process
+    holds a split's samples whole (`benchmarks/growth.py`)."""
+    if not _streamed(cfg):
+        yield from plan_shards(cfg, world)
+        return
+    contexts = sample_contexts(cfg)
+    for split in cfg.splits:
+        f = _split_file(cfg, split)
+        columns = [c for c in f.schema_arrow.names if contexts is None or not c.startswith("context_") or c in contexts]
+        rows = (r for b in f.iter_batches(batch_size=cfg.shard_size, columns=columns) for r in b.to_pylist())
+        rows = islice(rows, cfg.max_samples) if cfg.max_samples else rows
+        k = 0
+        while chunk := list(islice(rows, cfg.shard_size)):
+            yield f"{split or 'unknown'}-{k:04d}", chunk
+            k += 1
+
+
+class ShardQueue:
+    """The shards a run has to do, in order: their names known up front, their rows read from the data as they are
+    taken (`stream_shards`); --retry-errors' shards hold the rows to run again (`extra`)."""
+
+    def __init__(self, names: list[str], source: Callable[[], Iterable[tuple[str, list[dict]]]]):
+        self.names, self.source, self.extra = list(names), source, {}
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    def __iter__(self) -> Iterator[tuple[str, list[dict]]]:
+        wanted = set(self.names)
+        if not wanted:
+            return
+        for name, rows in self.source():
+            if name in wanted:
+                yield name, self.extra.get(name, rows)
+                wanted.discard(name)
+                if not wanted:
+                    return
+
+    def __eq__(self, other) -> bool:
+        return list(self) == list(other) if isinstance(other, (list, ShardQueue)) else NotImplemented
 
 
 def process_shard(rows: list[dict], cfg: EvalConfig, planner, sim, call=lambda f, *a: f(*a)) -> list[dict]:
@@ -122,9 +190,10 @@ def retry_errors(info: RunInfo, cfg: EvalConfig, world: World | None) -> None:
     """Finished shards' samples with an error row run again (every row of such a sample: its other plans too);
     the rest of each shard's rows are kept as written."""
     import pyarrow.parquet as pq
-    for name, rows in plan_shards(cfg, world):
+    todo, order = set(info.shards.names), shard_names(cfg, world)
+    for name, rows in stream_shards(cfg, world):
         path = shard_path(info, name)
-        if any(n == name for n, _ in info.shards) or not storage.is_file(path):
+        if name in todo or not storage.is_file(path):
             continue
         written = pq.read_table(pa.BufferReader(storage.read_bytes(path))).to_pylist()
         bad = {_key(r) for r in written if r.get("error") is not None}
@@ -132,9 +201,10 @@ def retry_errors(info: RunInfo, cfg: EvalConfig, world: World | None) -> None:
             continue
         redo = [r for r in rows if _key(r) in bad]
         info.kept[name] = ([_key(r) for r in rows], [r for r in written if _key(r) not in bad])
-        info.shards.append((name, redo))
+        info.shards.extra[name] = redo
         info.retried += len(redo)
-    info.shards.sort(key=lambda s: s[0])
+    todo |= set(info.shards.extra)
+    info.shards.names = [n for n in order if n in todo]
 
 
 def prepare_run(cfg: EvalConfig, out: str | Path, run_id: str | None, resume: bool, commit: str | None = None,
@@ -160,7 +230,7 @@ def prepare_run(cfg: EvalConfig, out: str | Path, run_id: str | None, resume: bo
         {"run_id": run_id, "config_hash": h, "git_commit": info.commit,
          "config": json.loads(json.dumps(asdict(cfg)))}, sort_keys=True).encode())
     done = {n.removesuffix(".parquet") for n in storage.list_names(samples, ".parquet")}
-    info.shards = [(name, rows) for name, rows in plan_shards(cfg, world) if name not in done]
+    info.shards = ShardQueue([n for n in shard_names(cfg, world) if n not in done], lambda: stream_shards(cfg, world))
     if retry:
         retry_errors(info, cfg, world)
     return info
@@ -217,8 +287,9 @@ def run_local(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resum
     if workers > 1 and cfg.planner != "roblm" and len(info.shards) > 1:
         import multiprocessing as mp
         _LOCAL.update(cfg=cfg, planner=planner, sim=sim)   # inherited by the forked workers, not pickled
+        shards = list(info.shards)
         with ProcessPoolExecutor(workers, mp_context=mp.get_context("fork")) as pool:
-            for (name, _), rows in zip(info.shards, pool.map(_fork_shard, [r for _, r in info.shards])):
+            for (name, _), rows in zip(shards, pool.map(_fork_shard, [r for _, r in shards])):
                 write_shard(shard_path(info, name), rows, info, cfg)
                 bar.update(1)
         _LOCAL.clear()

@@ -98,9 +98,16 @@ BOOTSTRAP = ("full_acc", "action_acc", "argument_acc", "success")   # full_acc: 
 RESAMPLES, SEED = 1000, 0
 
 
-def _resampled(v: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """RESAMPLES bootstrap means of `v` (rows drawn with replacement)."""
-    return v[rng.integers(0, len(v), size=(RESAMPLES, len(v)))].mean(axis=1)
+RESAMPLE_CELLS = 1 << 22   # draws held at once (32 MiB): a run of 100k rows is resampled in chunks
+
+
+def bootstrap_means(v: np.ndarray, rng: np.random.Generator, resamples: int = RESAMPLES) -> np.ndarray:
+    """`resamples` (even) bootstrap means of `v` (rows drawn with replacement), drawn an even number of resamples at a time:
+    the generator's stream, hence every interval, is the one a single draw of all of them gives."""
+    n = len(v)
+    step = max(2, RESAMPLE_CELLS // max(n, 1) // 2 * 2)
+    return np.concatenate([v[rng.integers(0, n, size=(min(step, resamples - i), n))].mean(axis=1)
+                           for i in range(0, resamples, step)])
 
 
 def _interval(means: np.ndarray) -> list[float]:
@@ -118,9 +125,9 @@ def intervals(g: pd.DataFrame) -> dict:
             continue
         rng = np.random.default_rng(SEED)
         v = d[c].to_numpy(dtype=float)
-        out["micro"][c] = {"value": round(float(v.mean()), 4), "ci95": _interval(_resampled(v, rng))}
+        out["micro"][c] = {"value": round(float(v.mean()), 4), "ci95": _interval(bootstrap_means(v, rng))}
         types = [x[c].to_numpy(dtype=float) for _, x in d.groupby("task_type")]
-        macro = np.mean([_resampled(x, rng) for x in types], axis=0)
+        macro = np.mean([bootstrap_means(x, rng) for x in types], axis=0)
         out["macro"][c] = {"value": round(float(np.mean([x.mean() for x in types])), 4), "ci95": _interval(macro)}
     return out
 

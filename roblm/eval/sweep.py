@@ -139,18 +139,20 @@ def run_sweep_ray(entries: list[SweepEntry], out, resume: bool, plan, sweep: str
               "actor_init_s": round(max(r["init_s"] for r in starts), 2), "sweep": sweep,
               **({"kept_actors": len(actors), "reused_actors": reused} if plan.keep_minutes else {})}
     task = ray.remote(_ray_shard).options(num_cpus=0, max_retries=plan.retries, retry_exceptions=False)
-    todo = [(e.run_id, name, rows) for e in entries for name, rows in infos[e.run_id].shards]
+    # configuration after configuration, each run's rows read as its shards are submitted
+    todo = ((e.run_id, name, rows) for e in entries for name, rows in infos[e.run_id].shards)
+    pending = next(todo, None)
     left = {e.run_id: len(infos[e.run_id].shards) for e in entries}
     for rid in [r for r, n in left.items() if n == 0]:   # resumed and already complete
         _finish(infos[rid], cfgs[rid], shared | {"shards_s": 0.0})
     limit = plan.max_in_flight or 2 * max(len(sims), *(len(p) for p in pools.values()), 1)
     load = {id(a): 0 for a in actors}
-    bar = bar_for(total=len(todo), desc=f"sweep {sweep} ({len(entries)} runs)", enabled=progress)
+    bar = bar_for(total=sum(left.values()), desc=f"sweep {sweep} ({len(entries)} runs)", enabled=progress)
     running: dict = {}
     begun: dict[str, float] = {}
-    while todo or running:
-        while todo and len(running) < limit:
-            rid, name, rows = todo.pop(0)
+    while pending is not None or running:
+        while pending is not None and len(running) < limit:
+            (rid, name, rows), pending = pending, next(todo, None)
             cfg = cfgs[rid]
             pool = pools.get(planner_group(cfg), [])
             p = min(pool, key=lambda a: load[id(a)]) if pool else None

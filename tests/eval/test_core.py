@@ -15,7 +15,7 @@ from roblm.eval.rows import SAMPLE_SCHEMA, base_row
 from roblm.eval.run import prepare_run, write_shard
 from roblm.eval.summary import aggregate, read_samples
 from roblm.eval.workers import SimulationWorker
-from roblm.planners.base import Planned
+from roblm.planners.base import Planned, Planner
 from tests.conftest import LAYOUTS, SAMPLE
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -234,3 +234,29 @@ def test_feasible_rows_record_candidates_rank_and_steps(prepared_sample, tmp_pat
     with pytest.raises(ValueError, match="--select feasible"):
         EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="expert",
                    select="feasible")
+
+
+class GroundTruth(Planner):
+    """A planner from outside: each sample's ground-truth plan."""
+
+    def plan(self, rows):
+        return [Planned([r["plan"]]) for r in rows]
+
+
+@pytest.mark.parametrize("planner,cut", [("expert", None), ("roblm", 13), ("tests.eval.test_core:GroundTruth", 7)])
+def test_streamed_shards_are_the_cut_shards(prepared_sample, tiny_checkpoint, planner, cut):
+    """The shards a run reads one at a time from the data are the ones cut from every sample at once: names, rows,
+    order; a built-in planner's rows carry its own context and the scene's objects, one from outside all."""
+    from roblm.dataset.prepare import CONTEXT_COLUMNS
+    from roblm.dataset.samples import context_column
+    from roblm.eval.run import plan_shards, shard_names, stream_shards
+    extra = {"checkpoint": str(tiny_checkpoint)} if planner == "roblm" else {}
+    cfg = EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner=planner,
+                     splits=("valid_unseen", "valid_seen"), shard_size=4, max_samples=cut, **extra)
+    cut_whole, streamed = plan_shards(cfg), list(stream_shards(cfg))
+    assert [n for n, _ in streamed] == shard_names(cfg) == [n for n, _ in cut_whole]
+    assert streamed == cut_whole and sum(map(len, (r for _, r in streamed))) > 8
+    contexts = {c for _, rows in streamed for r in rows for c in r if c.startswith("context_")}
+    expected = {"expert": {"context_scene_knowledge_words"},
+                "roblm": {"context_scene_knowledge_words", context_column(cfg.context, cfg.symbols)} - {None}}
+    assert contexts == expected.get(planner, set(CONTEXT_COLUMNS))
