@@ -7,9 +7,11 @@ timings). Writes benchmarks/results/growth.json and docs/img/growth.png.
 The planner is a class from outside (`--planner benchmarks.growth:ReplayPlanner`, run in a planner actor) that
 gives five plans per sample: the ground truth and four corruptions of it, each a row scored and simulated; so the
 train split's 19,970 annotations make 99,850 rows. Its work is a lookup: the figures are the pipeline's (shards,
-actors, rows, simulation, the driver's aggregation). `--max-samples` keeps the split's load order, in which a
-trajectory's annotations lie together: at every size a scene is built once per about 15 rows (a shuffled subset of
-1k would build one per 5 and measure scene building, not growth)."""
+actors, rows, simulation, the driver's aggregation). The train split is written once more with its trajectories
+in a seeded random order, each trajectory's annotations still together (results/bench/growth-data, the rest of the
+prepared folder linked): the first N samples (`--max-samples`) are then a like mix of task types at every size
+(the prepared order is by task type, short look-at plans first), and a scene is built once per about 15 rows at
+every size (shuffling the annotations themselves would build one per 5 at 1k)."""
 from __future__ import annotations
 
 import json
@@ -26,6 +28,7 @@ from roblm.planners.base import Planned, Planner  # noqa: E402
 
 BENCH = ROOT / "results" / "bench"
 DATA = Path(os.environ.get("ROBLM_DATA", BENCH / "data"))
+GROWTH_DATA = BENCH / "growth-data"
 WORK = BENCH / "growth"
 PER_SAMPLE = 5
 SIZES = {"1k": 200, "10k": 2000, "100k": None}   # samples (None: all 19,970), each with PER_SAMPLE rows
@@ -48,10 +51,23 @@ class ReplayPlanner(Planner):
 
 
 def ensure_data() -> Path:
+    """The prepared data with the train split's trajectories in a seeded random order (annotations together)."""
+    import numpy as np
+    import pandas as pd
     if not (DATA / "train.parquet").is_file():
         subprocess.run([sys.executable, "-m", "roblm.cli", "prepare", "--alfred", ALFRED, "--out", DATA,
                         "--no-progress"], check=True, cwd=ROOT)
-    return DATA
+    if not (GROWTH_DATA / "train.parquet").is_file():
+        GROWTH_DATA.mkdir(parents=True, exist_ok=True)
+        for p in DATA.iterdir():
+            if p.name != "train.parquet" and not (GROWTH_DATA / p.name).exists():
+                (GROWTH_DATA / p.name).symlink_to(p.resolve())
+        df = pd.read_parquet(DATA / "train.parquet")
+        trials = df.trial_id.drop_duplicates().to_numpy()
+        rank = dict(zip(np.random.default_rng(0).permutation(trials), range(len(trials))))
+        df = df.assign(_r=df.trial_id.map(rank)).sort_values(["_r", "annotation"], kind="stable").drop(columns="_r")
+        df.to_parquet(GROWTH_DATA / "train.parquet", index=False)
+    return GROWTH_DATA
 
 
 def job(size: str, samples: int | None, data: Path) -> dict:

@@ -130,10 +130,11 @@ def run_variant(variant: str, mode: str, kill_after: float) -> dict:
     t0 = time.perf_counter()
     ray.init(num_cpus=NUM_CPUS, include_dashboard=False, log_to_driver=False)
     t_init, log = time.perf_counter() - t0, {}
-    if variant == "scheduler":
+    if variant.startswith("scheduler"):   # scheduler4: 4 shards in flight instead of 2
         if kill_after:
             killer("SimulationWorker", kill_after, log)
-        info = run_ray(cfg, out.parent, out.name, plan=RayPlan(1, 1), progress=False)
+        plan = RayPlan(1, 1, max_in_flight=4 if variant == "scheduler4" else None)
+        info = run_ray(cfg, out.parent, out.name, plan=plan, progress=False)
         rows, first = info.summary["rows"], info.timings["first_shard_s"]
     else:
         import ray.data
@@ -178,12 +179,13 @@ def main() -> None:
     WORK.mkdir(parents=True, exist_ok=True)
     results: dict = {}
     for mode in MODES:
-        for variant in ("scheduler", "ray_data"):
+        for variant in ("scheduler", "ray_data", "scheduler4"):
             results[f"{variant}/{mode}"] = r = in_process(variant, mode)
             print(r, flush=True)
-        a, b = WORK / f"scheduler-{mode}", WORK / f"ray_data-{mode}"
-        if "error" not in results[f"ray_data/{mode}"]:
-            results[f"ray_data/{mode}"]["rows_identical"] = bool(stable(a).equals(stable(b)))
+        for other in ("ray_data", "scheduler4"):
+            if "error" not in results[f"{other}/{mode}"]:
+                same = stable(WORK / f"scheduler-{mode}").equals(stable(WORK / f"{other}-{mode}"))
+                results[f"{other}/{mode}"]["rows_identical"] = bool(same)
     for variant in ("scheduler", "ray_data"):   # a simulator actor killed 12 s into the greedy run
         results[f"{variant}/greedy-kill"] = r = in_process(variant, "greedy", 12.0)
         print(r, flush=True)

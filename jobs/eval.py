@@ -81,8 +81,9 @@ class EvalOptions:
     generation_threads: int = opt(1, "roblm on CPUs: torch threads of each generation actor (it asks Ray for one CPU "
                                   "whatever this is)")
     simulator_actors: int = opt(1, "simulator actors (each caches trajectories and scenes)")
-    max_in_flight: int = opt(0, "shards submitted at once (0: 2 per actor of the larger pool); more keeps both pools "
-                             "busy when a shard goes back and forth between them (--greedy-first, --replan)")
+    max_in_flight: int = opt(0, "shards submitted at once (0: 2 per actor of the larger pool, 4 in a sweep); more "
+                             "keeps both pools busy when a shard goes back and forth between them (--greedy-first, "
+                             "--replan)")
     actor_start_timeout: float = opt(600.0, "seconds for every actor to be placed and ready; then the job stops "
                                      "naming the resources it asked for and the cluster's")
     gpus_per_actor: float = opt(0.0, "GPUs each planner actor (roblm, llm --llm-backend hf, a planner class; not fd) "

@@ -22,7 +22,7 @@ from roblm.eval.config import EvalConfig, git_commit, now, provenance
 from roblm.eval.replan import replan
 from roblm.eval.rows import base_row, error_fields, sample_table, write_atomic
 from roblm.sim.failures import row_class
-from roblm.eval.summary import action_counts, aggregate, summarize, summary_rows
+from roblm.eval.summary import action_counts, aggregate, run_values, scored, summarize, summary_rows
 from roblm.eval.workers import PlannerWorker, SimulationWorker, inline, needs_world, peak_rss_mb, world_for
 from roblm.planners import is_external, planner_class
 
@@ -245,8 +245,8 @@ def finish_run(info: RunInfo, cfg: EvalConfig) -> dict:
     provenance appended to runs.jsonl."""
     # the columns aggregation reads, and step accuracy counted shard by shard: no process holds every row whole
     t0, kind = time.perf_counter(), planner_class(cfg.planner)
-    df = summary_rows(info.out, kind.summary_columns)
-    info.metrics = aggregate(df)
+    df = scored(summary_rows(info.out, kind.summary_columns))   # scored once, read by every figure below
+    info.metrics = aggregate(df, run_values(info.out))
     write_atomic(pa.Table.from_pandas(info.metrics, preserve_index=False), storage.join(info.out, "metrics.parquet"))
     figures = {**summarize(df, info.metrics, action_counts(info.out)), **kind.summarize(df, cfg)}
     del df

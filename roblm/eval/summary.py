@@ -20,9 +20,10 @@ RUN_COLUMNS = ("run_id", "git_commit", "config_hash", "seed", "context", "symbol
 # What a run's aggregation reads of its rows: the keys, metrics and classes, never the plans, steps or tracebacks,
 # so that a run's summary costs a few numbers and shared strings per row (benchmarks/growth.py: 100k rows);
 # step accuracy per action is counted shard by shard (action_counts).
+# (RUN_COLUMNS, the same in every row, are read from one row: run_values)
 SUMMARY_COLUMNS = ("split", "trial_id", "annotation", "sample", "task", "task_type", "planner", *METRIC_COLUMNS,
                    "gen_seconds", "error", "error_kind", "failure_reason", "failure_class", "goal_at_start", "replan",
-                   "n_replans", *RUN_COLUMNS)
+                   "n_replans")
 ACTION_COLUMNS = ("step_acc", "subtask")
 
 
@@ -59,6 +60,15 @@ def summary_rows(run_dir: str | Path, extra: tuple = ()) -> pd.DataFrame:
     return read_samples(run_dir, [c for c in dict.fromkeys((*SUMMARY_COLUMNS, *extra)) if c in have])
 
 
+def run_values(run_dir: str | Path) -> dict:
+    """RUN_COLUMNS (settings, commit, hash: the same in every row of a run) from its first row."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    samples, names = _shard_names(run_dir)
+    t = pq.read_table(pa.BufferReader(storage.read_bytes(storage.join(samples, names[0]))))
+    return {c: (t[c][0].as_py() if c in t.column_names and t.num_rows else None) for c in RUN_COLUMNS}
+
+
 def action_counts(run_dir: str | Path) -> dict:
     """Per split, for step_acc and subtask: action -> [right, all], counted one shard at a time."""
     import pyarrow as pa
@@ -85,7 +95,10 @@ def action_counts(run_dir: str | Path) -> dict:
 
 def scored(df: pd.DataFrame) -> pd.DataFrame:
     """The metric columns as floats under the rule: 0 in error rows. Where a figure does not exist (nothing
-    simulated, no scene context to check arguments against) it stays NaN, so it is left out, not counted as 0."""
+    simulated, no scene context to check arguments against) it stays NaN, so it is left out, not counted as 0. A
+    table already scored (with is_error) is returned as it is, not copied."""
+    if "is_error" in df.columns:
+        return df
     df = df.copy()
     df["is_error"] = df["error"].notna()
     for c in METRIC_COLUMNS:
@@ -98,7 +111,7 @@ BOOTSTRAP = ("full_acc", "action_acc", "argument_acc", "success")   # full_acc: 
 RESAMPLES, SEED = 1000, 0
 
 
-RESAMPLE_CELLS = 1 << 22   # draws held at once (32 MiB): a run of 100k rows is resampled in chunks
+RESAMPLE_CELLS = 1 << 20   # draws held at once (8 MiB): a run of 100k rows is resampled in chunks
 
 
 def bootstrap_means(v: np.ndarray, rng: np.random.Generator, resamples: int = RESAMPLES) -> np.ndarray:
@@ -137,14 +150,17 @@ def _means(g) -> dict:
             **{c: (round(float(g[c].mean()), 4) if g[c].notna().any() else None) for c in METRIC_COLUMNS}}
 
 
-def aggregate(df: pd.DataFrame) -> pd.DataFrame:
-    """metrics.parquet: per split x task type x planner, from the sample rows."""
+def aggregate(df: pd.DataFrame, run: dict | None = None) -> pd.DataFrame:
+    """metrics.parquet: per split x task type x planner, from the sample rows; `run`: the RUN_COLUMNS values (else
+    the first row's)."""
     if df.empty:
         return pd.DataFrame()
     s = scored(df)
-    s["task_type"] = s["task_type"].fillna("(unknown)")   # a trajectory that could not be read has no type
+    # a trajectory that could not be read has no type; only the columns the figures read are grouped
+    cols = [c for c in ("split", "planner", "is_error", *METRIC_COLUMNS, "gen_seconds") if c in s]
+    narrow = s[cols].assign(task_type=s["task_type"].fillna("(unknown)"))
     rows = []
-    for (split, task_type, planner), g in s.groupby(["split", "task_type", "planner"], dropna=False):
+    for (split, task_type, planner), g in narrow.groupby(["split", "task_type", "planner"], dropna=False):
         ci = intervals(g)["micro"]
         rows.append({"split": split, "task_type": task_type, "planner": planner, **_means(g),
                      **{f"{c}_{end}": (ci[c]["ci95"][k] if c in ci else None)
@@ -152,7 +168,7 @@ def aggregate(df: pd.DataFrame) -> pd.DataFrame:
                      "gen_seconds": float(g["gen_seconds"].mean()) if g["gen_seconds"].notna().any() else None})
     m = pd.DataFrame(rows)
     for col in RUN_COLUMNS:
-        m[col] = df[col].iloc[0]
+        m[col] = run[col] if run is not None else df[col].iloc[0]
     return m
 
 
@@ -181,7 +197,9 @@ def summarize(df: pd.DataFrame, metrics: pd.DataFrame, actions: dict | None = No
     actions = actions if actions is not None else _actions_of(df)
     s = scored(df)
     out: dict = {"rows": len(df), "errors": int(s["is_error"].sum()), "by_split": {}}
-    for split, g in s.groupby("split"):
+    per_split = [c for c in ("split", "task_type", "is_error", *METRIC_COLUMNS, "failure_class", "replan", "n_replans")
+                 if c in s]
+    for split, g in s[per_split].groupby("split"):
         m = metrics[metrics.split == split]
         typed = m[m.task_type != "(unknown)"]
         counts = actions.get(split) or {c: {} for c in ACTION_COLUMNS}
@@ -211,7 +229,8 @@ def summarize(df: pd.DataFrame, metrics: pd.DataFrame, actions: dict | None = No
         at_start = s[s["goal_at_start"].fillna(False).astype(bool)]
         out["goal_at_start"] = {"rows": len(at_start), "trajectories": int(at_start.trial_id.nunique()),
                                 "examples": sorted(set(at_start.split + "/" + at_start.trial_id))[:20]}
-    failed = s[(s["success"] == 0.0)]
+    failed = s.loc[s["success"] == 0.0, [c for c in ("split", "trial_id", "annotation", "sample", "task", "is_error",
+                                                      "error", "error_kind", "failure_reason") if c in s]]
     reasons = Counter(("error: " + r.error_kind) if r.is_error else str(r.failure_reason).split(": ")[-1]
                       for r in failed.itertuples())
     out["failure_reasons"] = dict(reasons.most_common())

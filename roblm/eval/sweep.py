@@ -145,7 +145,9 @@ def run_sweep_ray(entries: list[SweepEntry], out, resume: bool, plan, sweep: str
     left = {e.run_id: len(infos[e.run_id].shards) for e in entries}
     for rid in [r for r, n in left.items() if n == 0]:   # resumed and already complete
         _finish(infos[rid], cfgs[rid], shared | {"shards_s": 0.0})
-    limit = plan.max_in_flight or 2 * max(len(sims), *(len(p) for p in pools.values()), 1)
+    # 4 shards in flight per actor (a job alone: 2): consecutive shards of a sweep belong to configurations that
+    # load the pools unequally (decoding-heavy, selection-heavy, back and forth), and queued calls keep both fed
+    limit = plan.max_in_flight or 4 * max(len(sims), *(len(p) for p in pools.values()), 1)
     load = {id(a): 0 for a in actors}
     bar = bar_for(total=sum(left.values()), desc=f"sweep {sweep} ({len(entries)} runs)", enabled=progress)
     running: dict = {}

@@ -3,6 +3,7 @@ simulators. Each works on one batch of sample rows and is tested so, without Ray
 from __future__ import annotations
 
 import time
+from collections import OrderedDict
 from dataclasses import replace
 
 from roblm.dataset.samples import World, splits_domain
@@ -72,6 +73,13 @@ class PlannerWorker(_Memory):
         return self.planner.more_candidates(rows)
 
 
+# Executable-step counts of plans executed in this process, per sample scene (SimulationWorker._executed): a
+# sweep's configurations that select among the same candidates (greedy first with and without replanning)
+# execute each once.
+_EXECUTED: OrderedDict = OrderedDict()
+EXECUTED_KEPT = 8192   # scenes
+
+
 class SimulationWorker(_Memory):
     """Keeps trajectories and scenes of the splits cached; scores and executes plans (a Ray actor's class)."""
 
@@ -110,11 +118,15 @@ class SimulationWorker(_Memory):
                 continue
             t0 = time.perf_counter()
             try:
-                # a second selection (--greedy-first) has the leading candidates' counts from the first
-                known = dict(zip(p.texts, p.fields.get("candidate_steps_ok") or []))
+                # a second selection (--greedy-first) has the leading candidates' counts from the first, and
+                # plans this process executed in the same scene (another configuration's) are not executed again
+                seen = self._executed(r)
+                known = {**{t: seen[t] for t in p.texts if t in seen},
+                         **dict(zip(p.texts, p.fields.get("candidate_steps_ok") or []))}
                 rank, oks, feasible = select_feasible(self.world.scene(r["split"], r["trial_id"]),
                                                       self.world.trajectory(r["split"], r["trial_id"]), p.texts,
                                                       self.cfg.candidate_cap, self.backend, known)
+                seen.update(zip(p.texts, oks))
             except Exception as e:  # the sample stays a row: an error row
                 out.append(replace(p, texts=[], fields=p.fields | error_fields(e)))
                 continue
@@ -125,6 +137,21 @@ class SimulationWorker(_Memory):
                 "candidates": len(p.texts), "chosen_rank": rank, "candidate_steps_ok": oks, "chosen_feasible": feasible,
                 "select_seconds": p.fields.get("select_seconds", 0.0) + time.perf_counter() - t0}))
         return out
+
+    def _executed(self, r: dict) -> dict:
+        """Executable-step counts of the plans this process executed from the start of a sample's scene, by
+        everything a count depends on (the world's inputs, the trajectory, the candidate cap, the reach rule); the
+        symbolic simulator only: a count is a pure function of those."""
+        if not isinstance(self.backend, SymbolicBackend):
+            return {}
+        c = self.cfg
+        key = (c.alfred, c.layouts, c.data, tuple(c.splits), c.object_types, c.candidate_cap, c.reach, r["split"],
+               r["trial_id"])
+        if key not in _EXECUTED:
+            _EXECUTED[key] = {}
+            while len(_EXECUTED) > EXECUTED_KEPT:
+                _EXECUTED.popitem(last=False)
+        return _EXECUTED[key]
 
     def first_failures(self, rows: list[dict], texts: list[str], executed: list[list[dict]]) -> list[dict | None]:
         """Replanning: per sample, the first step of its plan that fails after the steps carried out (see

@@ -72,5 +72,5 @@ class Planner(ABC):
     @staticmethod
     def summarize(df, cfg=None) -> dict:
         """Planner-specific figures of a run's sample rows (a pandas DataFrame of SUMMARY_COLUMNS and
-        `summary_columns`) for summary.json."""
+        `summary_columns`, the metrics as floats under the error rule: roblm.eval.summary.scored) for summary.json."""
         return {}

@@ -47,15 +47,20 @@ def test_more_candidates_only_where_the_greedy_plan_fails_and_never_the_goal(pre
         raise AssertionError("the selector read the goal")
     real = grounding.goal_conditions
     monkeypatch.setattr(grounding, "goal_conditions", goal_check)
-    from roblm.eval import scoring
+    from roblm.eval import scoring, workers
     from roblm.eval.candidates import select
+    monkeypatch.setattr(workers, "_EXECUTED", type(workers._EXECUTED)())   # no plan executed before in this process
     runs, run = [], scoring.Executor.run
     monkeypatch.setattr(scoring.Executor, "run",
                         lambda self, plan, *a, **k: runs.append(plan) or run(self, plan, *a, **k))
     chosen = select(rows, planner.plan(rows), cfg, planner, sim)
     monkeypatch.setattr(grounding, "goal_conditions", real)
     monkeypatch.setattr(scoring.Executor, "run", run)
-    assert len(runs) == 3 + 2 + 2   # each greedy plan once; then only the new candidates, not the greedy plan again
+    # each greedy plan once; then only the new candidates, not the greedy plan again; and a plan once per scene
+    # (the process keeps executable-step counts: annotations of one trajectory share their candidates' runs)
+    executed = [(0, rows[0]["plan"]), (1, no_goto), (2, "0.PickupObject((")] + \
+        [(i, t) for i in (1, 2) for t in ("0.SliceObject(sofa)", rows[i]["plan"])]
+    assert len(runs) == len({(rows[i]["trial_id"], t) for i, t in executed})
     assert planner.asked == [rows[1]["trial_id"], rows[2]["trial_id"]]   # not the sample whose greedy plan works
     assert [c.fields["candidates"] for c in chosen] == [1, 3, 3]
     assert [c.fields["chosen_rank"] for c in chosen] == [0, 2, 2]
