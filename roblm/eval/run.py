@@ -245,7 +245,8 @@ def finish_run(info: RunInfo, cfg: EvalConfig) -> dict:
     provenance appended to runs.jsonl."""
     # the columns aggregation reads, and step accuracy counted shard by shard: no process holds every row whole
     t0, kind = time.perf_counter(), planner_class(cfg.planner)
-    df = scored(summary_rows(info.out, kind.summary_columns))   # scored once, read by every figure below
+    # scored once, in place (the table is this function's), read by every figure below
+    df = scored(summary_rows(info.out, kind.summary_columns), copy=False)
     info.metrics = aggregate(df, run_values(info.out))
     write_atomic(pa.Table.from_pandas(info.metrics, preserve_index=False), storage.join(info.out, "metrics.parquet"))
     figures = {**summarize(df, info.metrics, action_counts(info.out)), **kind.summarize(df, cfg)}

@@ -93,13 +93,13 @@ def action_counts(run_dir: str | Path) -> dict:
     return out
 
 
-def scored(df: pd.DataFrame) -> pd.DataFrame:
+def scored(df: pd.DataFrame, copy: bool = True) -> pd.DataFrame:
     """The metric columns as floats under the rule: 0 in error rows. Where a figure does not exist (nothing
     simulated, no scene context to check arguments against) it stays NaN, so it is left out, not counted as 0. A
-    table already scored (with is_error) is returned as it is, not copied."""
+    table already scored (with is_error) is returned as it is; `copy=False` scores the table itself."""
     if "is_error" in df.columns:
         return df
-    df = df.copy()
+    df = df.copy() if copy else df
     df["is_error"] = df["error"].notna()
     for c in METRIC_COLUMNS:
         v = df[c].astype("float64").where(~df["is_error"], 0.0)
