@@ -77,8 +77,16 @@ def _streamed(cfg: EvalConfig) -> bool:
 
 
 def _split_file(cfg: EvalConfig, split: str):
+    """A split's prepared Parquet file, open for streaming; a corrupt one is a user's error naming it."""
     import pyarrow.parquet as pq
-    return pq.ParquetFile(Path(storage.local(cfg.data)) / f"{split}.parquet")
+    from roblm.errors import CorruptFile
+    path = Path(storage.local(cfg.data)) / f"{split}.parquet"
+    try:
+        return pq.ParquetFile(path)
+    except (pa.ArrowException, OSError) as e:
+        if isinstance(e, FileNotFoundError):
+            raise
+        raise CorruptFile(path, "Parquet file", e) from e
 
 
 def shard_names(cfg: EvalConfig, world: World | None = None) -> list[str]:
