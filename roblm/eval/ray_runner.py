@@ -33,6 +33,26 @@ def _ray_shard(rows: list[dict], cfg: EvalConfig, planner, sim) -> list[dict]:
     return process_shard(rows, cfg, planner, sim, lambda method, *a: ray.get(method.remote(*a)))
 
 
+def _shard_worker_ready(actors_ready: list) -> int:
+    """A shard task's worker process, started and this module imported, held until the actors are ready."""
+    import os
+    import ray
+    ray.get(actors_ready)
+    return os.getpid()
+
+
+def actors_ready(actors: list, in_flight: int, timeout: float) -> list[dict]:
+    """Each actor's ready() once it is constructed. Meanwhile one shard-task worker per shard in flight starts
+    and imports (a second or two each), so that the first shards do not pay for them."""
+    import ray
+    ready = [a.ready.remote() for a in actors]
+    # the refs go in a list, so the tasks run now and wait inside, each holding its own worker process
+    workers = [ray.remote(_shard_worker_ready).options(num_cpus=0).remote(ready) for _ in range(in_flight)]
+    starts = ray.get(ready, timeout=timeout)
+    ray.get(workers, timeout=timeout)
+    return starts
+
+
 def planner_resources(cfg: EvalConfig, plan: RayPlan) -> dict:
     """What a planner actor asks Ray for: a CPU, and its GPU share (roblm, llm's hf backend, a class; not fd)."""
     res = {"num_cpus": plan.cpus_per_planner_actor}
@@ -173,11 +193,12 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
         planners, sims, planner_res, sim_res = _start_actors(cfg, plan, run_id)
         raw_p, raw_s = planners, sims
         prepared = []
+    limit = plan.max_in_flight or 2 * max(len(planners), len(sims))
     try:
         info = prepare_run(cfg, out, run_id, resume, commit, retry=retry)
         t_cut = time.perf_counter() - t0
         ray.get(prepared, timeout=plan.actor_start_timeout)
-        starts = ray.get([a.ready.remote() for a in raw_s + raw_p], timeout=plan.actor_start_timeout)
+        starts = actors_ready(raw_s + raw_p, limit, plan.actor_start_timeout)
     except ray.exceptions.RayActorError as e:   # an actor that cannot start (THOR without a display, say)
         _kill(raw_s + raw_p)
         raise RuntimeError(f"actors could not start: {e}") from e
@@ -196,7 +217,6 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
     t1 = time.perf_counter()
     # Shard tasks only orchestrate (they wait on actors), so they hold no CPU.
     task = ray.remote(_ray_shard).options(num_cpus=0, max_retries=plan.retries, retry_exceptions=False)
-    limit = plan.max_in_flight or 2 * max(len(planners), len(sims))
     todo = iter(info.shards)   # rows read as shards are submitted, let go once written
     pending = next(todo, None)
     running: dict = {}

@@ -35,20 +35,30 @@ def _shard_names(run_dir) -> tuple[str, list[str]]:
     return samples, names
 
 
+def _shard_table(samples, name: str, columns: list[str] | None):
+    """One shard file's columns (those of `columns` it has) as an Arrow table; a corrupt file said naming it."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    from roblm.errors import CorruptFile
+    path = storage.join(samples, name)
+    try:
+        f = pq.ParquetFile(pa.BufferReader(storage.read_bytes(path)) if storage.is_uri(samples) else path)
+        return f.read(columns=[c for c in columns if c in f.schema_arrow.names] if columns is not None else None)
+    except (pa.ArrowException, OSError) as e:   # ArrowInvalid, a truncated file, ...
+        if isinstance(e, FileNotFoundError):
+            raise
+        raise CorruptFile(path, "Parquet file", e) from e
+
+
 def read_samples(run_dir: str | Path, columns: list[str] | tuple | None = None) -> pd.DataFrame:
-    """A run's sample rows as one table (the same as `pandas.read_parquet(<run>/samples)`); `columns`: only those."""
+    """A run's sample rows as one table (the rows of `pandas.read_parquet(<run>/samples)`); `columns`: only those.
+    Read one shard file at a time: a dataset reader holds every file's buffers at once (100k rows: +120 MiB)."""
+    import pyarrow as pa
     samples, names = _shard_names(run_dir)
     columns = list(columns) if columns is not None else None
-    if not storage.is_uri(samples):
-        try:
-            return pd.read_parquet(samples, columns=columns)
-        except Exception:   # which shard: read them one by one, the corrupt one is named
-            return pd.concat([storage.read_parquet(Path(samples) / n)[columns or slice(None)] for n in names],
-                             ignore_index=True)
-    import pyarrow.dataset as pads
-    fs, path = storage.filesystem(str(samples))
-    return pads.dataset([f"{path}/{n}" for n in names], filesystem=fs, format="parquet"
-                        ).to_table(columns=columns).to_pandas()
+    # a column missing from a shard (or all null there) is filled with nulls of the other shards' type
+    t = pa.concat_tables([_shard_table(samples, n, columns) for n in names], promote_options="permissive")
+    return t.select([c for c in columns if c in t.column_names]).to_pandas() if columns is not None else t.to_pandas()
 
 
 def summary_rows(run_dir: str | Path, extra: tuple = ()) -> pd.DataFrame:

@@ -87,7 +87,7 @@ def run_sweep_ray(entries: list[SweepEntry], out, resume: bool, plan, sweep: str
     run is finished (metrics, summary) as its last shard is written."""
     import ray
 
-    from roblm.eval.ray_runner import _kill, _ray_shard, planner_resources, release_kept, simulator_resources
+    from roblm.eval.ray_runner import _kill, _ray_shard, actors_ready, planner_resources, release_kept, simulator_resources
     from roblm.eval.rows import base_row, error_fields
     from roblm.eval.run import prepare_run, shard_path, write_shard
     from roblm.eval.workers import Routed, SweepWorker
@@ -123,10 +123,13 @@ def run_sweep_ray(entries: list[SweepEntry], out, resume: bool, plan, sweep: str
                      .remote("planner", m, plan.generation_threads) for i in range(plan.planner_actors)]
                  for j, (g, m) in enumerate(groups.items())}
     actors = sims + [a for p in pools.values() for a in p]
+    # 4 shards in flight per actor (a job alone: 2): consecutive shards of a sweep belong to configurations that
+    # load the pools unequally (decoding-heavy, selection-heavy, back and forth), and queued calls keep both fed
+    limit = plan.max_in_flight or 4 * max(len(sims), *(len(p) for p in pools.values()), 1)
     try:
         infos = {e.run_id: prepare_run(e.cfg, out, e.run_id, resume, commit, retry=retry) for e in entries}
         ray.get(prepared, timeout=plan.actor_start_timeout)
-        starts = ray.get([a.ready.remote() for a in actors], timeout=plan.actor_start_timeout)
+        starts = actors_ready(actors, limit, plan.actor_start_timeout)
     except BaseException:   # no actor outlives a sweep that cannot start (kept ones exit when idle)
         if plan.keep_minutes:
             release_kept(actors)
@@ -145,9 +148,6 @@ def run_sweep_ray(entries: list[SweepEntry], out, resume: bool, plan, sweep: str
     left = {e.run_id: len(infos[e.run_id].shards) for e in entries}
     for rid in [r for r, n in left.items() if n == 0]:   # resumed and already complete
         _finish(infos[rid], cfgs[rid], shared | {"shards_s": 0.0})
-    # 4 shards in flight per actor (a job alone: 2): consecutive shards of a sweep belong to configurations that
-    # load the pools unequally (decoding-heavy, selection-heavy, back and forth), and queued calls keep both fed
-    limit = plan.max_in_flight or 4 * max(len(sims), *(len(p) for p in pools.values()), 1)
     load = {id(a): 0 for a in actors}
     bar = bar_for(total=sum(left.values()), desc=f"sweep {sweep} ({len(entries)} runs)", enabled=progress)
     running: dict = {}

@@ -183,6 +183,18 @@ def test_a_run_reads_as_one_table_in_pandas_pyarrow_polars_and_duckdb(prepared_s
     assert duckdb.sql(f"select count(*) from '{samples}/*.parquet'").fetchall() == [(4,)]
 
 
+def test_read_samples_is_pandas_read_of_the_folder_shard_by_shard(prepared_sample, tmp_path):
+    from roblm.errors import CorruptFile
+    samples = _mixed_run(prepared_sample, tmp_path, "shards", 1)
+    whole = pd.read_parquet(samples)
+    pd.testing.assert_frame_equal(read_samples(samples.parent), whole)
+    cols = ["trial_id", "success", "error", "step_acc"]
+    pd.testing.assert_frame_equal(read_samples(samples.parent, cols), whole[cols])
+    (samples / "valid_seen-0001.parquet").write_bytes(b"PAR1 not parquet")
+    with pytest.raises(CorruptFile, match="valid_seen-0001.parquet"):
+        read_samples(samples.parent, cols)
+
+
 def test_micro_and_macro_means_with_bootstrap_intervals():
     from roblm.eval.summary import intervals
     # 90 samples of one type all right, 10 of another all wrong: micro 0.9, macro 0.5
