@@ -194,12 +194,12 @@ def _key(r: dict) -> tuple:
     return (r["split"], r["trial_id"], int(r["annotation"]))
 
 
-def retry_errors(info: RunInfo, cfg: EvalConfig, world: World | None) -> None:
+def retry_errors(info: RunInfo, order: list[str], shards: Iterable[tuple[str, list[dict]]]) -> None:
     """Finished shards' samples with an error row run again (every row of such a sample: its other plans too);
-    the rest of each shard's rows are kept as written."""
+    the rest of each shard's rows are kept as written. `order`: every shard's name; `shards`: every shard."""
     import pyarrow.parquet as pq
-    todo, order = set(info.shards.names), shard_names(cfg, world)
-    for name, rows in stream_shards(cfg, world):
+    todo = set(info.shards.names)
+    for name, rows in shards:
         path = shard_path(info, name)
         if name in todo or not storage.is_file(path):
             continue
@@ -238,9 +238,14 @@ def prepare_run(cfg: EvalConfig, out: str | Path, run_id: str | None, resume: bo
         {"run_id": run_id, "config_hash": h, "git_commit": info.commit,
          "config": json.loads(json.dumps(asdict(cfg)))}, sort_keys=True).encode())
     done = {n.removesuffix(".parquet") for n in storage.list_names(samples, ".parquet")}
-    info.shards = ShardQueue([n for n in shard_names(cfg, world) if n not in done], lambda: stream_shards(cfg, world))
+    if _streamed(cfg):
+        names, source = shard_names(cfg, world), lambda: stream_shards(cfg, world)
+    else:   # every sample is needed first (per trajectory, the validator's first N per type): cut once
+        cut = plan_shards(cfg, world)
+        names, source = [n for n, _ in cut], lambda: iter(cut)
+    info.shards = ShardQueue([n for n in names if n not in done], source)
     if retry:
-        retry_errors(info, cfg, world)
+        retry_errors(info, names, source())
     return info
 
 

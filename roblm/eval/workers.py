@@ -57,6 +57,7 @@ class PlannerWorker(_Memory):
         else:
             planner = make_planner(cfg, world or (world_for(cfg) if needs_world(cfg) else None))
         self.planner = guarded(cfg, planner)
+        self.planner.prepare()
         self.init_seconds = time.time() - self.started
 
     def ready(self) -> dict:
@@ -92,7 +93,47 @@ class SimulationWorker(_Memory):
         if cfg.simulator == "thor":   # starts THOR once per actor; ThorUnavailable names the cause if it cannot
             from roblm.sim.thor import ThorBackend, ThorOptions
             self.backend = ThorBackend(ThorOptions(**cfg.thor, reach=cfg.reach))
+        if self.world is not None:
+            self.floor_plans_ready()
         self.init_seconds = time.time() - self.started
+
+    def floor_plans_ready(self) -> int:
+        """The floor plans of the run's samples (the first --max-samples of each prepared split): each one's layout
+        read and navigation graph built, once per process at start-up (as a model is loaded), not in the first
+        shard that reaches it. How many were built (none without prepared data)."""
+        from roblm.alfred.scene import load_layout
+        from roblm.sim.navigation import navigator
+        built = 0
+        for fp in self._run_floor_plans():
+            try:
+                navigator(fp, load_layout(self.world.builder.layouts, fp).grid)
+                built += 1
+            except Exception:   # a floor plan that cannot be read: its samples' rows say why, when they reach it
+                continue
+        return built
+
+    def _run_floor_plans(self) -> list[str]:
+        # from the prepared samples' column: the trajectories themselves are parsed only when a sample needs one
+        if not self.cfg.data or self.cfg.per_trajectory:
+            return []
+        import pyarrow.parquet as pq
+        from roblm import storage
+        plans: set = set()
+        for s in self.cfg.splits:
+            try:
+                col = pq.read_table(f"{storage.local(self.cfg.data)}/{s}.parquet", columns=["floor_plan"])["floor_plan"]
+            except Exception:   # a split that cannot be read is the run's error to report (plan_shards), not this
+                continue
+            plans.update(col.to_pylist()[:self.cfg.max_samples or None])
+        return sorted(p for p in plans if p)
+        import pyarrow.parquet as pq
+        from roblm import storage
+        try:
+            return {(s, i) for s in self.cfg.splits for i in pq.read_table(
+                f"{storage.local(self.cfg.data)}/{s}.parquet", columns=["trial_id"])["trial_id"].to_pylist()[
+                :self.cfg.max_samples]}
+        except Exception:   # a split that cannot be read is the run's error to report (plan_shards), not this
+            return None
 
     def ready(self) -> dict:
         """Once the actor is constructed (a THOR actor has started its controller): when construction began and

@@ -63,8 +63,15 @@ class GuardedPlanner:
 
     def __init__(self, planner, name: str, timeout: float | None, vocabulary=None):
         self.planner, self.name, self.timeout = planner, name, timeout
-        self.vocabulary = vocabulary   # () -> the domain's object words, read once when first needed
+        self.vocabulary = vocabulary   # () -> the domain's object words, read once (prepare, else when first needed)
         self._domain = None
+
+    def prepare(self) -> None:
+        """Read the domain's words and import the answer mapping now (a planner actor's start-up), not in the first
+        batch, whose samples would be charged the time."""
+        if self.vocabulary is not None and self._domain is None:
+            import roblm.planners.llm.answers  # noqa: F401
+            self._domain = self.vocabulary()
 
     def __getattr__(self, attr):   # ready(), summarize(), a planner's own attributes
         return getattr(self.planner, attr)

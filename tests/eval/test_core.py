@@ -195,6 +195,21 @@ def test_read_samples_is_pandas_read_of_the_folder_shard_by_shard(prepared_sampl
         read_samples(samples.parent, cols)
 
 
+def test_a_simulator_builds_the_navigation_of_its_samples_floor_plans_at_start_up(prepared_sample):
+    from roblm.sim.navigation import navigator
+    rows = pd.read_parquet(prepared_sample / "valid_seen.parquet", columns=["floor_plan"])
+    for n in (None, 1):
+        cfg = EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="expert",
+                         splits=("valid_seen",), max_samples=n)
+        navigator.cache_clear()
+        sim = SimulationWorker(cfg)
+        assert navigator.cache_info().currsize == rows.floor_plan.head(n).nunique() == sim.floor_plans_ready()
+        # the trajectories are still parsed only when a sample needs one
+        r = pd.read_parquet(prepared_sample / "valid_seen.parquet").head(1).to_dict("records")
+        assert sim.score(r, [Planned([r[0]["plan"]])])[0]["success"]
+        assert navigator.cache_info().misses == rows.floor_plan.head(n).nunique()
+
+
 def test_micro_and_macro_means_with_bootstrap_intervals():
     from roblm.eval.summary import intervals
     # 90 samples of one type all right, 10 of another all wrong: micro 0.9, macro 0.5

@@ -191,3 +191,19 @@ def test_the_planners_source_and_settings_are_in_the_hash(on_path, prepared_samp
     assert cfg_for(prepared_sample, "expert").planner_timeout == 0.0
     with pytest.raises(OptionError, match="--planner-timeout"):
         cfg_for(prepared_sample, "myplanners.planners:Echo", planner_timeout=-1.0)
+
+
+def test_a_planner_actor_reads_the_domain_words_at_start_up_not_in_its_first_batch():
+    from roblm.planners.guard import GuardedPlanner
+    read = []
+
+    class Echo:
+        def plan(self, rows):
+            return [r["plan"] for r in rows]
+
+    g = GuardedPlanner(Echo(), "echo", None, lambda: read.append(1) or frozenset({"apple"}))
+    g.prepare()
+    g.prepare()
+    assert read == [1]
+    out = g.plan([{"plan": "0.GotoLocation(apple)", "context_scene_knowledge_words": "[objects = apple]"}])
+    assert read == [1] and out[0].texts
