@@ -6,7 +6,7 @@ import json
 import os
 import re
 import tarfile
-from collections import Counter
+from collections import Counter, OrderedDict
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -270,9 +270,11 @@ class TrajectoryStore(Mapping):
     # save_trajectories writes `asdict` of a Trajectory, whose first fields are trial_id and split
     _KEY = re.compile(r'\{"trial_id":\s*"([^"\\]*)",\s*"split":\s*"([^"\\]*)"')
 
+    PARSED_KEPT = 2048   # parsed trajectories held, the most recently used: an actor's memory stays flat on train
+
     def __init__(self, paths):
         self._raw: dict[tuple[str, str], tuple[str, int, str]] = {}
-        self._parsed: dict[tuple[str, str], Trajectory] = {}
+        self._parsed: OrderedDict[tuple[str, str], Trajectory] = OrderedDict()
         for path in [paths] if isinstance(paths, (str, os.PathLike)) else paths:
             with gzip.open(path, "rt", encoding="utf-8") as f:
                 for n, line in enumerate(f, 1):
@@ -293,13 +295,17 @@ class TrajectoryStore(Mapping):
 
     def __getitem__(self, key: tuple[str, str]) -> Trajectory:
         t = self._parsed.get(key)
-        if t is None:
-            path, n, line = self._raw[key]
-            try:
-                t = trajectory_from_record(self._record(path, n, line))
-            except (KeyError, TypeError, IndexError) as e:
-                raise DataError(f"{path}:{n}", "<record>", f"{type(e).__name__}: {e}") from None
-            self._parsed[key] = t
+        if t is not None:
+            self._parsed.move_to_end(key)
+            return t
+        path, n, line = self._raw[key]
+        try:
+            t = trajectory_from_record(self._record(path, n, line))
+        except (KeyError, TypeError, IndexError) as e:
+            raise DataError(f"{path}:{n}", "<record>", f"{type(e).__name__}: {e}") from None
+        self._parsed[key] = t
+        if len(self._parsed) > self.PARSED_KEPT:
+            self._parsed.popitem(last=False)
         return t
 
     def __iter__(self):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections import OrderedDict
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -123,9 +124,13 @@ def data_error_row(err: DataError, splits) -> dict:
             "data_error": str(err)}
 
 
+SCENES_KEPT = 2048   # a sweep over both validation splits needs about 500
+
+
 @dataclass
 class World:
-    """The splits' trajectories and their initial scenes, built once per trajectory and cached."""
+    """The splits' trajectories and their initial scenes, each built when first needed; the SCENES_KEPT most
+    recently used are kept (a simulator actor's memory stays flat over a split of any size)."""
 
     alfred: str | None
     layouts: str
@@ -139,7 +144,7 @@ class World:
         self.trajectories = evaluation_store(self.alfred, data, self.splits, self.report)
         # the trajectories are read for evidence only where prepare saved none
         self.builder = evaluation_builder(self.layouts, self.object_types, self.trajectories.values(), data)
-        self.scenes: dict = {}
+        self.scenes: OrderedDict = OrderedDict()
 
     def trajectory(self, split: str, trial_id: str) -> Trajectory:
         t = self.trajectories.get((split, trial_id))
@@ -149,9 +154,13 @@ class World:
 
     def scene(self, split: str, trial_id: str) -> Scene:
         key = (split, trial_id)
-        if key not in self.scenes:
-            self.scenes[key] = self.builder.build(self.trajectory(split, trial_id))
-        return self.scenes[key]
+        if key in self.scenes:
+            self.scenes.move_to_end(key)
+            return self.scenes[key]
+        scene = self.scenes[key] = self.builder.build(self.trajectory(split, trial_id))
+        if len(self.scenes) > SCENES_KEPT:
+            self.scenes.popitem(last=False)
+        return scene
 
 
 def load_samples(data: str | None, splits, max_samples: int | None = None, world: World | None = None,

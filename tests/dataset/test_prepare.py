@@ -59,3 +59,18 @@ def test_prepare_keeps_the_trajectories_for_evaluation(prepared_sample, trajecto
     assert evaluation_trajectories(SAMPLE, tmp_path, splits) == valid     # nothing prepared there: read ALFRED
     with pytest.raises(FileNotFoundError, match="no prepared trajectories"):
         evaluation_trajectories(None, tmp_path, splits)
+
+
+def test_a_world_keeps_its_most_recent_trajectories_and_scenes(prepared_sample, trajectories, monkeypatch):
+    """Parsed trajectories and built scenes are bounded caches: one evicted is made again, the same."""
+    import roblm.dataset.samples as samples
+    from roblm.alfred.trajectories import TrajectoryStore
+    monkeypatch.setattr(samples, "SCENES_KEPT", 2)
+    monkeypatch.setattr(TrajectoryStore, "PARSED_KEPT", 2)
+    world = samples.World(None, str(LAYOUTS), str(prepared_sample), ("valid_seen",))
+    keys = sorted(world.trajectories)[:3]
+    first = [world.scene(*k) for k in keys]
+    assert len(world.scenes) == 2 and len(world.trajectories._parsed) == 2 and keys[0] not in world.scenes
+    assert world.scene(*keys[0]) == first[0] and world.trajectory(*keys[0]) == next(
+        t for t in trajectories if (t.split, t.trial_id) == keys[0])
+    assert list(world.scenes) == [keys[2], keys[0]]
