@@ -3,6 +3,7 @@ seconds per row, and the peak resident memory of the driver and of each actor ki
 timings). Writes benchmarks/results/growth.json and docs/img/growth.png.
 
     python benchmarks/growth.py        # ROBLM_DATA, else results/bench/data (made if missing)
+    GROWTH_REPEAT=1 python benchmarks/growth.py   # each size once (default: twice, interleaved; the faster kept)
 
 The planner is a class from outside (`--planner benchmarks.growth:ReplayPlanner`, run in a planner actor) that
 gives five plans per sample: the ground truth and four corruptions of it, each a row scored and simulated; so the
@@ -32,6 +33,10 @@ GROWTH_DATA = BENCH / "growth-data"
 WORK = BENCH / "growth"
 PER_SAMPLE = 5
 SIZES = {"1k": 200, "10k": 2000, "100k": None}   # samples (None: all 19,970), each with PER_SAMPLE rows
+# A shared 2-core VM's speed drifts 10-15% within minutes (one process, the same work: 4.1-4.6 ms a row), as
+# much as the change asked about: each size runs REPEAT times, the sizes interleaved, and its faster run counts
+# (every run is in the file)
+REPEAT = int(os.environ.get("GROWTH_REPEAT", "2"))
 
 
 def variants(plan: str) -> list[str]:
@@ -70,17 +75,17 @@ def ensure_data() -> Path:
     return GROWTH_DATA
 
 
-def job(size: str, samples: int | None, data: Path) -> dict:
+def job(size: str, samples: int | None, data: Path, run_id: str) -> dict:
     env = {**os.environ, "PYTHONPATH": str(ROOT), "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
     cmd = [sys.executable, "jobs/eval.py", "--planner", "benchmarks.growth:ReplayPlanner", "--data", data,
            "--alfred", ALFRED, "--splits", "train", "--planner-actors", "1", "--simulator-actors", "2",
-           "--ray-num-cpus", "3", "--out", WORK, "--run-id", size, "--no-progress"]
+           "--ray-num-cpus", "3", "--out", WORK, "--run-id", run_id, "--no-progress"]
     cmd += ["--max-samples", str(samples)] if samples else []
     r = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
     if r.returncode != 0:
         raise SystemExit(f"{size}: {r.stderr[-3000:]}")
     out = json.loads(r.stdout)
-    t, summary = out["timings"], json.loads((WORK / size / "summary.json").read_text())
+    t, summary = out["timings"], json.loads((WORK / run_id / "summary.json").read_text())
     rows = summary["rows"]
     return {"samples": rows // PER_SAMPLE, "rows": rows, "errors": summary["errors"], "job_s": out["seconds"],
             "startup_s": round(t.get("ray_init_s", 0) + t["actors_s"], 2), "shards_s": t["shards_s"],
@@ -112,17 +117,23 @@ def plot(results: dict, path: Path) -> None:
 def main() -> None:
     data = ensure_data()
     shutil.rmtree(WORK, ignore_errors=True)
-    results = {}
-    for size, samples in SIZES.items():
-        results[size] = job(size, samples, data)
-        print(size, results[size], flush=True)
+    runs: dict = {size: [] for size in SIZES}
+    for r in range(REPEAT):
+        for size, samples in SIZES.items():
+            runs[size].append(job(size, samples, data, f"{size}-{r}"))
+            print(size, r, runs[size][-1], flush=True)
+            shutil.rmtree(WORK / f"{size}-{r}", ignore_errors=True)
+    # time: the faster run; memory: the larger peak of any run
+    results = {size: {**min(rs, key=lambda x: x["shards_s"]), "repeats": rs,
+                      "peak_rss_mb": {k: max(x["peak_rss_mb"][k] for x in rs) for k in rs[0]["peak_rss_mb"]}}
+               for size, rs in runs.items()}
     a, b = results["10k"], results["100k"]
     change = {"ms_per_row_shards": round(b["ms_per_row_shards"] / a["ms_per_row_shards"] - 1, 3),
               "driver_peak_rss": round(b["peak_rss_mb"]["driver"] / a["peak_rss_mb"]["driver"] - 1, 3)}
     if a["ms_per_row_job"] and b["ms_per_row_job"]:
         change["ms_per_row_job"] = round(b["ms_per_row_job"] / a["ms_per_row_job"] - 1, 3)
     plot(results, ROOT / "docs" / "img" / "growth.png")
-    save("growth", {"planner": "benchmarks.growth:ReplayPlanner", "plans_per_sample": PER_SAMPLE,
+    save("growth", {"planner": "benchmarks.growth:ReplayPlanner", "plans_per_sample": PER_SAMPLE, "repeat": REPEAT,
                     "actors": {"planner": 1, "simulator": 2}, "runs": results, "change_10k_to_100k": change})
 
 
