@@ -133,3 +133,16 @@ def read_parquet(path, **kw):
         if isinstance(e, (pa.ArrowException, OSError)):
             raise CorruptFile(path, "Parquet file", e) from e
         raise
+
+
+def parquet_file(path):
+    """pyarrow's ParquetFile of a local file or a store's object, a corrupt one said as a user's error naming it."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    from roblm.errors import CorruptFile
+    try:
+        return pq.ParquetFile(pa.BufferReader(read_bytes(path)) if is_uri(path) else path)
+    except FileNotFoundError:
+        raise
+    except (pa.ArrowException, OSError) as e:   # ArrowInvalid, a truncated file, ...
+        raise CorruptFile(path, "Parquet file", e) from e

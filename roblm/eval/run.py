@@ -78,21 +78,11 @@ def _streamed(cfg: EvalConfig) -> bool:
 
 def _split_file(cfg: EvalConfig, split: str):
     """A split's prepared Parquet file, open for streaming; a corrupt one is a user's error naming it."""
-    import pyarrow.parquet as pq
-    from roblm.errors import CorruptFile
-    path = Path(storage.local(cfg.data)) / f"{split}.parquet"
-    try:
-        return pq.ParquetFile(path)
-    except (pa.ArrowException, OSError) as e:
-        if isinstance(e, FileNotFoundError):
-            raise
-        raise CorruptFile(path, "Parquet file", e) from e
+    return storage.parquet_file(Path(storage.local(cfg.data)) / f"{split}.parquet")
 
 
-def shard_names(cfg: EvalConfig, world: World | None = None) -> list[str]:
-    """plan_shards' names, in its order, from the splits' row counts where shards are streamed."""
-    if not _streamed(cfg):
-        return [name for name, _ in plan_shards(cfg, world)]
+def shard_names(cfg: EvalConfig) -> list[str]:
+    """plan_shards' names, in its order, from the splits' row counts (a streamed run: `_streamed`)."""
     names = []
     for split in cfg.splits:
         n = _split_file(cfg, split).metadata.num_rows
@@ -101,12 +91,9 @@ def shard_names(cfg: EvalConfig, world: World | None = None) -> list[str]:
     return names
 
 
-def stream_shards(cfg: EvalConfig, world: World | None = None) -> Iterator[tuple[str, list[dict]]]:
-    """plan_shards' shards, one at a time: read from the prepared data as they are taken, so that no process
-    holds a split's samples whole (`benchmarks/growth.py`)."""
-    if not _streamed(cfg):
-        yield from plan_shards(cfg, world)
-        return
+def stream_shards(cfg: EvalConfig) -> Iterator[tuple[str, list[dict]]]:
+    """plan_shards' shards of a streamed run (`_streamed`), one at a time: read from the prepared data as they are
+    taken, so that no process holds a split's samples whole (`benchmarks/growth.py`)."""
     contexts = sample_contexts(cfg)
     for split in cfg.splits:
         f = _split_file(cfg, split)
@@ -239,7 +226,7 @@ def prepare_run(cfg: EvalConfig, out: str | Path, run_id: str | None, resume: bo
          "config": json.loads(json.dumps(asdict(cfg)))}, sort_keys=True).encode())
     done = {n.removesuffix(".parquet") for n in storage.list_names(samples, ".parquet")}
     if _streamed(cfg):
-        names, source = shard_names(cfg, world), lambda: stream_shards(cfg, world)
+        names, source = shard_names(cfg), lambda: stream_shards(cfg)
     else:   # every sample is needed first (per trajectory, the validator's first N per type): cut once
         cut = plan_shards(cfg, world)
         names, source = [n for n, _ in cut], lambda: iter(cut)

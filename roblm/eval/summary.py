@@ -37,17 +37,8 @@ def _shard_names(run_dir) -> tuple[str, list[str]]:
 
 def _shard_table(samples, name: str, columns: list[str] | None):
     """One shard file's columns (those of `columns` it has) as an Arrow table; a corrupt file said naming it."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-    from roblm.errors import CorruptFile
-    path = storage.join(samples, name)
-    try:
-        f = pq.ParquetFile(pa.BufferReader(storage.read_bytes(path)) if storage.is_uri(samples) else path)
-        return f.read(columns=[c for c in columns if c in f.schema_arrow.names] if columns is not None else None)
-    except (pa.ArrowException, OSError) as e:   # ArrowInvalid, a truncated file, ...
-        if isinstance(e, FileNotFoundError):
-            raise
-        raise CorruptFile(path, "Parquet file", e) from e
+    f = storage.parquet_file(storage.join(samples, name))
+    return f.read(columns=[c for c in columns if c in f.schema_arrow.names] if columns is not None else None)
 
 
 def read_samples(run_dir: str | Path, columns: list[str] | tuple | None = None) -> pd.DataFrame:
@@ -63,19 +54,13 @@ def read_samples(run_dir: str | Path, columns: list[str] | tuple | None = None) 
 
 def summary_rows(run_dir: str | Path, extra: tuple = ()) -> pd.DataFrame:
     """The columns a run's aggregation reads (SUMMARY_COLUMNS and `extra`), those its shards have."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-    samples, names = _shard_names(run_dir)
-    have = set(pq.read_schema(pa.BufferReader(storage.read_bytes(storage.join(samples, names[0])))).names)
-    return read_samples(run_dir, [c for c in dict.fromkeys((*SUMMARY_COLUMNS, *extra)) if c in have])
+    return read_samples(run_dir, list(dict.fromkeys((*SUMMARY_COLUMNS, *extra))))
 
 
 def run_values(run_dir: str | Path) -> dict:
     """RUN_COLUMNS (settings, commit, hash: the same in every row of a run) from its first row."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
     samples, names = _shard_names(run_dir)
-    t = pq.read_table(pa.BufferReader(storage.read_bytes(storage.join(samples, names[0]))))
+    t = _shard_table(samples, names[0], list(RUN_COLUMNS))
     return {c: (t[c][0].as_py() if c in t.column_names and t.num_rows else None) for c in RUN_COLUMNS}
 
 
@@ -83,11 +68,10 @@ def action_counts(run_dir: str | Path) -> dict:
     """Per split, for step_acc and subtask: action -> [right, all], counted one shard at a time."""
     import pyarrow as pa
     import pyarrow.compute as pc
-    import pyarrow.parquet as pq
     samples, names = _shard_names(run_dir)
     out: dict = defaultdict(lambda: {c: defaultdict(lambda: [0, 0]) for c in ACTION_COLUMNS})
     for n in names:
-        t = pq.read_table(pa.BufferReader(storage.read_bytes(storage.join(samples, n))), columns=["split", *ACTION_COLUMNS])
+        t = _shard_table(samples, n, ["split", *ACTION_COLUMNS])
         for col in ACTION_COLUMNS:
             lists = t[col].combine_chunks()
             flat = pc.list_flatten(lists)

@@ -116,24 +116,16 @@ class SimulationWorker(_Memory):
         # from the prepared samples' column: the trajectories themselves are parsed only when a sample needs one
         if not self.cfg.data or self.cfg.per_trajectory:
             return []
-        import pyarrow.parquet as pq
         from roblm import storage
         plans: set = set()
         for s in self.cfg.splits:
             try:
-                col = pq.read_table(f"{storage.local(self.cfg.data)}/{s}.parquet", columns=["floor_plan"])["floor_plan"]
+                f = storage.parquet_file(f"{storage.local(self.cfg.data)}/{s}.parquet")
+                col = f.read(["floor_plan"])["floor_plan"]
             except Exception:   # a split that cannot be read is the run's error to report (plan_shards), not this
                 continue
             plans.update(col.to_pylist()[:self.cfg.max_samples or None])
         return sorted(p for p in plans if p)
-        import pyarrow.parquet as pq
-        from roblm import storage
-        try:
-            return {(s, i) for s in self.cfg.splits for i in pq.read_table(
-                f"{storage.local(self.cfg.data)}/{s}.parquet", columns=["trial_id"])["trial_id"].to_pylist()[
-                :self.cfg.max_samples]}
-        except Exception:   # a split that cannot be read is the run's error to report (plan_shards), not this
-            return None
 
     def ready(self) -> dict:
         """Once the actor is constructed (a THOR actor has started its controller): when construction began and
