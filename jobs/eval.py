@@ -64,6 +64,9 @@ class EvalOptions:
     reach: str = opt("visible", "what the simulated agent can act on: visible (in the camera's view within 1.5 m, "
                      "as in AI2-THOR) or location (ALFRED's PDDL: what it went to and what lies there)",
                      choices=("visible", "location"))
+    goal_rules: str = opt("alfred", "which objects a goal's type names: alfred (the leaderboard's judge: the type is "
+                          "a substring of the objectId, a Pencil counts for Pen) or exact (the type itself)",
+                          choices=("alfred", "exact"))
     thor_platform: str = opt("auto", "thor: auto (CloudRendering with a GPU, else Linux64 on $DISPLAY), "
                              "CloudRendering or Linux64")
     thor_x_display: str = opt("", "thor: X display for Linux64, e.g. :0")
@@ -159,7 +162,7 @@ class EvalOptions:
             constrained=self.constrained, max_new_tokens=self.max_new_tokens, decoder=self.decoder, candidate_cap=self.candidate_cap, fd_time_limit=self.fd_time_limit,
             validate=self.fd_validate, use_ids=self.use_ids, per_trajectory=self.per_trajectory, seed=self.seed,
             shard_size=self.shard_size, max_samples=self.max_samples or None, simulator=self.simulator,
-            reach=self.reach, thor=thor_options(self) if self.simulator == "thor" else {})
+            reach=self.reach, goal_rules=self.goal_rules, thor=thor_options(self) if self.simulator == "thor" else {})
 
 
 def submitted_job_dir() -> str | None:

@@ -117,6 +117,11 @@ class Scene:
     object_types: tuple[str, ...]             # types present, from -objects.json
     toggled_on: frozenset[str] = frozenset()
     dirty_and_empty: bool = False
+    aliases: dict[str, str] = field(default_factory=dict)   # an id the trajectory's plan spells -> the scene's id
+
+    def canonical(self, oid: str | None) -> str | None:
+        """The scene's id of an object the trajectory's plan names `oid` (one THOR object, one id)."""
+        return self.aliases.get(oid, oid) if oid else oid
 
     def instances(self, word: str) -> list[SceneObject]:
         """Every object whose type word (lowercase type) is `word`."""
@@ -240,6 +245,22 @@ def impossible_starts(traj: Trajectory) -> Callable[[SceneObject, str], bool]:
     return banned
 
 
+def same_place(a: tuple[float, float, float], b: tuple[float, float, float]) -> bool:
+    """Two objectIds' coordinates name one place: they differ by a rounding at most (-00.235 as -00.23 or -00.24;
+    -00.00 and 00.00 are one number)."""
+    return all(abs(x - y) <= 0.0101 for x, y in zip(a, b))
+
+
+@functools.lru_cache(maxsize=256)
+def _fixed_index(layouts: str, floor_plan: str) -> dict[str, tuple[tuple[tuple[float, float, float], str], ...]]:
+    """The layout's receptacles by type, with their positions (what a plan's spelling is matched against)."""
+    out: dict[str, list] = defaultdict(list)
+    for rid in load_layout(layouts, floor_plan).receptacle_poses:
+        t, pos = parse_object_id(rid)
+        out[t].append((pos, rid))
+    return {t: tuple(v) for t, v in out.items()}
+
+
 def _fix_sink_id(rid: str, known: Iterable[str]) -> str:
     # Coordinates of a sink basin give `SinkBasin|...`; THOR names it `Sink|...|SinkBasin`.
     for k in known:
@@ -265,10 +286,11 @@ class SceneBuilder:
 
     def add(self, traj: Trajectory) -> None:
         """Record a trajectory's evidence (containment, receptacles it visits) for its floor plan."""
-        known = self._layout(traj.floor_plan).receptacle_poses
+        fp = traj.floor_plan
+        known = self._layout(fp).receptacle_poses
         for ev in own_evidence(traj):
-            rid = _fix_sink_id(ev.receptacle_id, known)
-            self.evidence[traj.floor_plan].append(Evidence(ev.trial_id, ev.object_id, ev.object_type, ev.position, rid))
+            rid = self.canonical(fp, ev.receptacle_id)
+            self.evidence[fp].append(Evidence(ev.trial_id, ev.object_id, ev.object_type, ev.position, rid))
         loc = None
         for s in traj.steps:
             if s.action == "GotoLocation":
@@ -278,14 +300,45 @@ class SceneBuilder:
             for rid in (s.receptacle_id, s.object_id, source):
                 if loc is not None and rid and "Sliced" not in rid and \
                         self._fixed_type(parse_object_id(rid)[0]):
-                    self.view_poses[traj.floor_plan][_fix_sink_id(rid, known)].add(loc)
+                    self.view_poses[fp][self.canonical(fp, rid)].add(loc)
             for rid in (s.receptacle_id, s.object_id if s.action in ("HeatObject", "CoolObject", "CleanObject") else None):
+                rid = self.canonical(fp, rid)
                 if rid and rid not in known and parse_object_id(rid)[0] not in MOVABLE_RECEPTACLES:
-                    self.extra_receptacles[traj.floor_plan].setdefault(rid, loc)
+                    self.extra_receptacles[fp].setdefault(rid, loc)
             if s.action == "PickupObject" and s.source_receptacle:
-                rid = _fix_sink_id(object_id(*s.source_receptacle), known)
+                rid = self.canonical(fp, object_id(*s.source_receptacle))
                 if rid not in known and s.source_receptacle[0] not in MOVABLE_RECEPTACLES:
-                    self.extra_receptacles[traj.floor_plan].setdefault(rid, loc)
+                    self.extra_receptacles[fp].setdefault(rid, loc)
+
+    def grid(self, floor_plan: str) -> frozenset[tuple[int, int]]:
+        """The floor plan's reachable cells: the layout's, and every cell its trajectories' agent stood on (the
+        layouts omit some: 403 of the 2,471 cells the archive's trajectories stood on)."""
+        stood = {p.grid for ps in self.view_poses.get(floor_plan, {}).values() for p in ps}
+        base = self._layout(floor_plan).grid
+        return base if stood <= base else base | frozenset(stood)
+
+    def canonical(self, floor_plan: str, rid: str | None) -> str | None:
+        """The scene's id of a fixed object a plan spells `rid`: the layout's object of that type at that place (or
+        one an earlier trajectory's plan named), else `rid`. Layout objects are never merged with each other: a
+        double cabinet's two doors lie a centimetre apart and have poses of their own."""
+        if not rid or "Sliced" in rid:
+            return rid
+        layout = self._layout(floor_plan)
+        known = layout.receptacle_poses
+        if rid in known:
+            return rid
+        rid = _fix_sink_id(rid, known)
+        extras = self.extra_receptacles.get(floor_plan, {})
+        if rid in known or rid in extras:
+            return rid
+        try:
+            t, pos = parse_object_id(rid)
+        except (ValueError, IndexError):
+            return rid
+        near = list(_fixed_index(self.layouts, floor_plan).get(t, ()))
+        near += [(parse_object_id(k)[1], k) for k in extras if parse_object_id(k)[0] == t]
+        near = [(sum(abs(x - y) for x, y in zip(p, pos)), k) for p, k in near if same_place(p, pos)]
+        return min(near)[1] if near else rid
 
     def _fixed_type(self, type_: str) -> bool:
         info = self.types.get(type_)
@@ -308,11 +361,12 @@ class SceneBuilder:
         try:
             doc = json.loads(Path(path).read_text())
             for fp, d in doc.items():
-                self.evidence[fp] += [Evidence(t, o, ty, tuple(pos), r, bool(pk)) for t, o, ty, pos, r, pk in d["evidence"]]
                 for rid, p in d["extra_receptacles"].items():
-                    self.extra_receptacles[fp].setdefault(rid, Pose(**p) if p else None)
+                    self.extra_receptacles[fp].setdefault(self.canonical(fp, rid), Pose(**p) if p else None)
+                self.evidence[fp] += [Evidence(t, o, ty, tuple(pos), self.canonical(fp, r), bool(pk))
+                                      for t, o, ty, pos, r, pk in d["evidence"]]
                 for rid, ps in d.get("view_poses", {}).items():
-                    self.view_poses[fp][rid].update(Pose(*p) for p in ps)
+                    self.view_poses[fp][self.canonical(fp, rid)].update(Pose(*p) for p in ps)
         except (OSError, ValueError, KeyError, TypeError) as e:
             raise DataError(str(path), "evidence", f"unreadable scene evidence: {type(e).__name__}: {e}") from e
 
@@ -333,9 +387,14 @@ class SceneBuilder:
             oid = aliases.get(op.object_id, op.object_id)
             if oid not in objects:
                 objects[oid] = self._object(oid, True, layout.approach_pose(op.position), op.type, op.position)
-        # Objects the plan toggles or uses but that object_poses omits (lamps are fixed): add from the plan's ids.
+        # Objects the plan toggles or uses but that object_poses omits (lamps are fixed): add from the plan's ids,
+        # each spelled as the scene spells it (one THOR object, one scene object)
+        spelled = {}
         for s in traj.steps:
-            for oid in (s.object_id, s.receptacle_id):
+            for pid in (s.object_id, s.receptacle_id):
+                oid = pid if not pid or pid in objects else self.canonical(traj.floor_plan, pid)
+                if oid != pid:
+                    spelled[pid] = oid
                 if oid and oid not in objects and "Sliced" not in oid:
                     objects[oid] = self._object(oid, False, layout.approach_pose(parse_object_id(oid)[1]), plans=True)
         containment, source = self.infer_containment(traj, objects, own)
@@ -343,7 +402,8 @@ class SceneBuilder:
         on = frozenset(oid for oid, o in objects.items()
                        if o.toggleable and any(t.get("objectType") == o.type and t.get("isOn") for t in traj.object_toggles))
         return Scene(traj.trial_id, traj.floor_plan, room_type(traj.floor_plan), traj.agent_pose, objects,
-                     containment, source, layout.grid, layout.object_types, on, traj.dirty_and_empty)
+                     containment, source, self.grid(traj.floor_plan), layout.object_types, on, traj.dirty_and_empty,
+                     {k: v for k, v in spelled.items() if v in objects})
 
     def _with_extents(self, floor_plan: str, objects: dict[str, SceneObject], containment: dict[str, str]
                       ) -> dict[str, SceneObject]:
@@ -383,7 +443,7 @@ class SceneBuilder:
         """Containment of each movable object: own evidence, then other trajectories' nearest evidence, then geometry."""
         containment, source = {}, {}
         mine = {e.object_id: e.receptacle_id for e in own_evidence(traj)} if own else {}
-        mine = {k: _fix_sink_id(v, objects) for k, v in mine.items()}
+        mine = {k: self.canonical(traj.floor_plan, _fix_sink_id(v, objects)) for k, v in mine.items()}
         others = [e for e in self.evidence.get(traj.floor_plan, []) if e.trial_id != traj.trial_id]
         ev_pos = np.array([e.position for e in others]) if others else np.zeros((0, 3))
         fixed = [o for o in objects.values() if o.receptacle and not o.movable]

@@ -12,14 +12,19 @@ from roblm.errors import UserError
 from roblm.eval.config import (FD_SEARCH, EvalConfig, OptionError, llm_checkpoint, planner_args, planner_help,
                                planner_timeout, resolve_context)
 from roblm.sim.grounding import DEFAULT_CANDIDATE_CAP
+from roblm.sim.goals import GOAL_RULES
 from roblm.sim.reach import REACH_MODES
 
 REACH_HELP = "visible: in the camera's view within 1.5 m (AI2-THOR); location: ALFRED's PDDL locations"
+GOAL_RULES_HELP = ("which objects a goal's type names: alfred (the leaderboard's judge: the type is a substring of "
+                   "the objectId, so a Pencil counts for Pen and a slice for its whole type) or exact (the type "
+                   "itself); rows keep the other rules' verdict in success_other_rules")
 
 
 def _run_options(p, workers_default: int | None) -> None:
     """The options every preset shares; `--workers` where the planner can fork (not RobLM: it decodes on threads)."""
     p.add_argument("--reach", default="visible", choices=REACH_MODES, help=REACH_HELP)
+    p.add_argument("--goal-rules", default="alfred", choices=GOAL_RULES, help=GOAL_RULES_HELP)
     p.add_argument("--candidate-cap", type=int, default=DEFAULT_CANDIDATE_CAP, help="most candidates tried per step")
     p.add_argument("--max-samples", type=int, default=None, help="only the first N samples of each split")
     if workers_default is not None:
@@ -84,7 +89,7 @@ def register_simulate(sub, common) -> None:
     def run(args) -> int:
         kw = _data_paths(args) | dict(data=args.data, planner="expert", splits=tuple(args.splits.split(",")),
                                       use_ids=args.use_ids, per_trajectory=True, candidate_cap=args.candidate_cap,
-                                      reach=args.reach, max_samples=args.max_samples)
+                                      reach=args.reach, goal_rules=args.goal_rules, max_samples=args.max_samples)
         return run_preset(kw, args, lambda s: {"rows": s["rows"], "errors": s["errors"],
                                                "success": _per_split(s, ("n", "success")),
                                                "failure_reasons": s["failure_reasons"],
@@ -111,7 +116,7 @@ def register_baseline(sub, common) -> None:
                                       per_trajectory=True, fd_time_limit=args.time_limit, fd_search=args.search,
                                       fd_domain=args.domain, validate=not args.no_validate,
                                       validate_per_type=args.validate_per_type, candidate_cap=args.candidate_cap,
-                                      reach=args.reach, max_samples=args.max_samples, shard_size=8)
+                                      reach=args.reach, goal_rules=args.goal_rules, max_samples=args.max_samples, shard_size=8)
         keys = ("problems", "status", "solved_rate", "solved_reach_goal", "validator_simulator_agreement",
                 "seconds_mean", "seconds_p95")
         return run_preset(kw, args, lambda s: {k: s.get(k) for k in keys} | {
@@ -187,7 +192,7 @@ def register_evaluate(sub, common) -> None:
                           top_p=args.top_p, select=args.select, greedy_first=args.greedy_first, replan=args.replan,
                           num_beams=args.num_beams, batch_size=args.batch_size, max_new_tokens=args.max_new_tokens,
                           constrained=args.constrained, decoder=args.decoder, seed=args.seed, simulate=args.simulate,
-                          candidate_cap=args.candidate_cap, reach=args.reach, max_samples=args.max_samples)
+                          candidate_cap=args.candidate_cap, reach=args.reach, goal_rules=args.goal_rules, max_samples=args.max_samples)
         args.workers = 1   # one process: a model decodes on threads
         return run_preset(kw, args, lambda s: {
             "mean_over_task_types": {sp: v["mean_over_task_types"] for sp, v in s["by_split"].items()},

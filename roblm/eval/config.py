@@ -16,6 +16,7 @@ from roblm.dataset.samples import INSTRUCTIONS
 from roblm.sim.grounding import DEFAULT_CANDIDATE_CAP
 from roblm import storage
 from roblm.errors import UserError
+from roblm.sim.goals import GOAL_RULES
 from roblm.sim.reach import REACH_MODES
 
 PLANNER_NAMES = ("roblm", "fd", "expert", "file", "llm")   # roblm.planners.PLANNERS, without importing any planner
@@ -73,6 +74,7 @@ class EvalConfig:
     seed: int = 0
     simulator: str = "symbolic"           # symbolic | thor
     reach: str = "visible"                # roblm.sim.reach.REACH_MODES: what the simulated agent can act on
+    goal_rules: str = "alfred"            # roblm.sim.goals.GOAL_RULES: alfred (the leaderboard's names) or exact
     thor: dict = field(default_factory=dict)   # roblm.sim.thor.ThorOptions fields, for --simulator thor
     shard_size: int = 64
     max_samples: int | None = None
@@ -83,7 +85,8 @@ class EvalConfig:
         for name, value, choices in (("decoding", self.decoding, DECODINGS),
                                      ("context", self.context, CONTEXT_MODES), ("simulator", self.simulator, SIMULATORS),
                                      ("instructions", self.instructions, INSTRUCTIONS), ("select", self.select, SELECTS),
-                                     ("reach", self.reach, REACH_MODES), ("decoder", self.decoder, DECODERS)):
+                                     ("reach", self.reach, REACH_MODES), ("decoder", self.decoder, DECODERS),
+                                     ("goal-rules", self.goal_rules, GOAL_RULES)):
             if value not in choices:
                 raise OptionError(f"--{name} {value!r}: one of {', '.join(choices)}")
         for name in ("num_samples", "shard_size", "candidate_cap", "batch_size", "max_new_tokens", "num_beams"):

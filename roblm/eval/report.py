@@ -29,6 +29,8 @@ def load_run(run_dir: str | Path) -> tuple[str, pd.DataFrame]:
         label += "/ids"
     if r.get("reach") == "location":   # task success under ALFRED's PDDL reach, not the camera's
         label += " [location]"
+    if r.get("goal_rules") == "exact":   # goals name exact types, not the leaderboard's substrings
+        label += " [exact names]"
     return label, df
 
 
@@ -88,7 +90,7 @@ def subtask_table(runs: dict[str, pd.DataFrame]) -> pd.DataFrame:
 
 def failure_table(runs: dict[str, pd.DataFrame]) -> pd.DataFrame:
     """Share of each run's rows per failure class (roblm.sim.failures), per split; goal_at_start: rows whose goal
-    held before any step (a scene defect)."""
+    held before any step (a scene defect); rules_disagree: rows whose success the other goal rules would change."""
     rows = []
     for label, df in runs.items():
         for split in sorted(df.split.unique()):
@@ -96,8 +98,16 @@ def failure_table(runs: dict[str, pd.DataFrame]) -> pd.DataFrame:
             fc = d["failure_class"].fillna("unknown") if "failure_class" in d else pd.Series(["unknown"] * len(d))
             rows.append({"run": label, "split": split, "n": len(d),
                          **{c: float((fc == c).mean()) for c in (*FAILURE_CLASSES, "unknown")},
-                         "goal_at_start": int(d["goal_at_start"].fillna(False).astype(bool).sum()) if "goal_at_start" in d else 0})
+                         "goal_at_start": int(d["goal_at_start"].fillna(False).astype(bool).sum()) if "goal_at_start" in d else 0,
+                         "rules_disagree": _disagree(d)})
     return pd.DataFrame(rows)
+
+
+def _disagree(d: pd.DataFrame) -> int:
+    if "success_other_rules" not in d:
+        return 0
+    ok = d["success_other_rules"].notna() & d["success"].notna()
+    return int((d.loc[ok, "success"].astype(bool) != d.loc[ok, "success_other_rules"].astype(bool)).sum())
 
 
 def speed_table(runs: dict[str, pd.DataFrame]) -> pd.DataFrame:

@@ -22,14 +22,15 @@ SAMPLE_SCHEMA = pa.schema([
     ("task", pa.string()), ("task_type", pa.string()), ("floor_plan", pa.string()), ("source", pa.string()),
     ("planner", pa.string()), ("context", pa.string()), ("symbols", pa.bool_()), ("instructions", pa.string()),
     ("decoding", pa.string()), ("decoder", pa.string()), ("checkpoints", pa.int32()), ("constrained", pa.bool_()), ("use_ids", pa.bool_()), ("reach", pa.string()),
-    ("select", pa.string()), ("greedy_first", pa.bool_()), ("candidates", pa.int32()), ("chosen_rank", pa.int32()),
+    ("goal_rules", pa.string()), ("select", pa.string()), ("greedy_first", pa.bool_()), ("candidates", pa.int32()), ("chosen_rank", pa.int32()),
     ("candidate_steps_ok", pa.list_(pa.int32())), ("chosen_feasible", pa.bool_()), ("select_seconds", pa.float64()),
     ("replan", pa.int32()), ("initial_plan", pa.string()), ("n_replans", pa.int32()), ("replans", pa.list_(_REPLAN)), ("replan_seconds", pa.float64()),
     ("goal", pa.string()),
     ("target_plan", pa.string()), ("generated", pa.string()), ("parsed_plan", pa.string()), ("parsed", pa.bool_()),
     ("args_in_scene", pa.bool_()), ("parse_errors", pa.list_(pa.string())), ("n_steps_pred", pa.int32()),
     ("n_steps_true", pa.int32()), ("action_acc", pa.bool_()), ("argument_acc", pa.bool_()), ("full_acc", pa.bool_()),
-    ("step_acc", _ACTION_OK), ("simulated", pa.bool_()), ("success", pa.bool_()), ("goal_satisfied", pa.int32()),
+    ("step_acc", _ACTION_OK), ("simulated", pa.bool_()), ("success", pa.bool_()), ("success_other_rules", pa.bool_()),
+    ("goal_satisfied", pa.int32()),
     ("goal_total", pa.int32()), ("goal_fraction", pa.float64()), ("sim_steps", pa.list_(_STEP)),
     ("steps_ok", pa.int32()), ("subtask", _ACTION_OK), ("failure_reason", pa.string()), ("low_actions", pa.int32()),
     ("expert_low_actions", pa.int32()), ("path_m", pa.float64()),
@@ -58,7 +59,7 @@ def base_row(r: dict, sample: int, cfg) -> dict:
             "instructions": cfg.instructions if cfg.planner in PROMPTED else "",
             "decoding": cfg.decoding, "decoder": cfg.decoder,
             "checkpoints": (1 + len(cfg.ensemble)) if cfg.planner == "roblm" else 0, "constrained": cfg.constrained, "use_ids": cfg.use_ids, "reach": cfg.reach,
-            "select": cfg.select, "greedy_first": cfg.greedy_first, "replan": cfg.replan,
+            "goal_rules": cfg.goal_rules, "select": cfg.select, "greedy_first": cfg.greedy_first, "replan": cfg.replan,
             "goal": r.get("goal"), "target_plan": r.get("plan"), "simulated": False, "error": None, "error_kind": None}
 
 

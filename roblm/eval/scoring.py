@@ -5,7 +5,7 @@ from dataclasses import asdict, dataclass
 
 from roblm.alfred.trajectories import Trajectory
 from roblm.sim.failures import failure_class, step_diff
-from roblm.sim.goals import goal_conditions
+from roblm.sim.goals import GOAL_RULES, goal_conditions
 from roblm.sim.grounding import DEFAULT_CANDIDATE_CAP, Executor, subtask_success, where
 from roblm.dataset.plan import Plan, parse_plan, plan_accuracy
 from roblm.dataset.samples import scene_words
@@ -40,24 +40,28 @@ class SymbolicBackend:
 
 def simulate_sample(scene: Scene, traj: Trajectory, text: str, truth_text: str,
                     candidate_cap: int = DEFAULT_CANDIDATE_CAP, backend=None, ids=None,
-                    executed: list[dict] | None = None) -> dict:
+                    executed: list[dict] | None = None, goal_rules: str = "alfred") -> dict:
     """Execute a generated plan (words only, multi-candidate grounding) from the trajectory's initial scene.
 
     `backend(scene, traj)` returns a Simulator reset to that state (SymbolicBackend(reach) by default, or
     roblm.sim.thor.ThorBackend); `ids` (StepIds per step) execute a planner's own instance choices, as for Fast
-    Downward's plans; `executed`: the steps carried out before the last replan (Executor.continue_from).
+    Downward's plans; `executed`: the steps carried out before the last replan (Executor.continue_from);
+    `goal_rules`: which objects a goal's type names (roblm.sim.goals), the other rules' verdict kept beside it.
     """
     backend = backend or SymbolicBackend()
     parsed, truth = parse_plan(text), parse_plan(truth_text).plan
     plan, sim = parsed.plan, backend(scene, traj)
     # ALFRED never starts with its goal met: where the reconstructed scene meets it, the scene is wrong
-    at_start = goal_conditions(sim, traj.task_type, traj.pddl_params).success if traj.pddl_params else None
+    pddl = traj.pddl_params
+    at_start = goal_conditions(sim, traj.task_type, pddl, goal_rules).success if pddl else None
     start = list(where(sim))
-    ex = Executor(sim, candidate_cap)
-    ex = ex.continue_from(plan, executed, traj.task_type, traj.pddl_params) if executed \
-        else ex.run(plan, ids, traj.task_type, traj.pddl_params)
+    ex = Executor(sim, candidate_cap, goal_rules=goal_rules)
+    ex = ex.continue_from(plan, executed, traj.task_type, pddl) if executed else ex.run(plan, ids, traj.task_type, pddl)
+    other = next(r for r in GOAL_RULES if r != goal_rules)
+    other_success = goal_conditions(sim, traj.task_type, pddl, other).success if pddl else None
     sub = subtask_success(backend(scene, traj), ex, plan, truth, ids)
-    return {"simulated": True, "success": ex.success, "goal_satisfied": ex.goal.satisfied if ex.goal else None,
+    return {"simulated": True, "success": ex.success, "goal_rules": goal_rules, "success_other_rules": other_success,
+            "goal_satisfied": ex.goal.satisfied if ex.goal else None,
             "goal_total": ex.goal.total if ex.goal else None, "goal_fraction": ex.goal.fraction if ex.goal else 0.0,
             "sim_steps": [asdict(s) | {"args": list(s.args), "pose": list(s.pose)} for s in ex.steps],
             "steps_ok": sum(s.ok for s in ex.steps),

@@ -14,7 +14,7 @@ from roblm.sim.failures import FAILURE_CLASSES
 
 FAILURES_LISTED = 200
 RUN_COLUMNS = ("run_id", "git_commit", "config_hash", "seed", "context", "symbols", "instructions", "decoding",
-               "decoder", "checkpoints", "constrained", "use_ids", "reach")
+               "decoder", "checkpoints", "constrained", "use_ids", "reach", "goal_rules")
 
 
 # What a run's aggregation reads of its rows: the keys, metrics and classes, never the plans, steps or tracebacks,
@@ -23,7 +23,7 @@ RUN_COLUMNS = ("run_id", "git_commit", "config_hash", "seed", "context", "symbol
 # (RUN_COLUMNS, the same in every row, are read from one row: run_values)
 SUMMARY_COLUMNS = ("split", "trial_id", "annotation", "sample", "task", "task_type", "planner", *METRIC_COLUMNS,
                    "gen_seconds", "error", "error_kind", "failure_reason", "failure_class", "goal_at_start", "replan",
-                   "n_replans")
+                   "n_replans", "success_other_rules")
 ACTION_COLUMNS = ("step_acc", "subtask")
 
 
@@ -184,6 +184,17 @@ def _actions_of(df: pd.DataFrame) -> dict:
     return out
 
 
+def rules_disagree(s: pd.DataFrame) -> dict:
+    """Simulated rows whose verdict the other goal rules (roblm.sim.goals.GOAL_RULES) would change: success here
+    and not there (`only_these_rules`), or the reverse (`only_other_rules`)."""
+    d = s[s["success_other_rules"].notna() & s["success"].notna() & ~s["is_error"]]
+    here, there = d["success"].astype(bool), d["success_other_rules"].astype(bool)
+    diff = d[here != there]
+    return {"rows": int(len(diff)), "of": int(len(d)), "only_these_rules": int((here & ~there).sum()),
+            "only_other_rules": int((~here & there).sum()),
+            "examples": sorted(set(diff.split + "/" + diff.trial_id))[:20]}
+
+
 def summarize(df: pd.DataFrame, metrics: pd.DataFrame, actions: dict | None = None) -> dict:
     """summary.json: per split the overall means, the mean over task types (the paper's figure), per task type,
     step accuracy and sub-task success per action; failure reasons; every failed sample. `actions`: action_counts
@@ -219,6 +230,8 @@ def summarize(df: pd.DataFrame, metrics: pd.DataFrame, actions: dict | None = No
                                                     "replans_per_sample": round(float(n.mean()), 4)}
     if "failure_class" in s:
         out["failure_classes"] = failure_counts(s)
+    if "success_other_rules" in s:
+        out["goal_rules_disagree"] = rules_disagree(s)
     if "goal_at_start" in s:   # scenes whose goal holds before any step: a reconstruction defect (docs/analysis.md)
         at_start = s[s["goal_at_start"].fillna(False).astype(bool)]
         out["goal_at_start"] = {"rows": len(at_start), "trajectories": int(at_start.trial_id.nunique()),

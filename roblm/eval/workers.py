@@ -101,12 +101,11 @@ class SimulationWorker(_Memory):
         """The floor plans of the run's samples (the first --max-samples of each prepared split): each one's layout
         read and navigation graph built, once per process at start-up (as a model is loaded), not in the first
         shard that reaches it. How many were built (none without prepared data)."""
-        from roblm.alfred.scene import load_layout
         from roblm.sim.navigation import navigator
         built = 0
         for fp in self._run_floor_plans():
             try:
-                navigator(fp, load_layout(self.world.builder.layouts, fp).grid)
+                navigator(fp, self.world.builder.grid(fp))
                 built += 1
             except Exception:   # a floor plan that cannot be read: its samples' rows say why, when they reach it
                 continue
@@ -215,7 +214,8 @@ class SimulationWorker(_Memory):
                     elif self.cfg.simulate:
                         traj = self.world.trajectory(r["split"], r["trial_id"])
                         row |= simulate_sample(self.world.scene(r["split"], r["trial_id"]), traj, text, r["plan"],
-                                               self.cfg.candidate_cap, self.backend, p.step_ids, p.executed)
+                                               self.cfg.candidate_cap, self.backend, p.step_ids, p.executed,
+                                               self.cfg.goal_rules)
                 except Exception as e:  # a sample that fails is an error row, never a lost sample
                     row |= error_fields(e)
                 out.append(row)

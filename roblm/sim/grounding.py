@@ -150,6 +150,17 @@ def goto_candidates(sim: Simulator, insts: list[str], following: list[PlanStep])
     return list(dict.fromkeys(c for *_, c in sorted(out)))
 
 
+def joining(sim: Simulator) -> set[str]:
+    """Receptacles where the plan already put an object of the type held: a second one goes there too (ALFRED's
+    pick-two goal wants both in one receptacle instance)."""
+    held = sim.holding()
+    if held is None:
+        return set()
+    t = sim.object(held).type
+    return {c for o in sim.object_ids() if o != held and sim.object(o).type == t and sim.moved(o)
+            and (c := sim.container(o)) is not None}
+
+
 def ground_argument(sim: Simulator, word: str, role: str) -> list[str]:
     """Every instance an argument word may mean, best first: reachable ones, then nearest to the agent."""
     a = sim.agent_pose()
@@ -160,15 +171,17 @@ def ground_argument(sim: Simulator, word: str, role: str) -> list[str]:
         cands = [o for o in cands if interaction_pose(sim, o) is not None]
     slices_first = any(sim.object(o).type.endswith("Sliced") for o in cands)
     at = sim.located_at()
+    used = joining(sim) if role in ("receptacle", "goto") else set()
 
     def key(o: str):
         x, _, z = sim.position(o)
         sliced_rank = 0 if (not slices_first or sim.object(o).type.endswith("Sliced")) else 1
         # What lies in the receptacle the agent went to comes first, then anything within reach.
         reach = 0 if role == "goto" else (0 if o in at or sim.top(o) in at else 1 if sim.reachable(o) else 2)
-        # Objects to pick that the plan already moved come last: a plan rarely undoes its own work.
-        moved = role != "receptacle" and sim.moved(o)
-        return (sliced_rank, moved, reach, round(math.hypot(x - a.x, z - a.z), 6), o)
+        # Objects to pick that the plan already moved come last: a plan rarely undoes its own work. An object to
+        # slice, or a (movable) receptacle to put into, that it moved comes first: it was moved for that.
+        moved = (not sim.moved(o)) if role in ("slice", "receptacle") else sim.moved(o)
+        return (sliced_rank, moved, o not in used, reach, round(math.hypot(x - a.x, z - a.z), 6), o)
     return sorted(cands, key=key)
 
 
@@ -269,10 +282,22 @@ def post_condition(sim: Simulator, step: PlanStep) -> bool:
     return False
 
 
+def picked_later(step: PlanStep, later) -> str | None:
+    """For a walk to slice `x`: the receptacle word where the plan will pick `x` (a slice) up afterwards, if it says."""
+    word, where = step.args[0], None
+    for st in later:
+        if st.action == "GotoLocation":
+            where = st.args[0]
+        elif st.action == "PickupObject" and st.args[0] == word:
+            return where
+    return None
+
+
 def candidates(sim: Simulator, step: PlanStep, ids: StepIds | None, fresh: bool = False,
-               following: list[PlanStep] = ()) -> list[str]:
+               following: list[PlanStep] = (), later: list[PlanStep] = ()) -> list[str]:
     """Instances to try for a step; `fresh` leaves out objects the plan already moved; `following` are the steps
-    after a GotoLocation up to the next one (where to stand depends on what comes there)."""
+    after a GotoLocation up to the next one (where to stand depends on what comes there), `later` the steps after
+    those."""
     if ids is not None:
         if step.action == "GotoLocation":
             return [] if ids.location is None else [f"loc|{ids.location.grid[0]}|{ids.location.grid[1]}|"
@@ -284,7 +309,7 @@ def candidates(sim: Simulator, step: PlanStep, ids: StepIds | None, fresh: bool 
         return [inst] if inst and sim.present(inst) else []
     if step.action in APPLIANCE:
         return appliances(sim, step.action)
-    role = {"GotoLocation": "goto", "PutObject": "receptacle"}.get(step.action, "object")
+    role = {"GotoLocation": "goto", "PutObject": "receptacle", "SliceObject": "slice"}.get(step.action, "object")
     out = ground_argument(sim, step.args[-1] if step.action == "PutObject" else step.args[0], role)
     if step.action == "SliceObject":
         out = [o for o in out if not sim.object(o).type.endswith("Sliced")]
@@ -293,6 +318,13 @@ def candidates(sim: Simulator, step: PlanStep, ids: StepIds | None, fresh: bool 
     if fresh and step.action == "PickupObject":
         out = [o for o in out if not sim.moved(o)]
     if step.action == "GotoLocation":
+        if following and following[0].action in ("SliceObject", "PutObject") and \
+                following[0].args[-1] == step.args[0]:
+            # the walk to what the plan moved to use it there; to slice, the one lying where the plan will pick
+            # the slice up
+            there = picked_later(step, later) if following[0].action == "SliceObject" else None
+            out = sorted(out, key=lambda o: (not sim.moved(o),
+                                             there is not None and sim.object(sim.top(o)).word != there))
         out = goto_candidates(sim, out, list(following))
     return out
 
@@ -317,6 +349,7 @@ class Executor:
     candidate_cap: int = DEFAULT_CANDIDATE_CAP
     search_budget: int = 256   # GotoLocation candidates tried in the backtracking search, per plan
     fresh: bool = False        # during lookahead: first try plans that leave moved objects alone
+    goal_rules: str = "alfred"  # roblm.sim.goals.GOAL_RULES: which objects a goal's type names
 
     def _apply(self, step: PlanStep, inst: str, ids: StepIds | None) -> ActionResult:
         if ids is not None and step.action == "GotoLocation" and ids.location is not None:
@@ -374,7 +407,8 @@ class Executor:
         tried = 0
         for fresh in ((True, False) if sid is None else (False,)):
             self.fresh = fresh
-            for inst in candidates(sim, step, sid, following=[st for _, st, _ in seg])[: self.candidate_cap]:
+            for inst in candidates(sim, step, sid, following=[st for _, st, _ in seg], later=after(segs, k))[
+                    : self.candidate_cap]:
                 if budget[0] <= 0:
                     self.fresh = False
                     return None
@@ -393,14 +427,14 @@ class Executor:
         self.fresh = False
         return None
 
-    def _goto(self, i: int, step: PlanStep, sid: StepIds | None, seg) -> list[StepOutcome]:
+    def _goto(self, i: int, step: PlanStep, sid: StepIds | None, seg, later=()) -> list[StepOutcome]:
         """A GotoLocation candidate is right when the steps up to the next GotoLocation succeed from there."""
         sim = self.sim
         snap = sim.save()
         tried, best = 0, None
         for fresh in ((True, False) if sid is None else (False,)):
             self.fresh = fresh
-            cands = candidates(sim, step, sid, following=[st for _, st, _ in seg])[: self.candidate_cap]
+            cands = candidates(sim, step, sid, following=[st for _, st, _ in seg], later=later)[: self.candidate_cap]
             for inst in cands:
                 tried += 1
                 start = sim.counters()[0]
@@ -438,7 +472,7 @@ class Executor:
         """Execute every step (a failed step has no effect and the rest still run); then check the goal."""
         t0 = time.perf_counter()
         steps = list(plan.steps)
-        sids = located(steps, ids)
+        sids = located(steps, ids, self.sim.scene)
         segs, i = [], 0
         while i < len(steps):   # a segment: a step (usually GotoLocation) and the steps up to the next one
             j = i + 1
@@ -456,12 +490,12 @@ class Executor:
             # No grounding makes every step succeed: greedy, best effort per segment, every step reported.
             self.sim.restore(snap)
             out = []
-            for i, step, sid, seg in segs:
+            for k, (i, step, sid, seg) in enumerate(segs):
                 if step.action == "GotoLocation":
-                    out += self._goto(i, step, sid, seg)
+                    out += self._goto(i, step, sid, seg, after(segs, k))
                 else:
                     out += self._segment([(i, step, sid)] + seg)
-        goal = goal_conditions(self.sim, task_type, pddl) if task_type and pddl else None
+        goal = goal_conditions(self.sim, task_type, pddl, self.goal_rules) if task_type and pddl else None
         low, path = self.sim.counters()
         return Execution(out, goal, low, path, time.perf_counter() - t0)
 
@@ -487,11 +521,19 @@ class Executor:
         return Execution(out, rest.goal, rest.low_actions, rest.path_m, time.perf_counter() - t0)
 
 
-def located(steps, ids: list[StepIds] | None) -> list[StepIds | None]:
-    """Per step, the planner's instances, or None where the grounding chooses (a GotoLocation without a pose)."""
+def after(segs: list, k: int) -> list[PlanStep]:
+    """The plan's steps after segment k."""
+    return [st for _, first, _, seg in segs[k + 1:] for st in (first, *(x for _, x, _ in seg))]
+
+
+def located(steps, ids: list[StepIds] | None, scene=None) -> list[StepIds | None]:
+    """Per step, the planner's instances as the scene spells them (Scene.canonical), or None where the grounding
+    chooses (a GotoLocation without a pose)."""
     if not ids:
         return [None] * len(steps)
-    return [None if s is not None and st.action == "GotoLocation" and s.location is None else s
+    canon = scene.canonical if scene is not None else (lambda oid: oid)
+    return [None if s is None or st.action == "GotoLocation" and s.location is None
+            else replace(s, object_id=canon(s.object_id), receptacle_id=canon(s.receptacle_id))
             for st, s in zip(steps, ids)]
 
 
@@ -511,7 +553,7 @@ def subtask_success(sim: Simulator, execution: Execution, plan: Plan, truth: Pla
     `ids` are the instances the execution used, if it used any."""
     out = []
     replay = Executor(sim)
-    ids = located(plan.steps, ids)
+    ids = located(plan.steps, ids, sim.scene)
     for k, gt in enumerate(truth.steps):
         o = execution.steps[k] if k < len(execution.steps) else None
         if o is not None and o.ok:

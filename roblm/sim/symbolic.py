@@ -215,8 +215,9 @@ class SymbolicSimulator(Simulator):
             return fail("not_open")
         s = self.state
         cool = s.cool
-        if self.objects[oid].type == "Fridge":  # ALFRED's env cools what is in a fridge when it closes
-            cool = cool | {k for k, p in s.parent.items() if p == oid}
+        if self.objects[oid].type == "Fridge":
+            # ALFRED's env cools what is in a fridge when it closes: what is there now, not slices yet to be cut
+            cool = cool | self._inside(oid)
         return self._count(opened=s.opened - {oid}, cool=cool)
 
     def pickup(self, oid: str) -> ActionResult:

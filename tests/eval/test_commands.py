@@ -53,6 +53,10 @@ def test_simulate_writes_a_run_with_a_row_per_trajectory(tmp_path):
     assert s["rows"] == 28 and s["errors"] == 0 and all(v["success"] == 1.0 for v in s["by_split"].values())
     df = read_samples(out)
     assert len(df) == 28 and df.success.all() and (df.goal_fraction == 1.0).all() and df.use_ids.all()
+    # ALFRED's judge by default; the exact rules' verdict beside it, and the summary counts where they differ
+    assert (df.goal_rules == "alfred").all() and df.success_other_rules.notna().all()
+    assert s["goal_rules_disagree"]["of"] == 28 and s["goal_rules_disagree"]["rows"] == int(
+        (df.success != df.success_other_rules).sum())
     assert df.sim_steps.iloc[0][0]["action"] == "GotoLocation" and (df.steps_ok == df.n_steps_true).all()
     assert df.groupby(["split", "trial_id"]).size().max() == 1
     prov = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
@@ -65,6 +69,13 @@ def test_simulate_writes_a_run_with_a_row_per_trajectory(tmp_path):
     assert main(["simulate", "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--splits", "valid_seen,valid_unseen", "--use-ids",
                  "--out", str(out), "--no-progress", "--resume"]) == 0
     assert len((out / "runs.jsonl").read_text().splitlines()) == 2   # every attempt recorded
+
+
+def test_goal_rules_are_part_of_a_runs_identity():
+    kw = dict(data=None, alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="expert", per_trajectory=True)
+    assert EvalConfig(**kw).hash() != EvalConfig(**kw, goal_rules="exact").hash()
+    with pytest.raises(ValueError, match="goal-rules"):
+        EvalConfig(**kw, goal_rules="loose")
 
 
 def test_baseline_on_the_sample(tmp_path):
@@ -112,6 +123,7 @@ def test_report_renders_the_runs_of_every_command(evaluate_run, prepared_sample,
     (["baseline", "--time-limit", "0"], "time-limit 0"),
     (["simulate", "--data", "/nonexistent"], "--data: /nonexistent not found"),
     (["simulate", "--workers", "0"], "--workers 0"),
+    (["simulate", "--goal-rules", "loose"], "invalid choice: 'loose'"),
 ])
 def test_bad_options_exit_2_before_work(args, says, tmp_path, capsys):
     with pytest.raises(SystemExit) as e:

@@ -2,7 +2,9 @@
 import re
 
 from roblm.planners.fd.validate import validate_plan
-from roblm.planners.fd.solver import find_domain, solve, solve_trajectory, to_high_level
+from dataclasses import replace
+
+from roblm.planners.fd.solver import _convert, find_domain, solve, solve_trajectory, to_high_level
 from roblm.sim.grounding import Executor
 from roblm.planners.fd.pddl import fd_domain, problem
 from roblm.dataset.plan import parse_plan
@@ -50,6 +52,28 @@ def test_solve_convert_and_execute_with_fd_instances(builder, plate_traj):
     assert ok is True and msg == "VALID"
     bad, _ = validate_plan(fd_domain(DOMAIN), res.problem, res.fd_plan[:-1])   # the last put left out
     assert bad is False
+
+
+def test_look_at_goals_want_the_agent_at_the_lit_lamp(builder, trajectories):
+    """ALFRED's goal (gen/goal_library.py): holding the object at the lamp's location. With the lamp on from the
+    start, Fast Downward must still end there; its plan then meets ALFRED's judge (the lamp in view) in both modes."""
+    looks = [t for t in trajectories if t.task_type == "look_at_obj_in_light"]
+    for t in looks:
+        scene = builder.build(t)
+        lamp = next(o for o in scene.objects.values() if o.type == t.pddl_params["toggle_target"])
+        scene = replace(scene, toggled_on=scene.toggled_on | {lamp.object_id})
+        prob = problem(scene, t, builder.types)
+        assert "(atLocation agent1 ?x)" in prob.text.split("(:goal")[1]
+        res = solve(fd_domain(DOMAIN), prob.text, 30)
+        assert res.solved, res.message
+        steps = _convert(res.fd_plan, prob)
+        assert not any(s.action == "ToggleObject" for s, _ in steps)   # already on
+        for reach in ("visible", "location"):
+            ids = [i for _, i in steps] if reach == "location" else [replace(i, location=None) for _, i in steps]
+            ex = Executor(SymbolicSimulator(scene, reach)).run(to_high_level(res.fd_plan, prob), ids, t.task_type,
+                                                                t.pddl_params)
+            assert ex.success, (t.task, reach, ex.failure_reason, res.fd_plan)
+    assert len(looks) >= 5
 
 
 def test_pruned_problem_keeps_what_the_goal_needs(builder, plate_traj):

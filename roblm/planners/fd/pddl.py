@@ -192,7 +192,8 @@ def _parent(var: str, parent: str) -> str:
 
 
 def goal(traj: Trajectory) -> str:
-    """ALFRED's goal for the task type (sliced targets: the whole object, sliced, stands for a slice)."""
+    """ALFRED's goal for the task type (gen/goal_library.py; sliced targets: the whole object, sliced, stands for
+    a slice): pick two wants both objects in one receptacle, look at wants the agent at the lit lamp's location."""
     p, t = traj.pddl_params, traj.task_type
     obj = p["object_target"].removesuffix("Sliced")
     sliced = " (isSliced ?o)" if p.get("object_sliced") else ""
@@ -201,13 +202,13 @@ def goal(traj: Trajectory) -> str:
         return f"(exists (?o - object ?r - receptacle) (and (objectType ?o {obj}Type) {_parent('?r', parent)} (inReceptacle ?o ?r){sliced}))"
     if t == "pick_two_obj_and_place":
         s2 = sliced.replace("?o", "?o2")
-        return (f"(exists (?o ?o2 - object ?r ?r2 - receptacle) (and (objectType ?o {obj}Type) (objectType ?o2 {obj}Type) "
-                f"(not (= ?o ?o2)) {_parent('?r', parent)} {_parent('?r2', parent)} (inReceptacle ?o ?r) "
-                f"(inReceptacle ?o2 ?r2){sliced}{s2}))")
+        return (f"(exists (?o ?o2 - object ?r - receptacle) (and (objectType ?o {obj}Type) (objectType ?o2 {obj}Type) "
+                f"(not (= ?o ?o2)) {_parent('?r', parent)} (inReceptacle ?o ?r) "
+                f"(inReceptacle ?o2 ?r){sliced}{s2}))")
     if t == "look_at_obj_in_light":
         lamp = p["toggle_target"]
-        return (f"(exists (?o ?l - object) (and (objectType ?o {obj}Type) (holds agent1 ?o) (objectType ?l {lamp}Type) "
-                f"(isOn ?l){sliced}))")
+        return (f"(exists (?o ?l - object ?x - location) (and (objectType ?o {obj}Type) (holds agent1 ?o) "
+                f"(objectType ?l {lamp}Type) (isOn ?l) (objectAtLocation ?l ?x) (atLocation agent1 ?x){sliced}))")
     if t in ("pick_clean_then_place_in_recep", "pick_heat_then_place_in_recep", "pick_cool_then_place_in_recep"):
         prop = {"pick_clean_then_place_in_recep": "isClean", "pick_heat_then_place_in_recep": "isHot",
                 "pick_cool_then_place_in_recep": "isCool"}[t]

@@ -3,6 +3,7 @@ into the high-level format that every planner is scored and simulated in."""
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -122,6 +123,11 @@ def _convert(fd_plan: list[str], prob: Problem) -> list[tuple[PlanStep, StepIds]
             goto = None
         if step is not None:
             steps.append((step, ids))
+    if goto is not None:   # a walk at the end: ALFRED's look-at goal wants the agent at the lit lamp's location
+        there = re.findall(rf"\((?:objectAtLocation|receptacleAtLocation) (\S+) {re.escape(goto)}\)", prob.text)
+        lamp = next((n for n in there if f"(toggleable {n})" in prob.text), there[0] if there else None)
+        if lamp is not None:
+            steps.append((PlanStep("GotoLocation", (w(lamp),)), StepIds(location=prob.locations.get(goto))))
     return steps
 
 
