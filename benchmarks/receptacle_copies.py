@@ -48,7 +48,7 @@ def main() -> None:
     trajs = evaluation_trajectories(str(ALFRED), data, splits, SkipReport())
     builder = evaluation_builder(str(ALFRED / "layouts"), "", trajs, data)
     per_split, plans_with, layout_pairs, types, examples = Counter(), Counter(), Counter(), Counter(), []
-    fridges = Counter()
+    fridges, plans_of = Counter(), set()
     for t in trajs:
         scene = builder.build(t)
         layout_ids = set(builder._layout(t.floor_plan).receptacle_poses)
@@ -58,6 +58,7 @@ def main() -> None:
                                                sum(o.type == "Fridge" for o in scene.objects.values()))
         if plan:
             plans_with[t.split] += 1
+            plans_of.add((t.split, t.floor_plan))
             types.update(parse_object_id(a)[0] for a, _ in plan)
             if len(examples) < 20:
                 examples.append({"trial": f"{t.split}/{t.trial_id}", "floor_plan": t.floor_plan, "pairs": plan[:3]})
@@ -70,8 +71,10 @@ def main() -> None:
         "scenes_with_copies": dict(plans_with),
         "valid_scenes_with_copies": sum(plans_with[s] for s in valid),
         "valid_scenes": sum(per_split[s] for s in valid),
+        "valid_floor_plans_with_copies": len({fp for s, fp in plans_of if s in valid}),
+        "floor_plans_with_copies": len({fp for _, fp in plans_of}),
         "copied_types": dict(types.most_common()),
-        "floor_plans_with_two_fridges": sorted(fp for (s, fp), n in fridges.items() if n > 1),
+        "floor_plans_with_two_fridges": sorted({fp for (s, fp), n in fridges.items() if n > 1}),
         "scenes_with_layout_pairs": dict(layout_pairs),
         "examples": examples, "example_floor_plans": floor_plans, "seconds": round(time.time() - t0, 1)})
 
