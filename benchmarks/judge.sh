@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Issue 33 (success as ALFRED's judge gives it): every figure of benchmarks/README.md's "ALFRED's judge" section.
-# Usage: bash benchmarks/judge.sh [BEFORE_COMMIT]   (default 6132b69, the last commit before the judge)
+# Usage: [CKPT=<roblm checkpoint>] bash benchmarks/judge.sh [BEFORE_COMMIT]   (default 6132b69, the commit before)
 # Writes benchmarks/results/fidelity/{expert,check,fd}_*.json (ALFRED's judge, both reach modes) and
 # benchmarks/results/receptacle_copies_{before,after}.json; run outputs go to $WORK (default results/judge).
 set -euo pipefail
@@ -27,3 +27,12 @@ cp "$ROOT/benchmarks/receptacle_copies.py" benchmarks/
 ROBLM_DATA=data ROBLM_ALFRED="$A" python -c "import runpy, sys; sys.path.insert(0, '.'); sys.argv = ['copies', '--label', 'before']
 runpy.run_path('benchmarks/receptacle_copies.py', run_name='__main__')"
 cp benchmarks/results/receptacle_copies_before.json "$ROOT/benchmarks/results/"
+# one RobLM checkpoint (CKPT=<folder>, e.g. make demo's results/demo/model-none) scored by both codes: same plans
+if [ -n "${CKPT:-}" ]; then
+  CK=$(cd "$CKPT" && pwd)
+  run_old evaluate --checkpoint "$CK" --data data --simulate --alfred "$A" --layouts "$A/layouts" \
+    --out "$ROOT/$WORK/out/roblm_before" --no-progress --summary-json "$ROOT/benchmarks/results/judge_roblm_before.json" >/dev/null
+  cd "$ROOT"
+  roblm evaluate --checkpoint "$CK" --data "$WORK/data" --simulate --alfred "$A" --layouts "$A/layouts" \
+    --out "$WORK/out/roblm_after" --no-progress --summary-json benchmarks/results/judge_roblm_after.json >/dev/null
+fi
