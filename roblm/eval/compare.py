@@ -28,6 +28,20 @@ def mcnemar_exact(b: int, c: int) -> float:
     return min(1.0, 2 * tail)
 
 
+def mcnemar_log10(b: int, c: int) -> float:
+    """log10 of McNemar's exact p, from the integers (the float p underflows past ~1000 discordant pairs)."""
+    n = b + c
+    if n == 0:
+        return 0.0
+    tail2 = 2 * sum(math.comb(n, k) for k in range(min(b, c) + 1))
+    return min(0.0, math.log10(tail2) - n * math.log10(2))
+
+
+def mcnemar(b: int, c: int) -> dict:
+    """only A / only B, p to 4 significant digits (never rounded to 0 while it is a float), its exact log10."""
+    return {"only_a": b, "only_b": c, "p": float(f"{mcnemar_exact(b, c):.4g}"), "log10_p": round(mcnemar_log10(b, c), 4)}
+
+
 def paired_difference(a: np.ndarray, b: np.ndarray, rng: np.random.Generator) -> dict:
     """Mean of b - a over paired samples, with the 95% interval of RESAMPLES paired bootstrap resamples."""
     d = b.astype(float) - a.astype(float)
@@ -49,7 +63,7 @@ def _group(a: pd.DataFrame, b: pd.DataFrame) -> dict:
                      "difference": paired_difference(va, vb, rng)}
     sa, sb = a["success"].fillna(0).to_numpy() > 0, b["success"].fillna(0).to_numpy() > 0
     only_a, only_b = int((sa & ~sb).sum()), int((~sa & sb).sum())
-    out["success"]["mcnemar"] = {"only_a": only_a, "only_b": only_b, "p": round(mcnemar_exact(only_a, only_b), 6)}
+    out["success"]["mcnemar"] = mcnemar(only_a, only_b)
     return out
 
 
@@ -130,8 +144,12 @@ def compare(run_dirs: list[str], out: str, intersect: bool = False) -> dict:
     return result
 
 
-def _p(p: float) -> str:
-    return "< 1e-300" if p == 0 else f"{p:.3g}"   # 2^-n underflows past ~1000 discordant pairs
+def _p(mc: dict) -> str:
+    """McNemar's p for reading: the float, or where it underflowed (past ~1000 discordant pairs) from log10_p."""
+    if mc["p"] > 0 or "log10_p" not in mc:
+        return f"{mc['p']:.3g}" if mc["p"] > 0 else "< 1e-300"
+    exp = math.floor(mc["log10_p"])
+    return f"{10 ** (mc['log10_p'] - exp):.2g}e{exp}"
 
 
 def _fmt(g: dict, metric: str) -> str:
@@ -168,7 +186,7 @@ def render(r: dict) -> str:
             for name, x in list(g["by_task_type"].items()) + [("**all**", g["all"])]:
                 mc = x["success"]["mcnemar"]
                 lines.append(f"| {name} | {x['n']} | {x['success']['a']:.3f} | {x['success']['b']:.3f} | "
-                             f"{_fmt(x, 'success')} | {_p(mc['p'])} ({mc['only_a']} / {mc['only_b']}) | "
+                             f"{_fmt(x, 'success')} | {_p(mc)} ({mc['only_a']} / {mc['only_b']}) | "
                              f"{x['exact_match']['a']:.3f} | {x['exact_match']['b']:.3f} | {_fmt(x, 'exact_match')} |")
             lines.append("")
     lines += ["![per task type differences](compare.png)", ""]
@@ -215,7 +233,7 @@ def register_cli(sub) -> None:
         r = compare(args.runs, args.out, args.intersect)
         for c in r["comparisons"]:
             o = c["overall"]
-            print(f"{c['b']} - {c['a']}: success {_fmt(o, 'success')} (McNemar p {_p(o['success']['mcnemar']['p'])}),"
+            print(f"{c['b']} - {c['a']}: success {_fmt(o, 'success')} (McNemar p {_p(o['success']['mcnemar'])}),"
                   f" exact match {_fmt(o, 'exact_match')}, n {o['n']}")
         print(Path(args.out) / "compare.md")
         return 0
