@@ -42,6 +42,10 @@ class EvalOptions:
     force_context: bool = opt(False, "allow --context/--symbols/--instructions other than the checkpoint was trained with")
     decoding: str = opt("greedy", "greedy, sample or beam", choices=("greedy", "sample", "beam"))
     num_samples: int = opt(1, "sample: plans per goal")
+    top_k: int = opt(10, "sample: top-k (the paper: 10)")
+    top_p: float = opt(0.9, "sample: nucleus p (the paper: 0.9); the llm planner sends it as top_p")
+    num_beams: int = opt(4, "beam: beams")
+    batch_size: int = opt(64, "roblm: prompts per generation batch")
     constrained: bool = opt(False, "grammar- and scene-constrained decoding")
     max_new_tokens: int = opt(256, "longest plan, in tokens (roblm; the llm planner sends it as max_tokens)")
     decoder: str = opt("roblm", "greedy and sample: roblm's loop (one model call per choice: the tokens the plan "
@@ -157,7 +161,8 @@ class EvalOptions:
             llm=self.llm if self.planner == "llm" else {}, checkpoint=self.checkpoint or None,
             ensemble=tuple(c for c in self.ensemble.split(",") if c), splits=tuple(self.splits.split(",")),
             context=self.context, symbols=self.symbols, instructions=self.instructions, decoding=self.decoding,
-            num_samples=self.candidates or self.num_samples, select=self.select,
+            num_samples=self.candidates or self.num_samples, top_k=self.top_k, top_p=self.top_p,
+            num_beams=self.num_beams, batch_size=self.batch_size, select=self.select,
             greedy_first=self.greedy_first, replan=self.replan,
             constrained=self.constrained, max_new_tokens=self.max_new_tokens, decoder=self.decoder, candidate_cap=self.candidate_cap, fd_time_limit=self.fd_time_limit,
             validate=self.fd_validate, use_ids=self.use_ids, per_trajectory=self.per_trajectory, seed=self.seed,

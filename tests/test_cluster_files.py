@@ -64,3 +64,20 @@ def test_dockerfile_installs_the_tested_versions():
     pins = dict(line.split("==") for line in (CLUSTER / "constraints.txt").read_text().splitlines()
                 if "==" in line and not line.startswith("#"))
     assert {"torch", "transformers", "ray", "up-fast-downward", "pyarrow", "pandas"} <= set(pins)
+
+
+def test_jobs_eval_takes_the_sampling_options_roblm_evaluate_takes(prepared_sample):
+    """--top-p, --top-k, --num-beams and --batch-size reach the run's configuration (docs/planners.md names --top-p)."""
+    spec = importlib.util.spec_from_file_location("jobs_eval", ROOT / "jobs" / "eval.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    from tests.conftest import LAYOUTS, SAMPLE
+    o, _ = mod.parse(["--planner", "expert", "--data", str(prepared_sample), "--alfred", str(SAMPLE),
+                      "--layouts", str(LAYOUTS), "--top-p", "0.5", "--top-k", "3", "--num-beams", "2",
+                      "--batch-size", "8", "--local"])
+    c = o.config
+    assert (c.top_p, c.top_k, c.num_beams, c.batch_size) == (0.5, 3, 2, 8)
+    d, _ = mod.parse(["--planner", "expert", "--data", str(prepared_sample), "--alfred", str(SAMPLE),
+                      "--layouts", str(LAYOUTS), "--local"])
+    assert (d.config.top_p, d.config.top_k, d.config.num_beams, d.config.batch_size) == (0.9, 10, 4, 64)
