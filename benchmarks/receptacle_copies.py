@@ -19,6 +19,7 @@ from benchmarks.common import ALFRED, save  # noqa: E402
 
 
 def near(a, b) -> bool:
+    # roblm.alfred.scene.same_place, written here: the script also measures checkouts from before it existed
     return all(abs(x - y) <= 0.0101 for x, y in zip(a, b))
 
 

@@ -163,7 +163,7 @@ def plan_id_aliases(traj: Trajectory) -> dict[str, str]:
     for pid in plan_ids - poses.keys():
         t, (x, y, z) = parse_object_id(pid)
         for o in traj.object_poses:
-            if o.type == t and all(abs(a - b) <= 0.0101 for a, b in zip(o.position, (x, y, z))):
+            if o.type == t and same_place(o.position, (x, y, z)):
                 out[o.object_id] = pid
                 break
     return out

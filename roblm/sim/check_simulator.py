@@ -2,18 +2,16 @@
 from __future__ import annotations
 
 import json
+import math
 import random
 import time
 from collections import defaultdict
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable
 
-import math
-from dataclasses import replace
-
 from roblm.alfred.trajectories import SkipReport, Trajectory
-from roblm.sim.grounding import Executor, StepIds
+from roblm.sim.grounding import Executor, StepIds, located
 from roblm.dataset.plan import Plan, PlanStep
 from roblm.sim.failures import FAILURE_CLASSES, failure_class
 from roblm.sim.goals import GOAL_RULES, check_rules, goal_conditions
@@ -210,8 +208,7 @@ def pick_two_split(plan: Plan, scene: Scene, rng: random.Random, traj: Trajector
     second put's receptacle and the walk before it changed; words cannot say which instance)."""
     if traj is None or traj.task_type != "pick_two_obj_and_place" or traj.pddl_params.get("object_sliced"):
         return None   # sliced: the expert cuts where it put the objects, so the slices lie in one receptacle anyway
-    ids = [replace(i, object_id=scene.canonical(i.object_id), receptacle_id=scene.canonical(i.receptacle_id))
-           for i in StepIds.of(traj)]
+    ids = located(plan.steps, StepIds.of(traj), scene)   # as the scene spells them (every expert walk has a pose)
     puts = [i for i, s in enumerate(plan.steps) if s.action == "PutObject"]
     if len(puts) < 2 or len(ids) != len(plan.steps):
         return None
@@ -223,7 +220,7 @@ def pick_two_split(plan: Plan, scene: Scene, rng: random.Random, traj: Trajector
     others = sorted(o.object_id for o in scene.objects.values()
                     if o.type == t and o.object_id != first and not o.movable and o.pose is not None)
     g = next((i for i in range(k - 1, -1, -1) if plan.steps[i].action == "GotoLocation"), None)
-    if not others or g is None:
+    if not others or g is None or ids[g] is None:
         return None
     other = rng.choice(others)
     ids[k] = replace(ids[k], receptacle_id=other)

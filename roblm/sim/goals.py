@@ -10,14 +10,12 @@ from __future__ import annotations
 from collections import defaultdict
 from dataclasses import dataclass
 
+from roblm.alfred.trajectories import TASK_TYPES
 from roblm.sim.base import Simulator, holders
 
 # alfred: a goal's type names every object whose objectId contains it (the leaderboard's substring test: a Pencil
 # counts for Pen, a slice for its whole type); exact: the object's type must be the goal's.
 GOAL_RULES = ("alfred", "exact")
-TASK_TYPES = ("pick_and_place_simple", "pick_two_obj_and_place", "look_at_obj_in_light",
-              "pick_clean_then_place_in_recep", "pick_heat_then_place_in_recep", "pick_cool_then_place_in_recep",
-              "pick_and_place_with_movable_recep")
 _MARKED = {"pick_clean_then_place_in_recep": "cleaned", "pick_heat_then_place_in_recep": "heated",
            "pick_cool_then_place_in_recep": "cooled"}
 
@@ -152,15 +150,7 @@ def goal_conditions(sim: Simulator, task_type: str, pddl: dict, rules: str = "al
     """Goal-condition counts as ALFRED's judge gives them (env/tasks.py), on the simulator's state."""
     if task_type not in TASK_TYPES:
         raise ValueError(f"unknown task type {task_type!r}")
-    lamps = None
-    if task_type == "look_at_obj_in_light":   # only the lamps' visibility is read
-        lamp = targets(pddl)["toggle"]
-        lamps = {o for o in sim.object_ids() if lamp and (lamp in o if rules == "alfred" else
-                                                           sim.object(o).type.lower() == lamp.lower())}
-    return judge(thor_metadata(sim, lamps if lamps is not None else set()), env_marks(sim), task_type, pddl,
-                 check_rules(rules))
-
-
-def success_by_rules(sim: Simulator, task_type: str, pddl: dict) -> dict[str, bool]:
-    """Success under each rule set (where the name rules would change a verdict)."""
-    return {r: goal_conditions(sim, task_type, pddl, r).success for r in GOAL_RULES}
+    # the judge reads `visible` of toggleable objects only (the lamp of a look-at goal)
+    look = task_type == "look_at_obj_in_light"
+    toggles = {o for o in sim.object_ids() if sim.object(o).toggleable} if look else set()
+    return judge(thor_metadata(sim, toggles), env_marks(sim), task_type, pddl, check_rules(rules))

@@ -157,7 +157,7 @@ def joining(sim: Simulator) -> set[str]:
     if held is None:
         return set()
     t = sim.object(held).type
-    return {c for o in sim.object_ids() if o != held and sim.object(o).type == t and sim.moved(o)
+    return {c for o in sim.instances(sim.object(held).word) if o != held and sim.object(o).type == t and sim.moved(o)
             and (c := sim.container(o)) is not None}
 
 

@@ -78,6 +78,24 @@ def test_goal_rules_are_part_of_a_runs_identity():
         EvalConfig(**kw, goal_rules="loose")
 
 
+def test_a_row_keeps_the_other_goal_rules_verdict(trajectories, builder):
+    """A pencil held in the lamp's light: the leaderboard counts it for Pen (alfred), `exact` does not; each row
+    says both."""
+    from roblm.dataset.plan import Plan
+    from roblm.eval.scoring import simulate_sample
+    t = next(t for t in trajectories if t.task == "look_at_obj_in_light-Pen-None-DeskLamp-323")
+    truth = Plan.of(t).text()
+    pencil = truth.replace("(pen)", "(pencil)")
+    assert pencil != truth
+    scene = builder.build(t)
+    a = simulate_sample(scene, t, pencil, truth, goal_rules="alfred")
+    e = simulate_sample(scene, t, pencil, truth, goal_rules="exact")
+    assert all(s["ok"] for s in a["sim_steps"])
+    assert (a["goal_rules"], a["success"], a["success_other_rules"]) == ("alfred", True, False)
+    assert (e["goal_rules"], e["success"], e["success_other_rules"]) == ("exact", False, True)
+    assert (e["goal_satisfied"], e["goal_total"]) == (1, 2)   # the lamp on in view; no pen held
+
+
 def test_baseline_on_the_sample(tmp_path):
     out = tmp_path / "fd"
     assert main(["baseline", "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--splits", "valid_seen",

@@ -84,6 +84,5 @@ def test_no_scene_holds_two_copies_of_one_receptacle(trajectories, builder):
                     assert a.object_id in layout and b.object_id in layout, (t.trial_id, a.object_id, b.object_id)
         # the plan's own spellings resolve to the scene's objects
         for s in t.steps:
-            for oid in (s.receptacle_id,):
-                if oid:
-                    assert scene.canonical(oid) in scene.objects, (t.trial_id, oid)
+            if s.receptacle_id:
+                assert scene.canonical(s.receptacle_id) in scene.objects, (t.trial_id, s.receptacle_id)
