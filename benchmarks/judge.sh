@@ -15,6 +15,8 @@ mkdir -p "$WORK"
 # expert replay (words and ids), corruptions, Fast Downward (solved and simulated; the validator is left out)
 REACHES="visible location" PARTS="expert check fd" FD_VALIDATE=0 ROBLM_DATA="$WORK/data" WORK="$WORK/out" \
   bash benchmarks/fidelity.sh
+# roblm's verdicts against ALFRED's own env/tasks.py on every validation final state of the replays above
+ROBLM_DATA="$WORK/data" python benchmarks/judge_differential.py
 # receptacle copies in every scene of train + valid: this code, and the code before (a worktree of BEFORE with
 # its own prepared evidence; the script runs inside it, so it imports that roblm)
 ROBLM_DATA="$WORK/data" python benchmarks/receptacle_copies.py --label after
