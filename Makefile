@@ -16,11 +16,17 @@ LAYOUTS ?= $(or $(ROBLM_LAYOUTS),$(ALFRED)/layouts)
 RUN ?= demo
 OUT ?= results/$(RUN)
 
+LLAMA_CMAKE ?= -DGGML_NATIVE=OFF -DLLAMA_BUILD_TESTS=OFF -DLLAMA_BUILD_EXAMPLES=OFF
+
 .PHONY: install data demo prepare expert model test bench
 install: $(OWN_VENV)
 	@echo "roblm installs into $$($(PY) -c 'import sys; print(sys.prefix, "(Python", sys.version.split()[0] + ")")')"
 	$(PY) -m pip install -q torch==2.13.0
-	$(PY) -m pip install -q -c cluster/constraints.txt -e '.[test]'
+	@# llama-cpp-python (the JSON-schema server of the tests) builds from source once (pip caches the wheel)
+	CMAKE_ARGS="$(LLAMA_CMAKE)" CMAKE_BUILD_PARALLEL_LEVEL=$$(nproc) \
+		$(PY) -m pip install -q -c cluster/constraints.txt -e '.[test]'
+	@# xgrammar without its triton requirement (a 1 GB GPU compiler its CPU path never imports)
+	$(PY) -m pip install -q --no-deps -c cluster/constraints.txt xgrammar apache-tvm-ffi
 
 $(VENV)/bin/python:
 	python3 -m venv $(VENV)

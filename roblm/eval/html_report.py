@@ -61,7 +61,9 @@ def _sample(i: int, run: int, r, context: str | None) -> dict:
     steps = []
     for s in (r.sim_steps if r.sim_steps is not None else []):
         pose = list(s["pose"]) if s.get("pose") is not None and len(s["pose"]) else None
-        steps.append([int(bool(s["ok"])), s["reason"] or "", s["instance"] or "", pose])
+        walk = s.get("path")
+        walk = [round(float(v), 3) for v in walk] if walk is not None and len(walk) else None
+        steps.append([int(bool(s["ok"])), s["reason"] or "", s["instance"] or "", pose, walk])
     aligned = alignment(pred_plan, truth_plan)
     touched = {}
     for s in steps:
@@ -78,6 +80,10 @@ def _sample(i: int, run: int, r, context: str | None) -> dict:
             "type": text(r.task_type) or "(unknown)", "fp": text(r.floor_plan), "cls": text(r.failure_class) or "unknown",
             "success": ok(r.success), "em": ok(r.full_acc), "goal": text(r.goal) or "", "context": context,
             "generated": r.generated if isinstance(r.generated, str) and r.generated != r.parsed_plan else None,
+            # an llm's or a file's answer as it came, how it was read, and the sentences the reader skipped
+            "answer": text(getattr(r, "completion", None)), "form": text(getattr(r, "answer_form", None)),
+            "skipped": [str(e) for e in (getattr(r, "answer_errors", None) if getattr(r, "answer_errors", None)
+                                         is not None else [])],
             "pred": pred, "truth": truth, "aligned": aligned, "steps": steps,
             "start": list(r.start_pose) if r.start_pose is not None and len(r.start_pose) else None,
             "touched": list(touched.values()), "reason": text(r.failure_reason) or "", "error": text(r.error),

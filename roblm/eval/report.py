@@ -119,31 +119,57 @@ def speed_table(runs: dict[str, pd.DataFrame]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+PLOTTED = (("full_acc", "full-plan accuracy"), ("success", "task success"))
+
+
 def plot(runs: dict[str, pd.DataFrame], path: Path) -> None:
-    """Exact match per task type and split, one bar per run, with 95% bootstrap intervals as error bars."""
+    """Full-plan accuracy and task success per task type and split, one bar per run, with 95% bootstrap intervals
+    as error bars; one legend under the panels, clear of every bar."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     splits = sorted({s for df in runs.values() for s in df.split.unique()})
     metrics = {label: aggregate(df) for label, df in runs.items()}
-    fig, axes = plt.subplots(len(splits), 1, figsize=(12, 3.8 * len(splits)), squeeze=False)
+    fig, axes = plt.subplots(len(splits), len(PLOTTED), figsize=(16, 3.6 * len(splits) + 0.9), squeeze=False)
     width = 0.8 / max(1, len(runs))
-    for ax, split in zip(axes[:, 0], splits):
-        for k, (label, m) in enumerate(metrics.items()):
-            d = m[m.split == split].set_index("task_type").reindex(TASK_ORDER)
-            vals = d["full_acc"].to_numpy(dtype=float)
-            err = [vals - d["full_acc_ci_low"].to_numpy(dtype=float), d["full_acc_ci_high"].to_numpy(dtype=float) - vals]
-            ax.bar([i + k * width for i in range(len(TASK_ORDER))], vals, width, yerr=err, capsize=2, label=label)
-        ax.set_xticks([i + width * (len(runs) - 1) / 2 for i in range(len(TASK_ORDER))])
-        ax.set_xticklabels([t.replace("_", " ").replace("then place in recep", "& place") for t in TASK_ORDER],
-                           rotation=15, fontsize=8)
-        ax.set_ylim(0, 1.05)
-        ax.set_ylabel("full-plan accuracy (95% CI)")
-        ax.set_title(split)
-        ax.legend(fontsize=8, ncol=min(4, len(runs)))
-    fig.tight_layout()
+    for row, split in zip(axes, splits):
+        for ax, (col, name) in zip(row, PLOTTED):
+            for k, (label, m) in enumerate(metrics.items()):
+                d = m[m.split == split].set_index("task_type").reindex(TASK_ORDER)
+                vals = d[col].to_numpy(dtype=float)
+                err = [vals - d[f"{col}_ci_low"].to_numpy(dtype=float), d[f"{col}_ci_high"].to_numpy(dtype=float) - vals]
+                ax.bar([i + k * width for i in range(len(TASK_ORDER))], vals, width, yerr=err, capsize=2, label=label,
+                       color=f"C{k}")
+            ax.set_xticks([i + width * (len(runs) - 1) / 2 for i in range(len(TASK_ORDER))])
+            ax.set_xticklabels([t.replace("_", " ").replace("then place in recep", "& place").replace("pick and place ", "")
+                                for t in TASK_ORDER], rotation=20, fontsize=7, ha="right")
+            ax.set_ylim(0, 1.05)
+            ax.set_ylabel(f"{name} (95% CI)", fontsize=8)
+            ax.set_title(f"{split}: {name}", fontsize=9)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=min(4, len(runs)), fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.04 + 0.03 * ((len(runs) - 1) // 4), 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def answer_table(runs: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """For runs whose plans are answers read by roblm (`--planner llm`, `file`): per split, how many answers came
+    in each form (roblm.planners.llm.answers.FORMS), how many had sentences skipped, and how many sentences."""
+    from roblm.planners.llm.answers import FORMS
+    rows = []
+    for label, df in runs.items():
+        if "answer_form" not in df or df["answer_form"].isna().all():
+            continue
+        for split in sorted(df.split.unique()):
+            d = df[df.split == split]
+            forms = d["answer_form"].fillna("none")
+            errs = d["answer_errors"] if "answer_errors" in d else pd.Series([None] * len(d), index=d.index)
+            n_err = errs.map(lambda e: 0 if e is None or (isinstance(e, float) and pd.isna(e)) else len(e))
+            rows.append({"run": label, "split": split, "answers": len(d),
+                         **{f: int((forms == f).sum()) for f in FORMS if (forms == f).any() or f == "unmapped"},
+                         "with skipped sentences": int((n_err > 0).sum()), "sentences skipped": int(n_err.sum())})
+    return pd.DataFrame(rows).fillna(0)
 
 
 def failure_plot(runs: dict[str, pd.DataFrame], path: Path) -> None:
@@ -192,6 +218,13 @@ def report(run_dirs: list[str], out: str | None = None, html: bool = False, layo
                   "Value [95% bootstrap interval, 1000 resamples within task types]; full_acc is the plan's exact match.",
                   "", _md(iv), ""]
     fails, subs, speed = failure_table(runs), subtask_table(runs), speed_table(runs)
+    answers = answer_table(runs)
+    if not answers.empty:
+        tables.append(("How the answers were read", answers))
+        parts += ["## How the answers were read", "",
+                  "Answers per form the reader found (docs/planners.md), and those with sentences it skipped "
+                  "(`answer_errors`: an open, close or look step, a sentence with no action, parts read as one step).",
+                  "", _md(answers), ""]
     tables += [("Why plans failed (share of rows per failure class)", fails), ("Sub-task success per action type", subs),
                ("Speed", speed)]
     parts += ["## Why plans failed", "", "Share of rows per failure class (docs/analysis.md): " +

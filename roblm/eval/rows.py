@@ -11,7 +11,8 @@ from roblm import storage
 
 _STEP = pa.struct([("index", pa.int32()), ("action", pa.string()), ("args", pa.list_(pa.string())),
                    ("ok", pa.bool_()), ("reason", pa.string()), ("instance", pa.string()),
-                   ("candidates", pa.int32()), ("low_actions", pa.int32()), ("pose", pa.list_(pa.float64()))])
+                   ("candidates", pa.int32()), ("low_actions", pa.int32()), ("pose", pa.list_(pa.float64())),
+                   ("path", pa.list_(pa.float64()))])
 _REPLAN = pa.struct([("step", pa.int32()), ("action", pa.string()), ("args", pa.list_(pa.string())),
                      ("reason", pa.string()), ("banned", pa.string()), ("plan", pa.string())])
 _ACTION_OK = pa.list_(pa.struct([("action", pa.string()), ("ok", pa.bool_())]))

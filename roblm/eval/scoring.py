@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-from roblm.alfred.trajectories import Trajectory
+from roblm.alfred.trajectories import Pose, Trajectory
 from roblm.sim.failures import failure_class, step_diff
 from roblm.sim.goals import GOAL_RULES, goal_conditions
 from roblm.sim.grounding import DEFAULT_CANDIDATE_CAP, Executor, subtask_success, where
@@ -63,13 +63,29 @@ def simulate_sample(scene: Scene, traj: Trajectory, text: str, truth_text: str,
     return {"simulated": True, "success": ex.success, "goal_rules": goal_rules, "success_other_rules": other_success,
             "goal_satisfied": ex.goal.satisfied if ex.goal else None,
             "goal_total": ex.goal.total if ex.goal else None, "goal_fraction": ex.goal.fraction if ex.goal else 0.0,
-            "sim_steps": [asdict(s) | {"args": list(s.args), "pose": list(s.pose)} for s in ex.steps],
+            "sim_steps": [asdict(s) | {"args": list(s.args), "pose": list(s.pose), "path": p}
+                          for s, p in zip(ex.steps, walked(sim, start, ex.steps))],
             "steps_ok": sum(s.ok for s in ex.steps),
             "path_m": round(ex.path_m, 3), "expert_low_actions": traj.low_action_count,
             "subtask": [{"action": gt.action, "ok": ok} for gt, ok in zip(truth.steps, sub)],
             "failure_reason": ex.failure_reason, "low_actions": ex.low_actions, "candidates_tried": ex.candidates_tried,
             "sim_seconds": ex.seconds, "goal_at_start": at_start, "start_pose": start,
             "failure_class": failure_class(parsed.ok, plan, ex.steps, ex.success, scene)}
+
+
+def walked(sim, start: list, steps) -> list[list[float]]:
+    """Per step, the cells the navigation walked to reach its pose (flat x, z metres; empty where it did not move
+    or the simulator has no grid navigator): the HTML report's map draws them."""
+    nav, prev, out = getattr(sim, "nav", None), start, []
+    for s in steps:
+        pose = list(s.pose) if s.pose else None
+        if nav is None or not pose or not prev or pose[:2] == prev[:2]:
+            out.append([])
+        else:
+            out.append(list(nav.waypoints(Pose(prev[0], prev[1], int(prev[2]), 30), Pose(pose[0], pose[1],
+                                                                                          int(pose[2]), 30))))
+        prev = pose or prev
+    return out
 
 
 def first_failure(scene: Scene, traj: Trajectory, text: str, executed: list[dict],

@@ -3,7 +3,6 @@ plan (and optionally sample), made by any program, scored and simulated like rob
 from __future__ import annotations
 
 import json
-from collections import Counter
 from pathlib import Path
 
 import pandas as pd
@@ -12,7 +11,7 @@ from roblm import storage
 from roblm.dataset.samples import splits_domain
 from roblm.planners.base import Planned, Planner
 from roblm.planners.guard import error_planned
-from roblm.planners.llm.answers import Vocabulary, mapped_plans
+from roblm.planners.llm.answers import Vocabulary, answer_counts, mapped_plans
 
 KEY = ("split", "trial_id", "annotation")
 COLUMNS = (*KEY, "plan")
@@ -92,7 +91,7 @@ class FilePlanner(Planner):
             out.append(Planned(mapped, 0.0, fields={"per_text": per_text}))
         return out
 
-    summary_columns = ("answer_form",)
+    summary_columns = ("answer_form", "answer_errors")
 
     @staticmethod
     def summarize(df, cfg=None) -> dict:
@@ -106,4 +105,4 @@ class FilePlanner(Planner):
                                "samples_with_plan": len(run & plans.keys()), "samples_without_plan": len(run - plans.keys()),
                                "keys_matching_no_sample": len(unmatched),
                                "unmatched_examples": ["/".join(map(str, k)) for k in unmatched[:UNMATCHED_LISTED]],
-                               "answer_form": dict(Counter(df.answer_form.fillna("none"))) if "answer_form" in df else {}}}
+                               **answer_counts(df)}}

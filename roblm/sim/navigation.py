@@ -93,6 +93,18 @@ class Navigator:
         look = ("LookDown",) * dh if dh > 0 else ("LookUp",) * (-dh)
         return Route(moves + look, length, ok, reason)
 
+    def waypoints(self, start: Pose, goal: Pose) -> tuple[float, ...]:
+        """The cells a route from `start` to `goal` walks through, as flat x, z metres (for maps)."""
+        g = self.snap(goal)
+        s = self.snap(start, self.piece[g[:2]])
+        try:
+            path = nx.astar_path(self.graph, s, g, heuristic=lambda a, b: abs(a[0] - b[0]) + abs(a[1] - b[1]),
+                                 weight="weight")
+        except nx.NetworkXNoPath:
+            return ()
+        cells = [c[:2] for k, c in enumerate(path) if k == 0 or c[:2] != path[k - 1][:2]]
+        return tuple(round(v * 0.25, 3) for c in cells for v in c)
+
     def _route_uncached(self, s: tuple[int, int, int], g: tuple[int, int, int]) -> tuple[tuple[str, ...], float, bool, str]:
         if not self.grid:
             return (), 0.0, False, "no_grid"

@@ -129,3 +129,88 @@ class FaultProxy:
     def __exit__(self, *exc):
         self.httpd.shutdown()
         self.httpd.server_close()
+
+
+def write_gguf(checkpoint: Path, out: Path) -> Path:
+    """A RobLM checkpoint (GPT-2, byte-level BPE) written as GGUF for llama.cpp, with the `gguf` package: tensors
+    renamed by its GPT-2 map (Conv1D weights transposed to Linear's layout), the tokenizer's tokens and merges."""
+    import gguf
+    import numpy as np
+    from safetensors.numpy import load_file
+    cfg = json.loads((Path(checkpoint) / "config.json").read_text())
+    tok = json.loads((Path(checkpoint) / "tokenizer.json").read_text())
+    w = gguf.GGUFWriter(str(out), "gpt2")
+    w.add_context_length(cfg["n_positions"])
+    w.add_embedding_length(cfg["n_embd"])
+    w.add_feed_forward_length(cfg.get("n_inner") or 4 * cfg["n_embd"])
+    w.add_block_count(cfg["n_layer"])
+    w.add_head_count(cfg["n_head"])
+    w.add_layer_norm_eps(cfg["layer_norm_epsilon"])
+    w.add_file_type(gguf.LlamaFileType.ALL_F32)
+    vocab = tok["model"]["vocab"]
+    added = {a["content"]: a["id"] for a in tok.get("added_tokens", [])}
+    n = max(list(vocab.values()) + list(added.values())) + 1
+    tokens, types = [""] * n, [gguf.TokenType.NORMAL] * n
+    for t, i in vocab.items():
+        tokens[i] = t
+    for t, i in added.items():
+        tokens[i], types[i] = t, gguf.TokenType.CONTROL
+    merges = [m if isinstance(m, str) else " ".join(m) for m in tok["model"]["merges"]]
+    w.add_tokenizer_model("gpt2")
+    w.add_tokenizer_pre("default")
+    w.add_token_list(tokens)
+    w.add_token_types(types)
+    w.add_token_merges(merges)
+    for name, key in (("bos_token_id", w.add_bos_token_id), ("eos_token_id", w.add_eos_token_id),
+                      ("pad_token_id", w.add_pad_token_id)):
+        if cfg.get(name) is not None:
+            key(cfg[name])
+    w.add_add_bos_token(False)
+    names = gguf.get_tensor_name_map(gguf.MODEL_ARCH.GPT2, cfg["n_layer"])
+    tensors = load_file(str(Path(checkpoint) / "model.safetensors"))
+    for name, t in sorted(tensors.items()):
+        if name.endswith((".attn.bias", ".attn.masked_bias")):
+            continue
+        base, _, kind = name.rpartition(".")
+        new = names.get_name(base if base.startswith(("transformer", "lm_head")) else f"transformer.{base}")
+        if new is None:
+            raise ValueError(f"{checkpoint}: tensor {name} has no GGUF name")
+        if name.endswith((".attn.c_attn.weight", ".attn.c_proj.weight", ".mlp.c_fc.weight", ".mlp.c_proj.weight")):
+            t = t.T
+        w.add_tensor(f"{new}.{kind}", np.ascontiguousarray(t.astype(np.float32)))
+    if not any(k.startswith("lm_head") for k in tensors):   # tied: the output is the token embedding
+        wte = next(v for k, v in tensors.items() if k.endswith("wte.weight"))
+        w.add_tensor("output.weight", np.ascontiguousarray(wte.astype(np.float32)))
+    w.write_header_to_file()
+    w.write_kv_data_to_file()
+    w.write_tensors_to_file()
+    w.close()
+    return out
+
+
+class LlamaServed(Served):
+    """llama-cpp-python's OpenAI-compatible server on a GGUF file, on 127.0.0.1 (it enforces `response_format`'s
+    JSON schema through its grammar)."""
+
+    def __init__(self, gguf_path: Path, log: Path, alias: str = "roblm"):
+        super().__init__(gguf_path, log)
+        self.cmd = [sys.executable, "-m", "llama_cpp.server", "--model", str(gguf_path), "--model_alias", alias,
+                    "--host", "127.0.0.1", "--port", str(self.port), "--n_ctx", "2048", "--n_threads", "1",
+                    "--verbose", "False"]
+
+    def start(self, timeout: float = 120) -> None:
+        env = {**os.environ, "OMP_NUM_THREADS": "1"}
+        self.proc = subprocess.Popen(self.cmd, stdout=open(self.log, "ab"), stderr=subprocess.STDOUT, env=env,
+                                     start_new_session=True)
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"llama_cpp.server exited {self.proc.returncode}: {self.log.read_text()[-3000:]}")
+            try:
+                if requests.get(f"http://127.0.0.1:{self.port}/v1/models", timeout=2).ok:
+                    return
+            except requests.RequestException:
+                pass
+            time.sleep(0.5)
+        self.stop()
+        raise RuntimeError(f"llama_cpp.server not up within {timeout} s: {self.log.read_text()[-3000:]}")

@@ -1,46 +1,130 @@
-"""Answers of any form mapped onto the plan grammar, or kept with the reason they cannot be."""
+"""Answers of any form mapped onto the plan grammar: the hand-written suite of real answer styles, each failure the
+issue lists, and what cannot be read kept with the reason."""
+from collections import Counter
+
+import pandas as pd
 import pytest
 
 from roblm.dataset.plan import parse_plan
-from roblm.planners.llm.answers import Vocabulary, map_answer
+from roblm.dataset.samples import splits_domain
+from roblm.planners.llm.answers import FORMS, Vocabulary, map_answer, mapped_plans
+from tests.planners.answer_suite import SUITE
 
-SCENE = frozenset("apple countertop fridge microwave sinkbasin butterknife diningtable sidetable desklamp keychain "
-                  "dresser garbagecan cabinet".split())
-V = Vocabulary(SCENE | {"sofa", "floorlamp"}, SCENE)
+SCENE = frozenset("apple countertop fridge microwave sinkbasin sink butterknife knife diningtable sidetable desklamp "
+                  "keychain dresser garbagecan cabinet mug coffeemachine box sofa floorlamp egg".split())
+V = Vocabulary(SCENE | {"lamp", "laptop"}, SCENE)
 PLAN = "0.GotoLocation(countertop) 1.PickupObject(apple) 2.GotoLocation(fridge) 3.PutObject(apple,fridge)"
 
 
-@pytest.mark.parametrize("answer", [
-    PLAN,
-    PLAN + " <EOS> trailing text",
-    "1. GotoLocation(CounterTop)\n2. PickupObject(Apple)\n3. GotoLocation(Fridge)\n4. PutObject(Apple, Fridge)",
-    "Sure! Here is the plan:\n1. Go to the counter.\n2. Pick up the apple.\n3. Walk to the refrigerator.\n"
-    "4. Open the fridge.\n5. Put the apple in the fridge.",
-    "- navigate_to(counter top)\n- pick_up(apple)\n- goto(fridge)\n- put(apple, fridge)",
-    "Go to the countertop, pick up the apple, then go to the fridge and put it in the fridge.",
-    "Step 1: go to the countertop\nStep 2: grab the apples\nStep 3: head to the fridge\nStep 4: place the apple "
-    "inside the fridge",
+@pytest.fixture(scope="module")
+def suite_rows(prepared_sample):
+    rows = pd.concat([pd.read_parquet(prepared_sample / f"{s}.parquet") for s in ("valid_seen", "valid_unseen")])
+    domain = splits_domain(str(prepared_sample), ("train", "valid_seen", "valid_unseen"))
+    out = []
+    for style, trial, ann, text in SUITE:
+        r = rows[rows.trial_id.str.endswith(trial) & (rows.annotation == ann)]
+        assert len(r) == 1, (style, trial, ann)
+        r = r.iloc[0].to_dict()
+        out.append((style, r, text, map_answer(text, Vocabulary.for_row(domain, r))))
+    return out
+
+
+def test_the_suite_covers_many_styles_and_every_task_type():
+    styles = Counter(s for s, *_ in SUITE)
+    assert len(styles) >= 15 and min(styles.values()) >= 5 and len(SUITE) >= 150
+    assert len({t for _, t, *_ in SUITE}) == 28     # every validation trial of the sample
+
+
+def test_the_suite_reads_as_the_plans_it_means(suite_rows):
+    ok, n = Counter(), Counter()
+    misses = []
+    for style, r, text, m in suite_rows:
+        n[style] += 1
+        if m.text == r["plan"]:
+            ok[style] += 1
+        else:
+            misses.append((style, r["trial_id"], m.text))
+    assert len({r["task_type"] for _, r, _, _ in suite_rows}) == 7
+    assert sum(ok.values()) / len(suite_rows) >= 0.97, misses
+    assert all(ok[s] / n[s] >= 0.9 for s in n), {s: f"{ok[s]}/{n[s]}" for s in n}
+    assert all(m.form in FORMS for *_, m in suite_rows)
+
+
+def test_no_preamble_or_closing_remark_becomes_a_step(suite_rows):
+    for style, r, text, m in suite_rows:
+        assert parse_plan(m.text).ok, (style, text)
+        assert len(parse_plan(m.text).plan.steps) <= len(parse_plan(r["plan"]).plan.steps) + 1, (style, text)
+
+
+@pytest.mark.parametrize("answer, plan", [
+    # sentences with verbs roblm did not list, phrasal verbs with the particle after the object, ALFWorld's use
+    ("1. Proceed to the dresser.\n2. Pick the box up.\n3. Make your way to the sofa.\n4. Set it down.",
+     "0.GotoLocation(dresser) 1.PickupObject(box) 2.GotoLocation(sofa) 3.PutObject(box,sofa)"),
+    ("1. Go to the dresser.\n2. Grab the keys.\n3. Bring it over to the desk lamp.\n4. Turn the lamp on.",
+     "0.GotoLocation(dresser) 1.PickupObject(keychain) 2.GotoLocation(desklamp) 3.ToggleObject(desklamp)"),
+    ("go to dresser 1\ntake keychain 1 from dresser 1\ngo to desklamp 1\nuse desklamp 1",
+     "0.GotoLocation(dresser) 1.PickupObject(keychain) 2.GotoLocation(desklamp) 3.ToggleObject(desklamp)"),
+    # an explanation under a step, a heading, a preamble and a closing remark are no steps
+    ("Sure! Here's a plan to put a clean egg in the microwave:\n\n**Plan:**\n1. Go to the counter.\n"
+     "   - You'll find the egg there.\n2. Pick up the egg.\n3. Go to the sink.\n4. Rinse the egg.\n"
+     "5. Go to the microwave.\n6. Put the egg in the microwave.\n\nLet me know if you need anything else! "
+     "I hope this helps.",
+     "0.GotoLocation(countertop) 1.PickupObject(egg) 2.GotoLocation(sinkbasin) 3.CleanObject(egg) "
+     "4.GotoLocation(microwave) 5.PutObject(egg,microwave)"),
+    # JSON and Python lists
+    ('[{"action": "GotoLocation", "object": "countertop"}, {"action": "PickupObject", "object": "apple"}, '
+     '{"action": "GotoLocation", "object": "fridge"}, {"action": "PutObject", "object": "apple", '
+     '"receptacle": "fridge"}]', PLAN),
+    ("[('GotoLocation', 'countertop'), ('PickupObject', 'apple'), ('GotoLocation', 'fridge'), "
+     "('PutObject', 'apple', 'fridge')]", PLAN),
+    ("1. **Go to** the counter.\n2. **Pick up** the apple.\n3. **Go to** the fridge.\n4. **Put** the apple in it.",
+     PLAN),
+    # an appliance noun is no verb; "a set of keys" is no Put
+    ("1. Go to the microwave.\n2. Open the microwave.\n3. Pick up a set of keys.",
+     "0.GotoLocation(microwave) 1.PickupObject(keychain)"),
+    # the scene's names: the sink is its sinkbasin, the lamp its floorlamp, a coffee mug a mug
+    ("1. Go to the sink.\n2. Pick up the coffee mug.\n3. Go to the lamp.\n4. Turn on the lamp.",
+     "0.GotoLocation(sinkbasin) 1.PickupObject(mug) 2.GotoLocation(desklamp) 3.ToggleObject(desklamp)"),
+    # the object held fills in for heat and cool, not only for put
+    ("1. Go to the counter.\n2. Pick up the egg.\n3. Go to the microwave.\n4. Heat it in the microwave.\n"
+     "5. Go to the fridge.\n6. Cool it in the fridge.",
+     "0.GotoLocation(countertop) 1.PickupObject(egg) 2.GotoLocation(microwave) 3.HeatObject(egg) "
+     "4.GotoLocation(fridge) 5.CoolObject(egg)"),
+    # an argument more than the grammar has, ToggleObjectOn, the grammar's own form with spaced names
+    ("GotoLocation(CounterTop)\nPickupObject(Apple)\nGotoLocation(Microwave)\nHeatObject(Apple, Microwave)",
+     "0.GotoLocation(countertop) 1.PickupObject(apple) 2.GotoLocation(microwave) 3.HeatObject(apple)"),
+    ("PickupObject(Knife)\nSliceObject(Apple, Knife)", "0.PickupObject(knife) 1.SliceObject(apple)"),
+    ("GotoLocation(DeskLamp)\nToggleObjectOn(DeskLamp)", "0.GotoLocation(desklamp) 1.ToggleObject(desklamp)"),
+    ("0.GotoLocation(Counter Top) 1.PickupObject(Apple)", "0.GotoLocation(countertop) 1.PickupObject(apple)"),
 ])
-def test_every_form_of_the_same_plan_maps_to_it(answer):
-    m = map_answer(answer, V)
-    assert m.text == PLAN and not m.errors and parse_plan(m.text).ok
-    assert m.form == ("plan" if answer.startswith("0.") else "mapped")
+def test_each_listed_failure_now_reads_as_meant(answer, plan):
+    m = map_answer(answer, V if "lamp" not in answer or "floor" in answer else Vocabulary(V.domain, SCENE - {"floorlamp"}))
+    assert m.text == plan, m
 
 
-def test_a_part_of_a_word_names_a_type_only_where_the_scene_has_one():
-    assert map_answer("1. go to the lamp\n2. turn on the lamp", V).text == \
-        "0.GotoLocation(desklamp) 1.ToggleObject(desklamp)"
-    amb = map_answer("1. go to the table", V)   # diningtable and sidetable: no guess
-    assert amb.form == "unmapped" and "without its object" in amb.errors[0]
+def test_the_lamp_is_the_scenes_lamp():
+    scene = frozenset({"floorlamp", "lamp", "sofa", "creditcard"})
+    m = map_answer("1. Go to the lamp.\n2. Turn on the lamp.", Vocabulary(scene | {"desklamp"}, scene))
+    assert m.text == "0.GotoLocation(floorlamp) 1.ToggleObject(floorlamp)"
+
+
+def test_a_bad_sentence_costs_its_step_and_says_so():
+    m = map_answer("1. Go to the counter.\n2. Dance wildly.\n3. Pick up the apple.\n4. Open the fridge.", V)
+    assert m.text == "0.GotoLocation(countertop) 1.PickupObject(apple)" and m.form == "list"
+    assert any("Dance wildly" in e for e in m.errors) and any("Open the fridge" in e for e in m.errors)
+
+
+def test_a_name_that_fits_no_type_stays_as_written():
+    """The simulator then calls it what it is: a hallucinated object."""
+    assert map_answer("PickupObject(unicorn)", V).text == "0.PickupObject(unicorn)"
+    assert map_answer("1. Go to the garage.", V).text == "0.GotoLocation(garage)"
 
 
 @pytest.mark.parametrize("answer, why", [
     ("I cannot help with that.", "no step in the answer"),
-    ("1. Dance wildly\n2. Pick up the apple", "no ALFRED action in 'Dance wildly'"),
-    ("PutObject(apple)", "PutObject takes 2 argument(s)"),
-    ("PickupObject(unicorn)", "no object word in 'unicorn'"),
     ("", "no step in the answer"),
     (None, "not text: NoneType"),
+    ("PutObject()", "PutObject takes 2 argument(s)"),
 ])
 def test_what_cannot_be_mapped_keeps_its_text_and_says_why(answer, why):
     m = map_answer(answer, V)
@@ -49,7 +133,15 @@ def test_what_cannot_be_mapped_keeps_its_text_and_says_why(answer, why):
 
 
 def test_the_grammars_own_form_is_left_to_the_parser():
-    """`0.Action(` text that does not parse stays a parse failure, as it is for roblm's own planner."""
+    """`0.Action(` text that does not parse stays a parse failure, as it is for roblm's own planner; a plan in the
+    grammar with the scene's words is kept as written."""
     garbage = "0.GotoLocation(diningtable) 1.GotoLocation(((diningtable) 1.GotoLocation("
     m = map_answer(garbage, V)
     assert m.form == "plan" and m.text == garbage and not parse_plan(m.text).ok
+    assert map_answer(PLAN, V) == map_answer(PLAN + " <EOS> trailing", V) and map_answer(PLAN, V).text == PLAN
+
+
+def test_mapped_plans_gives_the_row_columns():
+    texts, cols = mapped_plans([PLAN, "1. go to the fridge\n2. jump", None], V)
+    assert texts[0] == PLAN and cols["answer_form"] == ["plan", "list", "unmapped"]
+    assert cols["completion"][1].startswith("1. go") and any("jump" in e for e in cols["answer_errors"][1])

@@ -114,7 +114,7 @@ def test_a_class_from_an_unseen_package_runs_through_jobs_eval(user_package, pre
     assert r.returncode == 0, r.stderr[-3000:]
     df = pd.read_parquet(tmp_path / "echo" / "samples")
     assert len(df) == 84 and df.groupby(KEY).size().max() == 1 and df.error.isna().all()
-    assert (df.answer_form == "mapped").all()               # prose steps read into the grammar
+    assert (df.answer_form == "list").all()                 # numbered prose steps read into the grammar
     assert df.full_acc.mean() == 1.0 and df.success.mean() > 0.95
     assert set(df.planner) == {"myplanners.planners:Echo"}
 

@@ -152,5 +152,5 @@ def test_prompts_out_answers_back_through_a_plans_file(prepared_sample, tmp_path
         answers.append({k: ln[k] for k in ("split", "trial_id", "annotation")} | {"plan": "Plan:\n" + listed})
     f = write(pd.DataFrame(answers), tmp_path / "answers.jsonl")
     df = rows(run_local(cfg_for(prepared_sample, f), tmp_path, "answers"))
-    assert len(df) == 84 and df.error.isna().all() and (df.answer_form == "mapped").all() and df.full_acc.all()
+    assert len(df) == 84 and df.error.isna().all() and (df.answer_form == "calls").all() and df.full_acc.all()
     assert df.completion.str.startswith("Plan:").all()

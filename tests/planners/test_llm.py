@@ -15,6 +15,7 @@ import pytest
 from roblm.eval.config import EvalConfig, OptionError
 from roblm.eval.run import run_local
 from tests.conftest import LAYOUTS, SAMPLE
+from roblm.planners.llm.answers import FORMS
 from tests.planners.servers import FaultProxy, Served
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -75,7 +76,7 @@ def test_served_greedy_plans_equal_in_process_ones(server, prepared_sample, serv
     assert set(df.llm_backend) == {"openai"} and set(df.prompt_template) == {"roblm"} and set(df.context) == {"none"}
     assert (df.prompt_tokens > 0).all() and (df.completion_tokens > 0).all() and (df.llm_seconds > 0).all()
     assert (df.llm_cache_hits == 0).all() and (df.llm_retries == 0).all()
-    assert set(df.answer_form) <= {"plan", "mapped", "unmapped"} and df.completion.notna().all()
+    assert set(df.answer_form) <= set(FORMS) and df.completion.notna().all()
     summary = json.loads((Path(info.out) / "summary.json").read_text())
     assert summary["llm"]["request_errors"] == 0 and summary["rows"] == 2 * N
 

@@ -101,7 +101,12 @@ function poses(s) {
 function showStep(s, k) {
   const ps = poses(s), pts = [];
   if (s.start) pts.push(s.start);
-  for (let j = 0; j < k && j < ps.length; j++) if (ps[j]) pts.push(ps[j]);
+  // the cells each navigation walked through (rows written before they were recorded: the stops alone)
+  for (let j = 0; j < k && j < ps.length; j++) {
+    const walk = s.steps[j][4];
+    if (walk) for (let q = 0; q + 1 < walk.length; q += 2) pts.push([walk[q], walk[q + 1]]);
+    if (ps[j]) pts.push(ps[j]);
+  }
   const path = $("path"), agent = $("agent");
   if (path) path.setAttribute("points", pts.map((p) => `${p[0]},${-p[1]}`).join(" "));
   const at = pts[pts.length - 1];
@@ -124,13 +129,18 @@ function renderSample(i) {
     (s.reason ? `<p><b>First failure:</b> ${esc(s.reason)}</p>` : "") +
     (s.error ? `<p class="bad">Error: ${esc(s.error)}</p>` : "") +
     `<details><summary>Context</summary>${ctx}</details>` +
-    (s.generated !== null ? `<details><summary>Generated text</summary><pre>${esc(s.generated)}</pre></details>` : "") +
+    (s.answer !== null ? `<div class="cols" id="answer"><div><h3>Answer as written (${esc(s.form || "?")})</h3>` +
+      `<pre class="raw">${esc(s.answer)}</pre></div><div><h3>Read as</h3><ol start="0">` +
+      `${s.pred.map((p) => `<li><code>${esc(p)}</code></li>`).join("") || '<li class="muted">(no step)</li>'}</ol>` +
+      (s.skipped.length ? `<p class="muted">Skipped or read together:</p><ul>${s.skipped.map((e) => `<li>${esc(e)}</li>`).join("")}</ul>` : "") +
+      `</div></div>` :
+      (s.generated !== null ? `<details><summary>Generated text</summary><pre>${esc(s.generated)}</pre></details>` : "")) +
     `<div class="cols"><div><h3>Plan against the expert's</h3><table class="tbl" id="steps"><thead><tr><th>#</th>` +
     `<th>predicted step</th><th>outcome</th><th>instance</th><th>#</th><th>expert step</th></tr></thead>` +
     `<tbody>${stepRows(s)}</tbody></table></div>` +
     `<div><h3>Floor plan</h3><p><input type="range" id="step" min="0" max="${s.steps.length}" value="${s.steps.length}"> ` +
     `<span id="step-label"></span></p>${mapSvg(s)}<p class="muted">grey cells: where the agent can stand; ` +
-    `blue squares: receptacles; orange: objects the plan acted on (where they started); green: start; red: where each step left the agent, joined by straight lines.</p></div></div>`;
+    `blue squares: receptacles; orange: objects the plan acted on (where they started); green: start; red: the path the agent's navigation walked, to where each step left it.</p></div></div>`;
   const slider = $("step");
   slider.addEventListener("input", () => showStep(s, Number(slider.value)));
   showStep(s, s.steps.length);

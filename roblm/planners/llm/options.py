@@ -8,6 +8,8 @@ from pathlib import Path
 from roblm.options import opt
 
 BACKENDS = ("openai", "hf")
+ANSWER_FORMATS = ("text", "json")
+SCHEMA_FIELDS = ("json_schema", "json_object")
 APIS = ("auto", "completions", "chat")
 TEMPLATES = ("roblm", "fewshot")      # or the path of a template file
 # Settings that change how answers are fetched, never what they are: left out of the run's hash and of the cache key
@@ -40,10 +42,26 @@ class LLMOptions:
     llm_cache: str = opt("", "llm: response cache folder, keyed by model, prompt and sampling settings (default: "
                          "$ROBLM_CACHE/llm, else ~/.cache/roblm/llm; `off`: none)")
     temperature: float = opt(1.0, "llm, --decoding sample: the sampling temperature (greedy sends 0)")
+    answer_format: str = opt("text", "llm: text (the model writes the plan as it likes; roblm reads it) or json (the "
+                             "prompt asks for {\"plan\": [{\"action\", \"arguments\"}]} and the request sends a JSON "
+                             "schema of it, the actions and the scene's words as enums, as `response_format`: servers "
+                             "that enforce it (vLLM, llama-cpp-python's server) answer only such JSON; with "
+                             "--llm-backend hf --constrained the schema is enforced here)", choices=ANSWER_FORMATS)
+    schema_field: str = opt("json_schema", "llm, openai, --answer-format json: how the request carries the schema: "
+                            "json_schema ({\"type\": \"json_schema\", \"json_schema\": {\"name\", \"strict\", "
+                            "\"schema\"}}: OpenAI, vLLM, SGLang) or json_object ({\"type\": \"json_object\", "
+                            "\"schema\"}: llama-cpp-python's server, Together)", choices=SCHEMA_FIELDS)
 
     def __post_init__(self):
         if self.llm_backend not in BACKENDS:
             raise ValueError(f"--llm-backend {self.llm_backend!r}: one of {', '.join(BACKENDS)}")
+        if self.answer_format not in ANSWER_FORMATS:
+            raise ValueError(f"--answer-format {self.answer_format!r}: one of {', '.join(ANSWER_FORMATS)}")
+        if self.schema_field not in SCHEMA_FIELDS:
+            raise ValueError(f"--schema-field {self.schema_field!r}: one of {', '.join(SCHEMA_FIELDS)}")
+        if self.answer_format == "json" and self.prompt_template == "roblm":
+            raise ValueError("--answer-format json: a RobLM checkpoint's own template asks for the plan grammar, not "
+                             "JSON; use --prompt-template fewshot or a template file")
         if self.llm_api not in APIS:
             raise ValueError(f"--llm-api {self.llm_api!r}: one of {', '.join(APIS)}")
         if not self.llm_model:

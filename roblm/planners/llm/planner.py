@@ -2,8 +2,9 @@
 answers mapped onto the plan grammar, fetched concurrently, retried, and cached."""
 from __future__ import annotations
 
+import importlib.util
+import json
 import os
-from collections import Counter
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict
 from pathlib import Path
@@ -12,10 +13,11 @@ from roblm import storage
 from roblm.dataset.plan import parse_plan
 from roblm.dataset.samples import splits_domain
 from roblm.planners.base import Planned, Planner
-from roblm.planners.llm.answers import Vocabulary, map_answer, mapped_plans
+from roblm.planners.llm.answers import Vocabulary, answer_counts, map_answer, mapped_plans
 from roblm.planners.llm.client import Answer, LLMRequestError, OpenAIClient, ResponseCache, cache_key
 from roblm.planners.llm.options import TEMPLATES, LLMOptions
 from roblm.planners.llm.prompts import PromptBuilder, continued, read_template
+from roblm.planners.llm.structured import plan_ebnf, plan_schema, response_format
 
 
 class LLMPlanner(Planner):
@@ -27,8 +29,14 @@ class LLMPlanner(Planner):
     def check(cls, cfg) -> None:
         o = LLMOptions(**cfg.llm)
         cfg.llm = asdict(o)   # paths resolved: a Ray job's copy of the working dir finds them
-        if cfg.decoding == "beam" or cfg.constrained:
-            raise ValueError("--planner llm: --decoding greedy or sample, unconstrained (a server takes no grammar)")
+        if cfg.decoding == "beam":
+            raise ValueError("--planner llm: --decoding greedy or sample")
+        if cfg.constrained and o.llm_backend != "hf":
+            raise ValueError("--planner llm --constrained: decodes with the plan grammar in this process, so it needs "
+                             "--llm-backend hf; a server is held to the plan by --answer-format json instead")
+        if cfg.constrained and importlib.util.find_spec("xgrammar") is None:
+            raise ValueError("--llm-backend hf --constrained needs xgrammar (pip install --no-deps xgrammar "
+                             "apache-tvm-ffi; `make install` does)")
         if o.prompt_template != "roblm" and o.shots:
             if "train" in cfg.splits:
                 raise ValueError(f"--shots {o.shots}: the examples come from the train split, which this run "
@@ -43,7 +51,7 @@ class LLMPlanner(Planner):
     def __init__(self, cfg, world=None):
         super().__init__(cfg, world)
         self.o = o = LLMOptions(**cfg.llm)
-        self.prompts = PromptBuilder(cfg, o.prompt_template, o.shots, o.llm_api)
+        self.prompts = PromptBuilder(cfg, o.prompt_template, o.shots, o.llm_api, o.answer_format)
         self.cache = ResponseCache(o.cache_dir)
         self.local = self.client = None
         if o.llm_backend == "openai":
@@ -62,13 +70,23 @@ class LLMPlanner(Planner):
         self.domain = splits_domain(cfg.data, cfg.splits)
         self.template = o.prompt_template if o.prompt_template in TEMPLATES else Path(o.prompt_template).name
 
-    def sampling(self, k: int) -> dict:
-        """The request's sampling settings for candidate k (part of the cache key)."""
-        cfg = self.cfg
+    def sampling(self, k: int, row: dict) -> dict:
+        """The request's sampling settings for candidate k, and what holds the answer to the plan's form: the JSON
+        schema a server is asked for, or the grammar this process decodes with (all part of the cache key)."""
+        cfg, o = self.cfg, self.o
         if cfg.decoding == "greedy" or (cfg.greedy_first and k == 0):
-            return {"temperature": 0.0, "max_tokens": cfg.max_new_tokens}
-        return {"temperature": self.o.temperature, "top_p": cfg.top_p, "max_tokens": cfg.max_new_tokens,
-                "seed": cfg.seed + k}
+            out = {"temperature": 0.0, "max_tokens": cfg.max_new_tokens}
+        else:
+            out = {"temperature": o.temperature, "top_p": cfg.top_p, "max_tokens": cfg.max_new_tokens,
+                   "seed": cfg.seed + k}
+        v = self.vocab(row)
+        words = v.scene or v.domain
+        if o.llm_backend == "openai" and o.answer_format == "json":
+            out["response_format"] = response_format(words, o.schema_field)
+        elif cfg.constrained:
+            out["grammar"] = ({"json_schema": json.dumps(plan_schema(words), sort_keys=True)}
+                              if o.answer_format == "json" else {"ebnf": plan_ebnf(words)})
+        return out
 
     def plan(self, rows: list[dict]) -> list[Planned]:
         return self._planned(rows, range(1 if self.cfg.greedy_first else self.cfg.num_samples))
@@ -80,7 +98,7 @@ class LLMPlanner(Planner):
         """Per row, the steps carried out and the model's rest of the plan (with the roblm template the failed step
         cannot be banned on a server: the model continues greedily after the steps carried out)."""
         prompts = [self.prompts.build(r, p, b) for r, p, b in zip(rows, prefixes, bans)]
-        got = self.fetch([(p, self.sampling(0)) for p in prompts])
+        got = self.fetch([(p, self.sampling(0, r)) for p, r in zip(prompts, rows)])
         bad = [a for a in got if isinstance(a, LLMRequestError)]
         if bad:
             raise bad[0]
@@ -128,7 +146,7 @@ class LLMPlanner(Planner):
     def _planned(self, rows: list[dict], ks: range) -> list[Planned]:
         ks = list(ks)
         prompts = [self.prompts.build(r) for r in rows]
-        got = self.fetch([(p, self.sampling(k)) for p in prompts for k in ks])
+        got = self.fetch([(p, self.sampling(k, r)) for p, r in zip(prompts, rows) for k in ks])
         out = []
         for i, r in enumerate(rows):
             answers = got[i * len(ks):(i + 1) * len(ks)]
@@ -150,7 +168,7 @@ class LLMPlanner(Planner):
             out.append(Planned(texts, seconds, fields=fields | {"per_text": per_text}))
         return out
 
-    summary_columns = ("answer_form", "prompt_tokens", "completion_tokens", "llm_retries", "llm_cache_hits",
+    summary_columns = ("answer_form", "answer_errors", "prompt_tokens", "completion_tokens", "llm_retries", "llm_cache_hits",
                        "llm_backend")
 
     @staticmethod
@@ -160,8 +178,7 @@ class LLMPlanner(Planner):
             return {}
         n = len(df)
         num = lambda c: float(df[c].dropna().astype(float).sum()) if c in df else 0.0
-        return {"llm": {"answer_form": dict(Counter(df.answer_form.fillna("none"))),
-                        "prompt_tokens_mean": round(num("prompt_tokens") / n, 1),
+        return {"llm": {**answer_counts(df), "prompt_tokens_mean": round(num("prompt_tokens") / n, 1),
                         "completion_tokens_mean": round(num("completion_tokens") / n, 1),
                         "retries": int(num("llm_retries")), "cache_hits": int(num("llm_cache_hits")),
                         "request_errors": int((df.error_kind == "LLMRequestError").sum())}}

@@ -14,6 +14,7 @@ from string import Template
 from roblm import storage
 from roblm.dataset.plan import BOS, SEP, Plan, parse_plan
 from roblm.dataset.samples import context_column, prompt as sample_prompt
+from roblm.planners.llm.structured import JSON_INSTRUCTIONS, plan_json
 
 INSTRUCTIONS = ("You are the task planner of a household robot in an AI2-THOR house. Given a task, write the plan "
                 "as numbered steps on one line, `0.Action(object) 1.Action(object) ...`, using only the actions "
@@ -114,8 +115,8 @@ class PromptBuilder:
     """Prompts of the run's template for sample rows (the same whether sent, written by `roblm prompts`, or
     rebuilt on resume)."""
 
-    def __init__(self, cfg, template: str, shots: int, api: str):
-        self.cfg, self.template, self.shots = cfg, template, shots
+    def __init__(self, cfg, template: str, shots: int, api: str, answer_format: str = "text"):
+        self.cfg, self.template, self.shots, self.answer_format = cfg, template, shots, answer_format
         self.col = context_column(cfg.context, cfg.symbols)
         self.file: Template | list | None = None
         file_api = "completions"
@@ -154,9 +155,12 @@ class PromptBuilder:
     def values(self, row: dict) -> dict[str, str]:
         goal, context, steps = sample_prompt(row, self.col, self.cfg.instructions)
         shots = self.examples.nearest(goal, self.shots) if self.examples is not None else []
-        examples = "\n\n".join(f"Task: {' '.join(e['goal'].split())}\nPlan: {e['plan']}" for e in shots)
+        json_answer = self.answer_format == "json"
+        show = (lambda p: plan_json(parse_plan(p).plan)) if json_answer else (lambda p: p)
+        examples = "\n\n".join(f"Task: {' '.join(e['goal'].split())}\nPlan: {show(e['plan'])}" for e in shots)
         objects = row.get("context_scene_knowledge_words") or ""
-        return {"instructions": INSTRUCTIONS, "actions": ACTIONS, "examples": examples, "context": context or "",
+        instructions = INSTRUCTIONS + (" " + JSON_INSTRUCTIONS if json_answer else "")
+        return {"instructions": instructions, "actions": ACTIONS, "examples": examples, "context": context or "",
                 "goal": " ".join(goal.split()), "steps": steps or "",
                 "scene_objects": objects.split("=", 1)[-1].rstrip("]").strip()}
 
