@@ -46,11 +46,12 @@ expert: prepare
 		--resume --summary-json $(OUT)/expert.json
 
 MODEL ?= $(OUT)/model-none
-TRAIN_MINUTES ?= 5
+# a fixed number of optimizer steps, not minutes: the demo's model and its figures are the same on every machine
+TRAIN_STEPS ?= 2000
 
 model: prepare
 	@test -f $(MODEL)/model.safetensors || roblm train --data $(OUT)/data --out $(MODEL) --context none \
-		--model-config tiny --max-minutes $(TRAIN_MINUTES)
+		--model-config tiny --max-steps $(TRAIN_STEPS)
 
 EVAL = $(PY) jobs/eval.py --data $(OUT)/data --alfred $(ALFRED) --layouts $(LAYOUTS) --out results --resume
 

@@ -19,6 +19,7 @@ import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks.common import ALFRED, ROOT, save  # noqa: E402
+from roblm.dataset.plan import parse_plan  # noqa: E402
 from roblm.dataset.samples import splits_domain  # noqa: E402
 from roblm.eval.config import EvalConfig  # noqa: E402
 from roblm.eval.run import run_local  # noqa: E402
@@ -74,7 +75,7 @@ def main() -> None:
         prepare(PrepareOptions(str(ALFRED / "sample"), str(ALFRED / "layouts"), str(data), progress=False))
     rows = pd.concat([pd.read_parquet(data / f"{s}.parquet") for s in SPLITS])
     domain = splits_domain(str(data), ("train", *SPLITS))
-    import roblm.planners.llm.answers as now
+    import roblm.planners.answers as now
     readers = {"before": reader_at(a.before), "now": now}
     result = {"answers": len(SUITE), "styles": len({s for s, *_ in SUITE}), "before": a.before}
     expert = simulate(data, [{"i": i, "split": r.split, "trial_id": r.trial_id, "annotation": int(r.annotation),
@@ -85,7 +86,7 @@ def main() -> None:
         for i, (style, trial, ann, text) in enumerate(SUITE):
             r = rows[rows.trial_id.str.endswith(trial) & (rows.annotation == ann)].iloc[0]
             m = mod.map_answer(text, mod.Vocabulary.for_row(domain, r.to_dict()))
-            per.setdefault(style, []).append(m.text == r.plan)
+            per.setdefault(style, []).append(parse_plan(m.text).plan.text() == r.plan)   # the plan scored
             # the grammar as read; an answer not read at all as a plan that does not parse
             plans.append({"i": i, "split": r.split, "trial_id": r.trial_id, "annotation": int(ann),
                           "plan": m.text if m.form != "unmapped" else "0.Unreadable("})

@@ -15,6 +15,7 @@ from roblm.dataset.graph2nl import CONTEXT_MODES
 from roblm.dataset.samples import INSTRUCTIONS
 from roblm.sim.grounding import DEFAULT_CANDIDATE_CAP
 from roblm import storage
+from roblm.digest import content_digest, file_digest  # noqa: F401  (roblm.eval.config.content_digest: the same digest)
 from roblm.errors import UserError
 from roblm.sim.goals import GOAL_RULES
 from roblm.sim.reach import REACH_MODES
@@ -310,37 +311,6 @@ def resolve_context(checkpoint: str, context: str | None, symbols: bool | None, 
                           f"with context {want[0]}, symbols={want[1]}, instructions {want[2]} (pass --force-context to "
                           f"evaluate it so anyway)")
     return got
-
-
-_DIGESTS: dict = {}
-
-
-def file_digest(path: str | os.PathLike) -> str:
-    """sha256 of one file's bytes (not its name)."""
-    return _sha(path)[:16]
-
-
-def _sha(path: str | os.PathLike) -> str:
-    """A file's sha256, cached per size and mtime."""
-    f = Path(path)
-    st = f.stat()
-    key = (str(f.resolve()), st.st_size, st.st_mtime_ns)
-    if key not in _DIGESTS:
-        d = hashlib.sha256()
-        with open(f, "rb") as fh:
-            for chunk in iter(lambda: fh.read(1 << 20), b""):
-                d.update(chunk)
-        _DIGESTS[key] = d.hexdigest()
-    return _DIGESTS[key]
-
-
-def content_digest(folder: str | os.PathLike, patterns) -> str:
-    """sha256 over the files of `folder` matching `patterns` (names and bytes), cached per file size and mtime."""
-    files = sorted({f for p in patterns for f in Path(folder).glob(p) if f.is_file()})
-    h = hashlib.sha256()
-    for f in files:
-        h.update(str(f.relative_to(folder)).encode() + b"\0" + _sha(f).encode())
-    return h.hexdigest()[:16]
 
 
 def _git(*args: str) -> str | None:

@@ -160,6 +160,19 @@ def peak_memory(planners: list, sims: list) -> dict:
     return {"peak_rss_mb": out}
 
 
+def not_started(e, actors: list, plan: RayPlan, asked: list[tuple[int, str, dict]]) -> RuntimeError:
+    """Actors that could not start, killed, and the one-line cause: an actor that failed (THOR without a display,
+    say), or actors not placeable within the time-out (asking for more than the cluster has), naming what each
+    pool asked for and what the cluster has."""
+    import ray
+    _kill(actors)
+    if isinstance(e, ray.exceptions.GetTimeoutError):
+        what = ", ".join(f"{n} {kind} actor(s) x {res}" for n, kind, res in asked)
+        return RuntimeError(f"actors not ready within {plan.actor_start_timeout:.0f} s: asked for {what}; the "
+                            f"cluster has {ray.cluster_resources()}")
+    return RuntimeError(f"actors could not start: {e}")
+
+
 def _kill(actors: list) -> None:
     import ray
     for a in actors:
@@ -199,15 +212,9 @@ def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume:
         t_cut = time.perf_counter() - t0
         ray.get(prepared, timeout=plan.actor_start_timeout)
         starts = actors_ready(raw_s + raw_p, limit, plan.actor_start_timeout)
-    except ray.exceptions.RayActorError as e:   # an actor that cannot start (THOR without a display, say)
-        _kill(raw_s + raw_p)
-        raise RuntimeError(f"actors could not start: {e}") from e
-    except ray.exceptions.GetTimeoutError as e:   # not placeable: asking for more than the cluster has, say
-        _kill(raw_s + raw_p)
-        asked = f"{len(planners)} planner actor(s) x {planner_res}, " if planners else ""
-        raise RuntimeError(f"actors not ready within {plan.actor_start_timeout:.0f} s: asked for {asked}"
-                           f"{len(sims)} simulator actor(s) x {sim_res}; the cluster has "
-                           f"{ray.cluster_resources()}") from e
+    except (ray.exceptions.RayActorError, ray.exceptions.GetTimeoutError) as e:
+        asked = [(len(planners), "planner", planner_res)] if planners else []
+        raise not_started(e, raw_s + raw_p, plan, asked + [(len(sims), "simulator", sim_res)]) from e
     except BaseException:   # a run folder that refuses this run: no actor outlives it (kept ones exit when idle)
         if not plan.keep_minutes:
             _kill(raw_s + raw_p)

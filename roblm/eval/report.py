@@ -155,8 +155,8 @@ def plot(runs: dict[str, pd.DataFrame], path: Path) -> None:
 
 def answer_table(runs: dict[str, pd.DataFrame]) -> pd.DataFrame:
     """For runs whose plans are answers read by roblm (`--planner llm`, `file`): per split, how many answers came
-    in each form (roblm.planners.llm.answers.FORMS), how many had sentences skipped, and how many sentences."""
-    from roblm.planners.llm.answers import FORMS
+    in each form (roblm.planners.answers.FORMS), how many had sentences skipped, and how many sentences."""
+    from roblm.planners.answers import FORMS
     rows = []
     for label, df in runs.items():
         if "answer_form" not in df or df["answer_form"].isna().all():
@@ -203,7 +203,12 @@ def report(run_dirs: list[str], out: str | None = None, html: bool = False, layo
     runs: dict[str, pd.DataFrame] = {}
     for d in run_dirs:
         label, df = load_run(d)
-        runs[label if label not in runs else f"{label} [{Path(d).name}]"] = df
+        # two runs of one label are told apart by their folders (a third, by its place in the list)
+        for cand in (label, f"{label} [{Path(d).name}]", f"{label} [{Path(d).parent.name}/{Path(d).name}]",
+                     f"{label} [{len(runs) + 1}]"):
+            if cand not in runs:
+                runs[cand] = df
+                break
     out_dir = Path(out or run_dirs[0])
     out_dir.mkdir(parents=True, exist_ok=True)
     parts = ["# roblm report", "", "Runs: " + ", ".join(f"`{d}`" for d in run_dirs), ""]

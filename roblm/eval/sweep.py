@@ -52,7 +52,7 @@ def planner_group(cfg) -> str | None:
     from roblm.eval.workers import inline
     if inline(cfg):
         return None
-    llm = {k: cfg.llm.get(k) for k in ("backend", "model", "endpoint")} if cfg.llm else {}
+    llm = {k: cfg.llm.get(k) for k in ("llm_backend", "llm_model", "endpoint")} if cfg.llm else {}
     return json.dumps([cfg.planner, cfg.checkpoint, list(cfg.ensemble), cfg.planner_args, llm], sort_keys=True,
                       default=str)
 
@@ -87,7 +87,8 @@ def run_sweep_ray(entries: list[SweepEntry], out, resume: bool, plan, sweep: str
     run is finished (metrics, summary) as its last shard is written."""
     import ray
 
-    from roblm.eval.ray_runner import _kill, _ray_shard, actors_ready, planner_resources, release_kept, simulator_resources
+    from roblm.eval.ray_runner import (_kill, _ray_shard, actors_ready, not_started, planner_resources, release_kept,
+                                       simulator_resources)
     from roblm.eval.rows import base_row, error_fields
     from roblm.eval.run import prepare_run, shard_path, write_shard
     from roblm.eval.workers import Routed, SweepWorker
@@ -130,6 +131,11 @@ def run_sweep_ray(entries: list[SweepEntry], out, resume: bool, plan, sweep: str
         infos = {e.run_id: prepare_run(e.cfg, out, e.run_id, resume, commit, retry=retry) for e in entries}
         ray.get(prepared, timeout=plan.actor_start_timeout)
         starts = actors_ready(actors, limit, plan.actor_start_timeout)
+    except (ray.exceptions.RayActorError, ray.exceptions.GetTimeoutError) as e:
+        sim_res = simulator_resources(entries[0].cfg, plan)
+        asked = [(len(p), "planner", planner_resources(next(iter(groups[g].values())), plan))
+                 for g, p in pools.items()]
+        raise not_started(e, actors, plan, asked + [(len(sims), "simulator", sim_res)]) from e
     except BaseException:   # no actor outlives a sweep that cannot start (kept ones exit when idle)
         if plan.keep_minutes:
             release_kept(actors)

@@ -11,7 +11,7 @@ from roblm import storage
 from roblm.dataset.samples import splits_domain
 from roblm.planners.base import Planned, Planner
 from roblm.planners.guard import error_planned
-from roblm.planners.llm.answers import Vocabulary, answer_counts, mapped_plans
+from roblm.planners.answers import Vocabulary, answer_counts, mapped_plans
 
 KEY = ("split", "trial_id", "annotation")
 COLUMNS = (*KEY, "plan")

@@ -70,7 +70,7 @@ class GuardedPlanner:
         """Read the domain's words and import the answer mapping now (a planner actor's start-up), not in the first
         batch, whose samples would be charged the time."""
         if self.vocabulary is not None and self._domain is None:
-            import roblm.planners.llm.answers  # noqa: F401
+            import roblm.planners.answers  # noqa: F401
             self._domain = self.vocabulary()
 
     def __getattr__(self, attr):   # ready(), summarize(), a planner's own attributes
@@ -115,7 +115,7 @@ class GuardedPlanner:
 
 
     def _mapped(self, row: dict, p: Planned) -> Planned:
-        from roblm.planners.llm.answers import Vocabulary, mapped_plans
+        from roblm.planners.answers import Vocabulary, mapped_plans
         if p.fields.get("error") or "per_text" in p.fields or not p.texts:
             return p
         if self._domain is None:

@@ -335,3 +335,24 @@ def test_kept_actors_serve_the_next_job_and_exit_when_idle(ray_head, prepared_sa
     bad = subprocess.run([sys.executable, str(ROOT / "jobs" / "eval.py"), "--keep-actors", "5", "--local"],
                          capture_output=True, text=True, env={k: v for k, v in env.items() if k != "RAY_ADDRESS"})
     assert bad.returncode == 2 and "--keep-actors" in bad.stderr
+
+
+def test_a_sweep_with_impossible_resources_says_so_in_one_line(ray_head, prepared_sample, tiny_checkpoint, tmp_path):
+    """As a single run does: the sweep's actors not placeable within the time-out stop it with what each pool asked
+    for and what the cluster has (before issue 35's fix, Ray's GetTimeoutError came through as a traceback)."""
+    import ray
+    from roblm.eval.ray_runner import RayPlan
+    from roblm.eval.sweep import SweepEntry, run_sweep_ray
+    entries = [SweepEntry(cfg_for(prepared_sample, tiny_checkpoint, splits=("valid_seen",), max_samples=4, seed=s),
+                          f"s{s}", {"seed": s}) for s in (0, 1)]
+    ray.init(address=ray_head["gcs"], log_to_driver=False)
+    try:
+        t0 = time.time()
+        with pytest.raises(RuntimeError, match=r"not ready within 15 s: asked for 2 planner actor\(s\) x "
+                                               r"\{'num_cpus': 0.5, 'num_gpus': 1.0\}.*'GPU': 1.0"):
+            run_sweep_ray(entries, tmp_path, False, RayPlan(planner_actors=2, simulator_actors=1,
+                                                            gpus_per_planner_actor=1.0, cpus_per_planner_actor=0.5,
+                                                            actor_start_timeout=15), "impossible", progress=False)
+        assert time.time() - t0 < 60
+    finally:
+        ray.shutdown()

@@ -48,6 +48,13 @@ def runs(prepared_sample, builder, trajectories, tmp_path_factory):
     return out
 
 
+def worse_row(page, worse: pd.DataFrame) -> dict:
+    """The row of the worse run whose page is open (its trial and annotation from the page's heading)."""
+    words = page.locator("#sample h2").inner_text().split()
+    trial, ann = words[0], int(words[words.index("annotation") + 1])
+    return worse[(worse.trial_id == trial) & (worse.annotation == ann)].iloc[0].to_dict()
+
+
 def _roblm(*args):
     return subprocess.run([sys.executable, "-m", "roblm.cli", *map(str, args)], capture_output=True, text=True,
                           cwd=ROOT)
@@ -125,6 +132,16 @@ def test_html_report_renders_and_filters_in_headless_chromium(runs, tmp_path):
         assert page.locator("#steps tr.step-bad").count() >= 1
         assert page.locator("#map rect.cell").count() > 50 and page.locator("#map rect.rec").count() > 3
         points = page.locator("#path").get_attribute("points")
+        # the path the navigation walked: grid cells, one axis at a time, not straight lines between the stops
+        pts = [tuple(map(float, p.split(","))) for p in points.split()]
+        walks = sum(st["path"] is not None and len(st["path"]) > 0 for st in worse_row(page, worse)["sim_steps"])
+        assert len(pts) > walks + 1
+        aligned = sum(abs(a[0] - b[0]) < 1e-6 or abs(a[1] - b[1]) < 1e-6 for a, b in zip(pts, pts[1:]))
+        assert aligned >= 0.8 * (len(pts) - 1)
+        # the answer as it came, beside the plan it was read as
+        shown = worse_row(page, worse)
+        assert page.locator("#answer pre.raw").inner_text() == shown["completion"].strip()
+        assert page.locator("#answer li").count() == len(shown["parsed_plan"].split())
         page.fill("#step", "0")
         page.locator("#step").dispatch_event("input")
         assert page.locator("#step-label").inner_text() == "start"

@@ -74,3 +74,14 @@ def test_a_bad_configuration_stops_the_sweep_before_any_work(prepared_sample, ti
                  tmp_path / "out", "--local")
         assert r.returncode == 2 and said in r.stderr, r.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_an_llm_sweep_of_two_models_gets_two_planner_groups(prepared_sample):
+    """Each model its own pool of planner actors (before issue 35's fix, every LLM configuration of a sweep shared
+    one: the group read `llm["backend"]` and `["model"]`, keys the config does not have)."""
+    from roblm.eval.sweep import planner_group
+    llm = lambda model, backend="hf": cfg_for(prepared_sample, planner="llm", llm={  # noqa: E731
+        "llm_backend": backend, "llm_model": model, "endpoint": "http://127.0.0.1:1/v1"})
+    a, b = planner_group(llm("/models/a")), planner_group(llm("/models/b"))
+    assert a != b and planner_group(llm("/models/a")) == a
+    assert planner_group(llm("m", "openai")) != planner_group(llm("m", "hf"))

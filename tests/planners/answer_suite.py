@@ -1060,3 +1060,140 @@ A("mixed", "412044", 2, """1. Go to the dining table.
 5. Take the wine bottle out.
 6. Go to the dining table.
 7. Put the wine bottle on the dining table.""")
+A("mixed", "512424", 0, """To put a chilled plate in a cabinet, the robot can follow this plan:
+
+1. **Navigate to the shelf**: Locate the plate on the shelf.
+2. **Pick up the plate**: Grasp the plate securely.
+3. **Navigate to the fridge**: Move to the refrigerator.
+4. **Cool the plate**: Place the plate in the fridge to chill it, then take it out.
+5. **Navigate to the cabinet**: Go to a kitchen cabinet.
+6. **Put the plate in the cabinet**: Place the chilled plate inside the cabinet.
+
+This sequence ensures the plate is chilled before it is stored.""")
+A("mixed", "706186", 1, """Here's a step-by-step plan:
+
+1. **GotoLocation(countertop)** – The spray bottle is on the countertop.
+2. **PickupObject(spraybottle)** – Grab the spray bottle.
+3. **GotoLocation(toilet)** – Walk over to the toilet.
+4. **PutObject(spraybottle, toilet)** – Place the spray bottle on top of the toilet tank.""")
+A("mixed", "563086", 1, """Plan:
+0. GotoLocation(countertop)
+1. PickupObject(saltshaker)
+2. GotoLocation(cabinet)
+3. PutObject(saltshaker, cabinet)
+Explanation: The salt shaker is on the countertop, so the robot goes there first, picks it up, and places it in the cabinet.""")
+A("mixed", "749030", 2, """```json
+{
+  "plan": [
+    {"action": "GotoLocation", "target": "sinkbasin"},
+    {"action": "PickupObject", "target": "apple"},
+    {"action": "GotoLocation", "target": "microwave"},
+    {"action": "HeatObject", "target": "apple"},
+    {"action": "GotoLocation", "target": "sinkbasin"},
+    {"action": "PutObject", "target": "apple", "receptacle": "sinkbasin"}
+  ]
+}
+```""")
+A("mixed", "920681", 2, """Sure! Here is a plan to put two books on the desk:
+
+1. Go to the bed.
+2. Pick up the first book.
+3. Go to the desk.
+4. Place the book on the desk.
+5. Return to the bed.
+6. Pick up the second book.
+7. Go back to the desk.
+8. Place the second book on the desk next to the first one.""")
+A("mixed", "548273", 0, """1. Walk to the dresser where the keys are located.
+2. Pick up the keys from the dresser.
+3. Walk to the desk lamp, which is also on the dresser.
+4. Turn on the desk lamp.
+5. Examine the keys under the light of the lamp.""")
+A("mixed", "273910", 2, """1. Go to the countertop and pick up the egg.
+2. Take the egg to the sink and rinse it under the faucet.
+3. Bring the clean egg to the microwave.
+4. Open the microwave, place the egg inside, and close the door.""")
+A("mixed", "425142", 1, """1. Navigate to the counter.
+2. Pick up the egg.
+3. Navigate to the microwave.
+4. Heat the egg in the microwave.
+5. Navigate to the trash bin.
+6. Dispose of the heated egg in the trash bin.""")
+A("mixed", "460615", 1, """1. Go to the sink.
+2. Pick up the bottle from the sink.
+3. Go to the plate.
+4. Place the bottle on the plate.
+5. Pick up the plate (with the bottle on it).
+6. Carry the plate back to the sink.
+7. Put the plate in the sink.""")
+A("mixed", "000147", 0, """1. GotoLocation(countertop)
+2. PickupObject(knife)
+3. GotoLocation(apple)
+4. SliceObject(apple)
+5. GotoLocation(diningtable)
+6. PutObject(knife, diningtable)
+7. GotoLocation(diningtable)
+8. PickupObject(apple)
+9. GotoLocation(microwave)
+10. HeatObject(apple)
+11. GotoLocation(diningtable)
+12. PutObject(apple, diningtable)""")
+A("mixed", "482365", 0, """- Step 1: Go to the sofa and pick up the first set of keys.
+- Step 2: Go to the shelf and place the keys on it.
+- Step 3: Go to the armchair and pick up the second set of keys.
+- Step 4: Return to the shelf and place those keys there as well.""")
+A("mixed", "648218", 1, """First I will go to the countertop and grab the egg. Then I'll walk over to the fridge and cool the egg. Finally I'll go to the sink and put the egg in it.""")
+A("mixed", "222432", 0, """Step-by-step plan:
+1) Go to countertop
+2) Pick up spatula
+3) Go to sink basin
+4) Clean spatula
+5) Go to drawer
+6) Put spatula in drawer""")
+A("mixed", "908074", 2, """1. Go to the countertop.
+2. Pick up the butter knife.
+3. Go to the pan.
+4. Put the butter knife into the pan.
+5. Pick up the pan with the knife in it.
+6. Go to the sink.
+7. Put the pan into the sink.""")
+A("mixed", "810052", 1, """1. Approach the desk.
+2. Grab the CD.
+3. Approach the desk lamp.
+4. Switch on the desk lamp.
+5. Look at the CD under the lamp's light.""")
+A("mixed", "796540", 0, """To move two bars of soap to the cabinet:
+1. go to the countertop
+2. pick up a bar of soap
+3. go to the cabinet
+4. put the soap in the cabinet
+5. go to the sink
+6. pick up the other bar of soap
+7. go to the cabinet
+8. put it in the cabinet""")
+A("mixed", "171346", 2, """Plan: GotoLocation(countertop), PickupObject(lettuce), GotoLocation(fridge), CoolObject(lettuce), GotoLocation(sinkbasin), PutObject(lettuce, sinkbasin)""")
+A("mixed", "433487", 0, """Here's how to do it:
+- Head to the shelf.
+- Grab the mug off the shelf.
+- Head to the desk.
+- Set the mug on the desk.
+Done!""")
+A("mixed", "246067", 1, """1. Go to the dining table.
+2. Pick up the tomato.
+3. Go to the sink.
+4. Put the tomato in the sink.
+5. Pick up the knife.
+6. Slice the tomato.
+7. Put the knife in the sink.
+8. Pick up a tomato slice.
+9. Clean the knife.
+10. Go to the microwave.
+11. Put the tomato slice in the microwave.""")
+A("mixed", "143408", 2, """I'll put a plate with a ladle on the counter:
+1. Go to the dining table
+2. Grab the ladle
+3. Go to the plate
+4. Put the ladle on the plate
+5. Pick up the plate
+6. Go to the counter
+7. Put down the plate on the counter""")

@@ -37,6 +37,9 @@ class Served:
     def endpoint(self) -> str:
         return f"http://127.0.0.1:{self.port}/v1"
 
+    health = "/health"
+    name = "transformers serve"
+
     def start(self, timeout: float = 240) -> None:
         env = {**os.environ, "HF_HUB_OFFLINE": "1", "TRANSFORMERS_OFFLINE": "1", "OMP_NUM_THREADS": "1"}
         self.proc = subprocess.Popen(self.cmd, stdout=open(self.log, "ab"), stderr=subprocess.STDOUT, env=env,
@@ -44,15 +47,15 @@ class Served:
         deadline = time.time() + timeout
         while time.time() < deadline:
             if self.proc.poll() is not None:
-                raise RuntimeError(f"transformers serve exited {self.proc.returncode}: {self.log.read_text()[-3000:]}")
+                raise RuntimeError(f"{self.name} exited {self.proc.returncode}: {self.log.read_text()[-3000:]}")
             try:
-                if requests.get(f"http://127.0.0.1:{self.port}/health", timeout=2).ok:
+                if requests.get(f"http://127.0.0.1:{self.port}{self.health}", timeout=2).ok:
                     return
             except requests.RequestException:
                 pass
             time.sleep(0.5)
         self.stop()
-        raise RuntimeError(f"transformers serve not healthy within {timeout} s: {self.log.read_text()[-3000:]}")
+        raise RuntimeError(f"{self.name} not healthy within {timeout} s: {self.log.read_text()[-3000:]}")
 
     def stop(self) -> None:
         if self.proc is not None and self.proc.poll() is None:
@@ -63,7 +66,7 @@ class Served:
 
 class FaultProxy:
     """Forwards POSTs to `upstream` except where `script` (request index -> fault) says otherwise: ("status", code)
-    answers that code (429 with Retry-After: 0), ("slow", s) waits s seconds then forwards, ("garbage",) answers 200
+    answers that code (with `Retry-After: a` for ("status", code, a); a 429 without one: 0), ("slow", s) waits s seconds then forwards, ("garbage",) answers 200
     with a body that is not JSON. Every request's body is kept in `bodies`."""
 
     def __init__(self, upstream: str, script: dict[int, tuple]):
@@ -84,8 +87,9 @@ class FaultProxy:
                     proxy.bodies.append(json.loads(body))
                     proxy.auth.append(self.headers.get("Authorization"))
                 fault = proxy.script.get(i, ("pass",))
-                if fault[0] == "status":
-                    self._send(fault[1], b'{"error": "injected"}', {"Retry-After": "0"} if fault[1] == 429 else {})
+                if fault[0] == "status":     # ("status", code[, Retry-After])
+                    after = fault[2] if len(fault) > 2 else ("0" if fault[1] == 429 else None)
+                    self._send(fault[1], b'{"error": "injected"}', {"Retry-After": str(after)} if after else {})
                     return
                 if fault[0] == "garbage":
                     self._send(200, b"<html>not json</html>")
@@ -192,25 +196,12 @@ class LlamaServed(Served):
     """llama-cpp-python's OpenAI-compatible server on a GGUF file, on 127.0.0.1 (it enforces `response_format`'s
     JSON schema through its grammar)."""
 
+    health = "/v1/models"
+    name = "llama_cpp.server"
+
     def __init__(self, gguf_path: Path, log: Path, alias: str = "roblm"):
         super().__init__(gguf_path, log)
         self.cmd = [sys.executable, "-m", "llama_cpp.server", "--model", str(gguf_path), "--model_alias", alias,
                     "--host", "127.0.0.1", "--port", str(self.port), "--n_ctx", "2048", "--n_threads", "1",
                     "--verbose", "False"]
 
-    def start(self, timeout: float = 120) -> None:
-        env = {**os.environ, "OMP_NUM_THREADS": "1"}
-        self.proc = subprocess.Popen(self.cmd, stdout=open(self.log, "ab"), stderr=subprocess.STDOUT, env=env,
-                                     start_new_session=True)
-        deadline = time.time() + timeout
-        while time.time() < deadline:
-            if self.proc.poll() is not None:
-                raise RuntimeError(f"llama_cpp.server exited {self.proc.returncode}: {self.log.read_text()[-3000:]}")
-            try:
-                if requests.get(f"http://127.0.0.1:{self.port}/v1/models", timeout=2).ok:
-                    return
-            except requests.RequestException:
-                pass
-            time.sleep(0.5)
-        self.stop()
-        raise RuntimeError(f"llama_cpp.server not up within {timeout} s: {self.log.read_text()[-3000:]}")

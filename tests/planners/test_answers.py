@@ -7,7 +7,7 @@ import pytest
 
 from roblm.dataset.plan import parse_plan
 from roblm.dataset.samples import splits_domain
-from roblm.planners.llm.answers import FORMS, Vocabulary, map_answer, mapped_plans
+from roblm.planners.answers import FORMS, Vocabulary, map_answer, mapped_plans
 from tests.planners.answer_suite import SUITE
 
 SCENE = frozenset("apple countertop fridge microwave sinkbasin sink butterknife knife diningtable sidetable desklamp "
@@ -40,7 +40,7 @@ def test_the_suite_reads_as_the_plans_it_means(suite_rows):
     misses = []
     for style, r, text, m in suite_rows:
         n[style] += 1
-        if m.text == r["plan"]:
+        if parse_plan(m.text).plan.text() == r["plan"]:     # the plan the scorer reads
             ok[style] += 1
         else:
             misses.append((style, r["trial_id"], m.text))
@@ -132,12 +132,26 @@ def test_what_cannot_be_mapped_keeps_its_text_and_says_why(answer, why):
     assert m.text == (str(answer).strip() if answer is not None else "None")
 
 
+def test_a_shuffle_of_a_plans_characters_is_no_plan():
+    """check-simulator's `garbage` (a plan's characters shuffled) holds scraps like `gO ,rapb` or `go(u)`: never
+    read as steps."""
+    import random
+    from roblm.sim.check_simulator import garbage
+    rng, plan = random.Random(0), parse_plan(PLAN + " 4.PickupObject(apple) 5.GotoLocation(sinkbasin)").plan
+    for _ in range(2000):
+        m = map_answer(garbage(plan, None, rng), V)
+        assert m.form == "unmapped" or (m.form == "plan" and not parse_plan(m.text).ok), m
+
+
 def test_the_grammars_own_form_is_left_to_the_parser():
     """`0.Action(` text that does not parse stays a parse failure, as it is for roblm's own planner; a plan in the
     grammar with the scene's words is kept as written."""
     garbage = "0.GotoLocation(diningtable) 1.GotoLocation(((diningtable) 1.GotoLocation("
     m = map_answer(garbage, V)
     assert m.form == "plan" and m.text == garbage and not parse_plan(m.text).ok
+    # a step with an argument short or over is the parser's to judge, not the reader's to mend
+    wrong = "0.GotoLocation(bed) 1.PickupObject(cellphone) 2.PutObject(cellphone)"
+    assert map_answer(wrong, V) == map_answer(wrong, V) and map_answer(wrong, V).text == wrong
     assert map_answer(PLAN, V) == map_answer(PLAN + " <EOS> trailing", V) and map_answer(PLAN, V).text == PLAN
 
 

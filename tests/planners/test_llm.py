@@ -15,7 +15,7 @@ import pytest
 from roblm.eval.config import EvalConfig, OptionError
 from roblm.eval.run import run_local
 from tests.conftest import LAYOUTS, SAMPLE
-from roblm.planners.llm.answers import FORMS
+from roblm.planners.answers import FORMS
 from tests.planners.servers import FaultProxy, Served
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -91,8 +91,9 @@ def test_hf_backend_in_process_equals_the_checkpoints_own_greedy(prepared_sample
 
 def test_faults_are_retried_with_backoff_and_time_outs_and_the_rows_are_the_same(server, prepared_sample,
                                                                                   served_checkpoint, in_process, tmp_path):
-    # requests 0-2: a 429 (Retry-After: 0), a 500, an answer slower than --request-timeout; then through
-    script = {0: ("status", 429), 1: ("status", 500), 2: ("slow", 4.0)}
+    # requests 0-3: a 429 asking for 1.5 s (Retry-After), a 408, a 500, an answer slower than --request-timeout;
+    # then through
+    script = {0: ("status", 429, "1.5"), 1: ("status", 408), 2: ("status", 500), 3: ("slow", 4.0)}
     with FaultProxy(server.endpoint, script) as proxy:
         cfg = llm_cfg(prepared_sample, proxy.endpoint, served_checkpoint, "off", max_samples=3,
                       llm={"concurrency": 1, "request_timeout": 2.0})
@@ -102,10 +103,17 @@ def test_faults_are_retried_with_backoff_and_time_outs_and_the_rows_are_the_same
     ref = in_process.merge(df[KEY], on=KEY).sort_values(KEY).reset_index(drop=True)
     assert len(df) == 6 and df.error.isna().all()
     assert list(df.generated) == list(ref.generated)          # the same rows in the end
-    assert int(df.llm_retries.sum()) == 3                      # each fault cost one retry
-    assert len(proxy.bodies) == 6 + 3
-    slow = df[df.llm_retries > 0]
-    assert slow.llm_seconds.max() >= 2.0 and wall >= 2.0       # the time-out was waited for, then retried
+    assert int(df.llm_retries.sum()) == 4                      # each fault cost one retry, the 408 too
+    assert len(proxy.bodies) == 6 + 4
+    first = df[df.llm_retries > 0].llm_seconds.max()
+    assert first >= 1.5 + 2.0 and wall >= 3.5                  # Retry-After waited for in full, and the time-out
+
+
+def test_retry_after_is_honoured_in_full_and_read_as_a_date():
+    from roblm.planners.llm.client import backoff, retry_after
+    assert backoff(0, 45.0) >= 45.0 and backoff(8, None) <= 30.0   # above the backoff cap when the server asks
+    assert retry_after("2.5") == 2.5 and retry_after(None) is None and retry_after("soon") is None
+    assert retry_after("Wed, 21 Oct 2015 07:28:00 GMT") == 0.0      # a date past: now
 
 
 def test_answers_no_retry_mends_are_error_rows_and_the_rest_go_on(server, prepared_sample, served_checkpoint,
@@ -216,8 +224,40 @@ def test_feasible_selection_and_replanning_work_through_the_server(server, prepa
     b = rows(run_local(llm_cfg(prepared_sample, server.endpoint, served_checkpoint, tmp_path / "c2", max_samples=4,
                                **sampled), tmp_path, "feasible-again"))
     assert list(b.generated) == list(a.generated)                 # the seeds make sampling reproducible
-    r = rows(run_local(llm_cfg(prepared_sample, server.endpoint, served_checkpoint, tmp_path / "c3", max_samples=4,
+    r = rows(run_local(llm_cfg(prepared_sample, server.endpoint, served_checkpoint, tmp_path / "c3", max_samples=8,
                                splits=("valid_seen",), replan=1), tmp_path, "replan"))
-    assert len(r) == 4 and r.error.isna().all() and r.n_replans.notna().all()
+    assert len(r) == 8 and r.error.isna().all() and r.n_replans.notna().all()
     replanned = r[r.n_replans > 0]
-    assert all(rp[0]["plan"] == g for rp, g in zip(replanned.replans, replanned.generated))
+    assert len(replanned) > 0            # something was replanned: the assertions below are not vacuous
+    from roblm.dataset.plan import parse_plan
+    for rp, first, final in zip(replanned.replans, replanned.initial_plan, replanned.generated):
+        assert rp[0]["plan"] == final
+        kept = parse_plan(first).plan.steps[:rp[0]["step"]]     # the steps carried out before the failed one
+        assert parse_plan(final).plan.steps[:len(kept)] == kept
+
+
+def test_a_model_retrained_into_the_same_folder_misses_the_cache(prepared_sample, tiny_checkpoint, tmp_path):
+    """The openai backend's answers are keyed by a local model folder's content, as the run's hash is (before issue
+    35's fix, by its path: a model retrained into the folder was served the old weights' answers)."""
+    import shutil
+    from safetensors.torch import load_file, save_file
+    from roblm.planners.llm.client import Answer, LLMRequestError
+    from roblm.planners.llm.planner import LLMPlanner
+    folder = tmp_path / "model"
+    shutil.copytree(tiny_checkpoint, folder)
+    # nothing listens there, and no retry: only the cache can answer
+    cfg = llm_cfg(prepared_sample, "http://127.0.0.1:9/v1", folder, tmp_path / "cache", max_samples=1,
+                  llm={"max_retries": 0, "request_timeout": 2.0})
+    first = LLMPlanner(cfg)
+    row = pd.read_parquet(prepared_sample / "valid_seen.parquet").iloc[0].to_dict()
+    item = (first.prompts.build(row), first.sampling(0, row))
+    first.cache.put(cache_key_of(first, item), Answer("0.GotoLocation(countertop)"))
+    assert isinstance(LLMPlanner(cfg).fetch([item])[0], Answer)            # the same weights: cached
+    w = load_file(folder / "model.safetensors")
+    save_file({k: v + 0.01 for k, v in w.items()}, folder / "model.safetensors", metadata={"format": "pt"})
+    assert isinstance(LLMPlanner(cfg).fetch([item])[0], LLMRequestError)   # retrained: asked again
+
+
+def cache_key_of(planner, item):
+    from roblm.planners.llm.client import cache_key
+    return cache_key(planner.model_id, *item)

@@ -78,6 +78,14 @@ def test_rows_of_a_file_run_carry_the_class_check_simulator_gave(prepared_sample
     mismatch = m[m.failure_class != m.expected_class]
     # the scene the run builds is the same (prepared evidence = the sample's), so the class is the same
     assert mismatch.empty, mismatch[["corruption", "failure_class", "expected_class", "failure_reason"]].head()
+    # and each corruption lands in the class it was built to show (not only the class check-simulator computed
+    # with the same classifier: that agreement holds for a broken classifier too)
+    present = [n for n in CLASS_TARGETS if (m.corruption == n).any()]   # pick_two_split grounds by ids: no row
+    assert len(present) >= len(CLASS_TARGETS) - 1, present
+    for name in present:
+        cls, share = CLASS_TARGETS[name]
+        got = (m[m.corruption == name].failure_class == cls).mean()
+        assert got >= min(share, 0.85), (name, cls, got)
     by = m.groupby("corruption").failure_class.agg(lambda x: x.value_counts(normalize=True).to_dict())
     assert by["garbage"] == {"parse": 1.0} and set(m.corruption) <= set(CORRUPTIONS)
     assert (m[m.corruption == "drop_last"].missing_steps == 1).all()

@@ -1,5 +1,6 @@
 """Answers from a model: any server with the OpenAI completions or chat-completions API, with retries (exponential
-backoff, jitter, Retry-After) on 429, 5xx, time-outs and refused connections, and a response cache on disk."""
+backoff, jitter, Retry-After) on 408, 409, 429, 5xx, time-outs and refused connections, and a response cache on
+disk."""
 from __future__ import annotations
 
 import hashlib
@@ -14,6 +15,9 @@ from pathlib import Path
 from roblm.planners.llm.prompts import Prompt
 
 BACKOFF_S, BACKOFF_CAP_S = 0.5, 30.0
+RETRY_AFTER_LIMIT_S = 600.0      # a server asking to wait longer than this fails the request instead
+CONNECT_TIMEOUT_S = 10.0         # connecting; --request-timeout is for the answer
+RETRIED = frozenset({408, 409, 429})   # and every 5xx: the same request may succeed later
 
 
 @dataclass
@@ -76,9 +80,26 @@ class ResponseCache:
 
 
 def backoff(attempt: int, retry_after: float | None) -> float:
-    """Seconds before retry `attempt` (0-based): exponential with jitter, at least what Retry-After asks."""
+    """Seconds before retry `attempt` (0-based): exponential with jitter (at most BACKOFF_CAP_S), and never less
+    than what Retry-After asks."""
     wait = min(BACKOFF_CAP_S, BACKOFF_S * 2 ** attempt) * random.uniform(0.5, 1.0)
-    return min(BACKOFF_CAP_S, max(wait, retry_after or 0.0))
+    return max(wait, retry_after or 0.0)
+
+
+def retry_after(value: str | None) -> float | None:
+    """Retry-After's seconds: a number, or an HTTP date (RFC 9110); None when absent or unreadable."""
+    if not value:
+        return None
+    try:
+        return max(0.0, float(value))
+    except ValueError:
+        pass
+    try:
+        from email.utils import parsedate_to_datetime
+        import datetime as dt
+        return max(0.0, (parsedate_to_datetime(value) - dt.datetime.now(dt.timezone.utc)).total_seconds())
+    except (TypeError, ValueError):
+        return None
 
 
 class OpenAIClient:
@@ -102,9 +123,10 @@ class OpenAIClient:
         body = {"model": self.model, **prompt.body(), **sampling}
         t0 = time.perf_counter()
         for attempt in range(self.max_retries + 1):
-            retry_after = None
+            wait_for = None
             try:
-                r = self._session().post(url, json=body, headers=self.headers, timeout=self.timeout)
+                r = self._session().post(url, json=body, headers=self.headers,
+                                         timeout=(min(CONNECT_TIMEOUT_S, self.timeout), self.timeout))
             except requests.Timeout:
                 why = f"no answer within --request-timeout {self.timeout:g} s"
             except requests.ConnectionError as e:
@@ -113,15 +135,15 @@ class OpenAIClient:
                 if r.status_code == 200:
                     return self._answer(r, prompt.api, attempt, time.perf_counter() - t0)
                 why = f"HTTP {r.status_code} from {url}: {r.text[:300]!r}"
-                if r.status_code != 429 and r.status_code < 500:   # the request itself is wrong: no retry mends it
+                if r.status_code not in RETRIED and r.status_code < 500:   # the request is wrong: no retry mends it
                     raise LLMRequestError(why, attempt, time.perf_counter() - t0)
-                try:
-                    retry_after = float(r.headers.get("Retry-After", ""))
-                except ValueError:
-                    retry_after = None
+                wait_for = retry_after(r.headers.get("Retry-After"))
+                if wait_for is not None and wait_for > RETRY_AFTER_LIMIT_S:
+                    raise LLMRequestError(f"{why}: the server asks to retry after {wait_for:.0f} s (more than "
+                                          f"{RETRY_AFTER_LIMIT_S:.0f} s)", attempt, time.perf_counter() - t0)
             if attempt == self.max_retries:
                 raise LLMRequestError(f"{why} (after {attempt} retries)", attempt, time.perf_counter() - t0)
-            time.sleep(backoff(attempt, retry_after))
+            time.sleep(backoff(attempt, wait_for))
         raise AssertionError("unreachable")
 
     def _answer(self, r, api: str, retries: int, seconds: float) -> Answer:

@@ -36,9 +36,10 @@ class LLMOptions:
                                "--context, the goal), or the path of a template file (docs/planners.md)")
     shots: int = opt(3, "llm, fewshot: train examples per prompt, chosen by the similarity of their goal to this goal")
     concurrency: int = opt(4, "llm, openai: requests in flight per planner actor")
-    request_timeout: float = opt(60.0, "llm, openai: seconds per request before it is retried")
-    max_retries: int = opt(4, "llm, openai: retries of a request after a 429, a 5xx, a time-out or a refused "
-                           "connection (exponential backoff with jitter; Retry-After honoured)")
+    request_timeout: float = opt(60.0, "llm, openai: seconds for an answer before the request is retried "
+                                 "(connecting: at most 10 s)")
+    max_retries: int = opt(4, "llm, openai: retries of a request after a 408, 409, 429, a 5xx, a time-out or a "
+                           "refused connection (exponential backoff with jitter; Retry-After waited for in full)")
     llm_cache: str = opt("", "llm: response cache folder, keyed by model, prompt and sampling settings (default: "
                          "$ROBLM_CACHE/llm, else ~/.cache/roblm/llm; `off`: none)")
     temperature: float = opt(1.0, "llm, --decoding sample: the sampling temperature (greedy sends 0)")

@@ -10,10 +10,11 @@ from dataclasses import asdict
 from pathlib import Path
 
 from roblm import storage
+from roblm.digest import content_digest
 from roblm.dataset.plan import parse_plan
 from roblm.dataset.samples import splits_domain
 from roblm.planners.base import Planned, Planner
-from roblm.planners.llm.answers import Vocabulary, answer_counts, map_answer, mapped_plans
+from roblm.planners.answers import Vocabulary, answer_counts, map_answer, mapped_plans
 from roblm.planners.llm.client import Answer, LLMRequestError, OpenAIClient, ResponseCache, cache_key
 from roblm.planners.llm.options import TEMPLATES, LLMOptions
 from roblm.planners.llm.prompts import PromptBuilder, continued, read_template
@@ -62,7 +63,10 @@ class LLMPlanner(Planner):
                                    f"runs (set it on every node, or in the job's runtime_env env_vars)")
             self.client = OpenAIClient(o.endpoint, o.llm_model, key, o.request_timeout, o.max_retries)
             self.pool = ThreadPoolExecutor(o.concurrency, thread_name_prefix="llm-request")
-            self.model_id = o.llm_model
+            # a server's model named by a local folder (`transformers serve <folder>`): its answers are keyed by
+            # the folder's content, as the run's hash is, so a model retrained into the folder misses the cache
+            self.model_id = o.llm_model if not Path(o.llm_model).is_dir() else \
+                f"{o.llm_model}@{model_identity(o.llm_model)}"
         else:
             from roblm.planners.llm.hf import LocalModel
             self.local = LocalModel(o.llm_model, cfg.batch_size)
@@ -190,12 +194,8 @@ def _total(values) -> int | None:
 
 
 def model_identity(model: str) -> str:
-    """A local model folder by its content (weights and tokenizer), a hub id by its name."""
-    p = Path(model)
-    if not p.is_dir():
+    """A local model folder by its content (weights and tokenizer: roblm.digest, streamed and cached, the same
+    digest the run's hash has), a hub id or a server's model name by its name."""
+    if not Path(model).is_dir():
         return model
-    import hashlib
-    h = hashlib.sha256()
-    for f in sorted(p.glob("*.safetensors")) + sorted(p.glob("tokenizer*.json")):
-        h.update(f.name.encode() + b"\0" + hashlib.sha256(f.read_bytes()).digest())
-    return h.hexdigest()[:16]
+    return content_digest(model, ("*.safetensors", "tokenizer*.json"))

@@ -31,6 +31,9 @@ def register_train(sub) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-train-samples", type=int, default=None, help="subsample the training split")
     p.add_argument("--max-minutes", type=float, default=None, help="stop and checkpoint after this long")
+    p.add_argument("--max-steps", type=int, default=None,
+                   help="stop and checkpoint after this many optimizer steps in all (the same model on every "
+                        "machine, unlike --max-minutes)")
     p.add_argument("--card-samples", type=int, default=200,
                    help="valid_seen samples decoded greedily at the end for the model card's accuracy (0: none)")
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads")
@@ -42,7 +45,7 @@ def register_train(sub) -> None:
         r = train(TrainOptions(args.data, args.out, args.context, args.symbols, args.instructions, args.model, args.model_config,
                                args.symbol_tokens, args.vocab_size, args.epochs, args.lr, args.batch_size,
                                args.max_length, args.loss, seed=args.seed, max_train_samples=args.max_train_samples,
-                               max_minutes=args.max_minutes, threads=args.threads, device=args.device,
+                               max_minutes=args.max_minutes, max_steps=args.max_steps, threads=args.threads, device=args.device,
                                progress=not args.no_progress, card_samples=args.card_samples))
         print(json.dumps({k: r[k] for k in ("train_samples", "steps_done", "history", "seconds", "measured")
                           if k in r}, indent=2))

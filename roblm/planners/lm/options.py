@@ -31,7 +31,8 @@ def add_decoding_args(p) -> None:
     p.add_argument("--top-k", type=int, default=10, help="sample: top-k (the paper: 10)")
     p.add_argument("--top-p", type=float, default=0.9, help="sample: nucleus p (the paper: 0.9)")
     p.add_argument("--num-beams", type=int, default=4, help="beam: beams")
-    p.add_argument("--constrained", action="store_true", help="grammar- and scene-constrained decoding")
+    p.add_argument("--constrained", action="store_true", help="grammar- and scene-constrained decoding (roblm; "
+                   "--planner llm with --llm-backend hf: any local model, through xgrammar)")
     p.add_argument("--batch-size", type=int, default=64)
     p.add_argument("--max-new-tokens", type=int, default=256, help="longest plan, in tokens")
     p.add_argument("--seed", type=int, default=0)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 
-from roblm.planners.llm.names import PRONOUNS, STOP, Vocabulary
+from roblm.planners.answers.names import PRONOUNS, STOP, Vocabulary
 
 GOTO, PICK, PUT = "GotoLocation", "PickupObject", "PutObject"
 HEAT, COOL, CLEAN, SLICE, TOGGLE = "HeatObject", "CoolObject", "CleanObject", "SliceObject", "ToggleObject"
@@ -249,8 +249,9 @@ def read_clause(toks: list[str], vocab: Vocabulary, state: State) -> Read:
         return Read(steps + [(GOTO, (it(target),))])
     if action == PICK:
         obj = first(objs, ("obj",)) or first(objs, ("at",))
-        if obj == "<it>":
-            obj = state.last_put[1] if state.last_put and state.last_put[1] == state.at else state.at
+        if obj == "<it>":      # "take it out" of what it holds; else what was just put here; else where it is
+            obj = state.held or (state.last_put[1] if state.last_put and state.last_put[1] == state.at else
+                                 state.at)
         if not obj or obj == "<there>":
             return Read(why="PickupObject without its object")
         place = next((n for r, n in objs if r in ("from", "at") and n not in ("<it>", "<there>", obj) and

@@ -9,9 +9,9 @@ import re
 from dataclasses import dataclass, replace
 
 from roblm.dataset.plan import ARITY, EOS, Plan, PlanStep, parse_plan
-from roblm.planners.llm.names import PRONOUNS, Vocabulary, words_of
-from roblm.planners.llm.sentences import (CLEAN, COOL, GOTO, HEAT, IMPLIED, PICK, PUT, SKIP, SLICE, TOGGLE, State,
-                                          advance, read_sentence, tokens, verb_at)
+from roblm.planners.answers.names import PRONOUNS, STOP, SYNONYMS, Vocabulary, words_of
+from roblm.planners.answers.sentences import (CLEAN, COOL, FILLER, GOTO, HEAT, IMPLIED, PICK, PUT, SKIP, SLICE,
+                                              STARTS, TOGGLE, State, advance, read_sentence, tokens, verb_at)
 
 __all__ = ["Mapped", "Vocabulary", "map_answer", "mapped_plans", "FORMS"]
 
@@ -92,6 +92,9 @@ class _Reader:
             return None
         args = [self.vocab.name(str(a)) if not _pronoun(a) else "<it>" for a in raw_args if str(a).strip()]
         args = [a for a in args if a]
+        if any(len(a) < 2 for a in args):       # "GotoLocation(u)": a letter is no name
+            self.errors.append(f"skipped {where!r}: no object name")
+            return None
         st = self.state
         if action == PUT and len(args) == 1:
             args = [st.held, args[0]] if st.held else args
@@ -146,8 +149,24 @@ class _Reader:
             before = len(self.steps)
             _item(self, pairs)
             return len(self.steps) > before, []
+        if not _words_like(text):
+            return False, ["not words"]
         kind = "alfworld" if _ALFWORLD.match(_unmark(text)) else "sentence"
+        bold = re.match(r"^\s*(?:\*\*|__)(.+?)(?:\*\*|__)\s*[:\-\u2013\u2014]\s*\S", text)
+        if bold:       # "**Cool the plate**: Place the plate in the fridge ...": the bold words are the step
+            got, why = self._tried(lambda: self._sentences(bold.group(1), kind))
+            if got:
+                return got, why
         return self._sentences(text, kind)
+
+    def _tried(self, read) -> tuple[bool, list[str]]:
+        """`read()` kept where it reads a step; else undone (its steps, notes and the state)."""
+        mark = (len(self.steps), len(self.errors), len(self.kinds), replace(self.state))
+        got, why = read()
+        if not got:
+            del self.steps[mark[0]:], self.errors[mark[1]:], self.kinds[mark[2]:]
+            self.state = mark[3]
+        return got, why
 
     def _sentences(self, text: str, kind: str) -> tuple[bool, list[str]]:
         got, why = False, []
@@ -162,13 +181,35 @@ class _Reader:
         it inside ..."), what follows explains the step."""
         head = re.split(r"\s[-\u2013\u2014]+\s|[\u2013\u2014(]", text, maxsplit=1)
         if len(head) == 2 and head[0].strip(" *_,"):
-            mark = (len(self.steps), len(self.errors), len(self.kinds), replace(self.state))
-            got, why = self.sentence(head[0], kind)
+            got, why = self._tried(lambda: self.sentence(head[0], kind))
             if got:
                 return got, why
-            del self.steps[mark[0]:], self.errors[mark[1]:], self.kinds[mark[2]:]
-            self.state = mark[3]
         return self.sentence(text, kind)
+
+
+_SHORT = frozenset("a i an to in on it of at up go by or is be do me my we us so if no".split())
+_CAMEL_SPLIT = re.compile(r"(?<=[a-z])(?=[A-Z][a-z])")
+# words an answer about a plan is made of: the verbs, fillers and names the reader knows, and common ones
+_PLAIN = frozenset(STARTS | FILLER | STOP | PRONOUNS | set(SYNONYMS) | set(NAMES) | set(
+    """here is are the plan step steps robot will would should need first then next finally you your task this
+    these that with for and into onto from object location location receptacle action sure okay ok let me know
+    help hope can do done goal put all its where there which what when how after before once so as be by""".split()))
+
+
+def _words_like(text: str, vocab: Vocabulary | None = None) -> bool:
+    """Whether a text reads as words: a shuffle of letters and brackets ("G1)Otuone).o(bf(e)tc") does not (too
+    many scraps, or almost no word a plan would use)."""
+    toks = re.findall(r"[a-z]+", _CAMEL_SPLIT.sub(" ", text).lower())
+    if len(toks) < 6:
+        return True
+    short = sum(len(t) <= 2 and t not in _SHORT for t in toks)
+    vowelless = sum(len(t) >= 3 and not re.search(r"[aeiouy]", t) for t in toks)
+    if (short + vowelless) / len(toks) >= 0.3:
+        return False
+    if vocab is None or len(toks) < 8:
+        return True
+    plain = _PLAIN | vocab.known
+    return sum(t in plain or t.rstrip("s") in plain for t in toks) / len(toks) >= 0.15
 
 
 def action_of(name: str) -> str | None:
@@ -220,8 +261,7 @@ def map_answer(text, vocab: Vocabulary) -> Mapped:
         # (`0.GotoLocation(Counter Top)`) are read as calls
         if re.search(r"\((?:[^()]*[A-Z ][^()]*)\)", body.replace(", ", ",")) is None or \
                 all(a in vocab.known for s in parsed.plan.steps for a in s.args):
-            return Mapped(parsed.plan.text() if body != parsed.plan.text() and
-                          all(a in vocab.known for s in parsed.plan.steps for a in s.args) else body, "plan")
+            return Mapped(body, "plan")
     for read in (_structured, _own_form, _lines):
         got = read(body, vocab)
         if got is not None:
@@ -270,10 +310,10 @@ def _own_form(body: str, vocab: Vocabulary) -> Mapped | None:
     if not _OWN.match(body):
         return None
     rest = re.sub(r"\d+\s*\.", " ", _CALL.sub(" ", body)).strip(" \n\t,;")
-    if parse_plan(body).ok:
-        rest = ""
     calls = list(_CALL.finditer(body))
-    if rest or not calls or any(action_of(m.group(1)) in (None, SKIP) for m in calls):
+    # only the names are read again: each step an ALFRED action with its number of arguments, as the parser wants
+    if rest or not calls or any(m.group(1) not in ARITY or len(_split_args(m.group(2))) != ARITY[m.group(1)]
+                                for m in calls):
         return Mapped(body, "plan")
     r = _Reader(vocab)
     for m in calls:
@@ -329,7 +369,7 @@ def _cut_json(body: str) -> list | None:
     text = body[start:]
     for end in [k for k, ch in enumerate(text) if ch == "}"][::-1][:40]:
         head = text[:end + 1]
-        closers = "".join({"[": "]", "{": "}"}[c] for c in reversed(_open_brackets(head)))
+        closers = "".join({"[": "]", "{": "}", "(": ")"}[c] for c in reversed(_open_brackets(head)))
         try:
             items = _items(json.loads(head + closers))
         except ValueError:
@@ -340,27 +380,18 @@ def _cut_json(body: str) -> list | None:
 
 
 def _open_brackets(s: str) -> list[str]:
-    stack, quote, k = [], None, 0
-    while k < len(s):
-        ch = s[k]
-        if quote:
-            if ch == "\\":
-                k += 1
-            elif ch == quote:
-                quote = None
-        elif ch == '"':
-            quote = ch
-        elif ch in "[{":
-            stack.append(ch)
-        elif ch in "]}" and stack:
-            stack.pop()
-        k += 1
-    return stack
+    """The brackets still open at the end of `s` (JSON: double quotes only)."""
+    return _scan(s, 0, '"')[1]
 
 
 def _balanced(s: str, start: int) -> int | None:
     """The end of the bracketed value opening at s[start], quotes respected."""
-    depth, quote, k = 0, None, start
+    return _scan(s, start, "\"'")[0]
+
+
+def _scan(s: str, start: int, quotes: str) -> tuple[int | None, list[str]]:
+    """(the end of the value opening at s[start], or None), and the brackets open where the text ends."""
+    stack, quote, k = [], None, start
     while k < len(s):
         ch = s[k]
         if quote:
@@ -368,16 +399,16 @@ def _balanced(s: str, start: int) -> int | None:
                 k += 1
             elif ch == quote:
                 quote = None
-        elif ch in "\"'":
+        elif ch in quotes:
             quote = ch
         elif ch in "[{(":
-            depth += 1
-        elif ch in "]})":
-            depth -= 1
-            if depth == 0:
-                return k + 1
+            stack.append(ch)
+        elif ch in "]})" and stack:
+            stack.pop()
+            if not stack:
+                return k + 1, []
         k += 1
-    return None
+    return None, stack
 
 
 def _yaml(body: str):
@@ -554,6 +585,8 @@ def _tree(lines: list[_Line]) -> list[_Line]:
 
 
 def _lines(body: str, vocab: Vocabulary) -> Mapped | None:
+    if not _words_like(body, vocab):
+        return Mapped(body, "unmapped", ("the answer is not words",))
     lines = _parse_lines(body)
     if not lines:
         return None
@@ -621,7 +654,7 @@ def _read_tree(r: _Reader, nodes: list[_Line]) -> None:
 
 
 def _starts_with_verb(text: str) -> bool:
-    from roblm.planners.llm.sentences import lead
+    from roblm.planners.answers.sentences import lead
     toks = tokens(text)
     return verb_at(toks, lead(toks)) is not None
 

@@ -1,0 +1,39 @@
+"""One content digest for every input whose content decides a result (checkpoints, data, layouts, plans files, LLM
+folders): sha256 of the bytes, streamed, cached per file by path, size and mtime."""
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+_DIGESTS: dict = {}
+
+
+def file_digest(path: str | os.PathLike) -> str:
+    """sha256 of one file's bytes (not its name)."""
+    return _sha(path)[:16]
+
+
+def _sha(path: str | os.PathLike) -> str:
+    """A file's sha256, cached per size and mtime."""
+    f = Path(path)
+    st = f.stat()
+    key = (str(f.resolve()), st.st_size, st.st_mtime_ns)
+    if key not in _DIGESTS:
+        d = hashlib.sha256()
+        with open(f, "rb") as fh:
+            for chunk in iter(lambda: fh.read(1 << 20), b""):
+                d.update(chunk)
+        _DIGESTS[key] = d.hexdigest()
+    return _DIGESTS[key]
+
+
+def content_digest(folder: str | os.PathLike, patterns) -> str:
+    """sha256 over the files of `folder` matching `patterns` (names and bytes), cached per file size and mtime."""
+    files = sorted({f for p in patterns for f in Path(folder).glob(p) if f.is_file()})
+    h = hashlib.sha256()
+    for f in files:
+        h.update(str(f.relative_to(folder)).encode() + b"\0" + _sha(f).encode())
+    return h.hexdigest()[:16]
+
+
