@@ -13,29 +13,33 @@ HEAT, COOL, CLEAN, SLICE, TOGGLE = "HeatObject", "CoolObject", "CleanObject", "S
 SKIP, CARRY = "skip", "carry"      # steps ALFRED's high-level actions do themselves; "bring it to X"
 # Imperative verb phrases (a `*` stands for the object: "pick the box up") -> action, longest first when matched
 _VERBS = {
-    GOTO: """go to|go over to|go back to|go back over to|go across to|walk to|walk over to|walk back to|walk up to|
-        walk across to|head to|head over to|head back to|head back over to|head towards|head toward|move to|move over to|
-        move back to|navigate to|navigate over to|navigate back to|return to|proceed to|proceed over to|proceed back to|
-        approach|travel to|make your way to|make your way over to|make your way back to|come to|come back to|get to|
-        step over to|step to|find|locate|goto|goto location|go|walk|head|navigate|navigate to object|going to|walking to|walking over to|heading to|
-        heading over to|heading back to|navigating to|moving to|returning to|approaching|travelling to|traveling to|
-        reach""",
-    PICK: """pick up|pickup|pickup object|pick up object|pick * up|grab|take|take out|take * out|get|lift|lift up|retrieve|collect|obtain|remove|pick|
-        picking up|grabbing|taking|retrieving|lifting|fetch""",
-    PUT: """put|put object|put down|put * down|put away|put * away|place|place down|place * down|set|set down|set * down|drop|
-        drop off|drop * off|insert|leave|deposit|store|stash|putting|placing|setting|dropping|inserting|dispose of|
-        throw away|throw * away|throw|toss|discard|dispose|hang|stick|lay|lay down|lay * down|lower|rest|position|
-        return|put back|place back|put * back|place * back""",
-    COOL: "cool object|cool|cool down|cool * down|chill|refrigerate|freeze|cooling|chilling",
-    HEAT: "heat object|heat|heat up|heat * up|warm|warm up|warm * up|cook|microwave|nuke|heating|warming|cooking|microwaving",
-    CLEAN: "clean object|clean|clean off|clean * off|wash|wash off|wash * off|rinse|rinse off|rinse * off|scrub|cleaning|washing|rinsing",
-    SLICE: "slice object|slice|slice up|cut|cut up|chop|chop up|dice|slicing|cutting|chopping",
-    TOGGLE: """toggle object|toggle object on|toggle object off|turn on|turn off|turn * on|turn * off|switch on|switch off|switch * on|switch * off|toggle|use|light|
-        activate|deactivate|power on|turn|switch|turning on|switching on|toggling""",
-    CARRY: "bring|carry|bring * over|bring * back|carry * over|transport|bringing|carrying",
-    SKIP: """open object|close object|open|close|shut|look|look at|look around|examine|inspect|observe|check|view|face|turn around|turn left|
-        turn right|rotate|wait|stand|done|stop|finish|end|verify|confirm|ensure|hold|read|study|admire|watch|
-        inventory|opening|closing|examining|inspecting|looking|think|plan|repeat|complete|task|note""",
+    GOTO: """go to|go over to|go back to|go back over to|go across to|walk to|walk over to|walk back to|
+        walk up to|walk across to|head to|head over to|head back to|head back over to|head towards|head toward|
+        move to|move over to|move back to|navigate to|navigate over to|navigate back to|return to|proceed to|
+        proceed over to|proceed back to|approach|travel to|make your way to|make your way over to|
+        make your way back to|come to|come back to|get to|step over to|step to|find|locate|goto|goto location|
+        go|walk|head|navigate|navigate to object|going to|walking to|walking over to|heading to|heading over to|
+        heading back to|navigating to|moving to|returning to|approaching|travelling to|traveling to|reach""",
+    PICK: """pick up|pickup|pickup object|pick up object|pick * up|grab|take|take out|take * out|get|lift|
+        lift up|retrieve|collect|obtain|remove|pick|picking up|grabbing|taking|retrieving|lifting|fetch""",
+    PUT: """put|put object|put down|put * down|put away|put * away|place|place down|place * down|set|set down|
+        set * down|drop|drop off|drop * off|insert|leave|deposit|store|stash|putting|placing|setting|dropping|
+        inserting|dispose of|throw away|throw * away|throw|toss|discard|dispose|hang|stick|lay|lay down|
+        lay * down|lower|rest|position|return|put back|place back|put * back|place * back""",
+    COOL: """cool object|cool|cool down|cool * down|chill|refrigerate|freeze|cooling|chilling""",
+    HEAT: """heat object|heat|heat up|heat * up|warm|warm up|warm * up|cook|microwave|nuke|heating|warming|
+        cooking|microwaving""",
+    CLEAN: """clean object|clean|clean off|clean * off|wash|wash off|wash * off|rinse|rinse off|rinse * off|
+        scrub|cleaning|washing|rinsing""",
+    SLICE: """slice object|slice|slice up|cut|cut up|chop|chop up|dice|slicing|cutting|chopping""",
+    TOGGLE: """toggle object|toggle object on|toggle object off|turn on|turn off|turn * on|turn * off|switch on|
+        switch off|switch * on|switch * off|toggle|use|light|activate|deactivate|power on|turn|switch|
+        turning on|switching on|toggling""",
+    CARRY: """bring|carry|bring * over|bring * back|carry * over|transport|bringing|carrying""",
+    SKIP: """open object|close object|open|close|shut|look|look at|look around|examine|inspect|observe|check|
+        view|face|turn around|turn left|turn right|rotate|wait|stand|done|stop|finish|end|verify|confirm|ensure|
+        hold|read|study|admire|watch|inventory|opening|closing|examining|inspecting|looking|think|plan|repeat|
+        complete|task|note""",
 }
 VERBS = sorted(((tuple(p.split()), a) for a, ps in _VERBS.items() for p in re.split(r"\s*\|\s*", ps.strip())),
                key=lambda pa: -len(pa[0]))
@@ -43,7 +47,9 @@ STARTS = frozenset(p[0] for p, _ in VERBS)
 # Words before the verb that do not change the step ("Next, carefully pick up", "You'll need to go to")
 FILLER = frozenset("""then next now first firstly second secondly third thirdly finally lastly afterwards afterward
 also again and subsequently carefully quickly gently please simply just so immediately once more step""".split())
-MODAL = ("you need to", "you will need to", "you ll need to", "you should", "you must", "you d need to", "we need to", "we will", "we ll", "we should", "i will", "i ll", "i would", "i need to", "i should", "i must", "i d", "i", "let s",
+MODAL = ("you need to", "you will need to", "you ll need to", "you should", "you must", "you d need to", "we need to",
+         "we will", "we ll", "we should", "i will", "i ll", "i would", "i need to", "i should", "i must", "i d", "i",
+         "let s",
          "let us", "the robot should", "the robot will", "the robot needs to", "it should", "it will", "it needs to",
          "he should", "she should", "they should", "the agent should", "the agent will", "robot", "agent",
          "make sure to", "be sure to", "remember to", "don t forget to", "go ahead and", "proceed to", "try to",

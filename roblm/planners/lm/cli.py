@@ -45,7 +45,8 @@ def register_train(sub) -> None:
         r = train(TrainOptions(args.data, args.out, args.context, args.symbols, args.instructions, args.model, args.model_config,
                                args.symbol_tokens, args.vocab_size, args.epochs, args.lr, args.batch_size,
                                args.max_length, args.loss, seed=args.seed, max_train_samples=args.max_train_samples,
-                               max_minutes=args.max_minutes, max_steps=args.max_steps, threads=args.threads, device=args.device,
+                               max_minutes=args.max_minutes, max_steps=args.max_steps, threads=args.threads,
+                               device=args.device,
                                progress=not args.no_progress, card_samples=args.card_samples))
         print(json.dumps({k: r[k] for k in ("train_samples", "steps_done", "history", "seconds", "measured")
                           if k in r}, indent=2))
