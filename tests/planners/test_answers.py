@@ -11,8 +11,8 @@ from roblm.planners.answers import FORMS, Vocabulary, map_answer, mapped_plans
 from tests.planners.answer_suite import SUITE
 
 SCENE = frozenset("apple countertop fridge microwave sinkbasin sink butterknife knife diningtable sidetable desklamp "
-                  "keychain dresser garbagecan cabinet mug coffeemachine box sofa floorlamp egg".split())
-V = Vocabulary(SCENE | {"lamp", "laptop"}, SCENE)
+                  "keychain dresser garbagecan cabinet mug coffeemachine box sofa egg".split())
+V = Vocabulary(SCENE | {"lamp", "laptop", "floorlamp"}, SCENE)
 PLAN = "0.GotoLocation(countertop) 1.PickupObject(apple) 2.GotoLocation(fridge) 3.PutObject(apple,fridge)"
 
 
@@ -82,7 +82,7 @@ def test_no_preamble_or_closing_remark_becomes_a_step(suite_rows):
     # an appliance noun is no verb; "a set of keys" is no Put
     ("1. Go to the microwave.\n2. Open the microwave.\n3. Pick up a set of keys.",
      "0.GotoLocation(microwave) 1.PickupObject(keychain)"),
-    # the scene's names: the sink is its sinkbasin, the lamp its floorlamp, a coffee mug a mug
+    # the scene's names: the sink is its sinkbasin, the lamp its desk lamp, a coffee mug a mug
     ("1. Go to the sink.\n2. Pick up the coffee mug.\n3. Go to the lamp.\n4. Turn on the lamp.",
      "0.GotoLocation(sinkbasin) 1.PickupObject(mug) 2.GotoLocation(desklamp) 3.ToggleObject(desklamp)"),
     # the object held fills in for heat and cool, not only for put
@@ -98,7 +98,7 @@ def test_no_preamble_or_closing_remark_becomes_a_step(suite_rows):
     ("0.GotoLocation(Counter Top) 1.PickupObject(Apple)", "0.GotoLocation(countertop) 1.PickupObject(apple)"),
 ])
 def test_each_listed_failure_now_reads_as_meant(answer, plan):
-    m = map_answer(answer, V if "lamp" not in answer or "floor" in answer else Vocabulary(V.domain, SCENE - {"floorlamp"}))
+    m = map_answer(answer, V)
     assert m.text == plan, m
 
 

@@ -70,11 +70,6 @@ class Vocabulary:
         """The domain's words and those of the row's scene (its scene-knowledge context, where it has one)."""
         return cls(domain, scene_words(row) if row.get("context_scene_knowledge_words") else None)
 
-    def word(self, text: str) -> tuple[str | None, str | None]:
-        """(the ALFRED type a phrase names, None), or (None, why not)."""
-        found = self.phrase([t for t in words_of(text) if t not in STOP])
-        return (found, None) if found else (None, f"no object word in {text.strip()!r}")
-
     def name(self, text: str) -> str | None:
         """The type a name (one argument) means; a name that fits none as written, letters only; None if empty."""
         toks = [t for t in words_of(text) if t not in STOP]

@@ -11,7 +11,7 @@ from dataclasses import dataclass, replace
 from roblm.dataset.plan import ARITY, EOS, Plan, PlanStep, parse_plan
 from roblm.planners.answers.names import PRONOUNS, STOP, SYNONYMS, Vocabulary, words_of
 from roblm.planners.answers.sentences import (CLEAN, COOL, FILLER, GOTO, HEAT, IMPLIED, PICK, PUT, SKIP, SLICE,
-                                              STARTS, TOGGLE, State, advance, read_sentence, tokens, verb_at)
+                                              STARTS, TOGGLE, State, advance, lead, read_sentence, tokens, verb_at)
 
 __all__ = ["Mapped", "Vocabulary", "map_answer", "mapped_plans", "FORMS"]
 
@@ -329,36 +329,30 @@ def _structured(body: str, vocab: Vocabulary) -> Mapped | None:
     for lang, chunk in [(m.group(1).lower(), m.group(2)) for m in _FENCE.finditer(body)] + [("", body)]:
         cut = _cut_json(chunk)
         if cut is not None:   # the outermost value is not closed: the answer was cut off
-            r = _Reader(vocab)
-            for item in cut:
-                _item(r, item)
-            if r.steps:
-                r.errors.append("the JSON answer was cut off: read up to its last whole step")
-                return _done(r, "json", body)
+            got = _read_items(cut, vocab, "json", body, "the JSON answer was cut off: read up to its last whole step")
+            if got:
+                return got
         for start in [k for k, ch in enumerate(chunk) if ch in "[{"][:20]:
             end = _balanced(chunk, start)
-            if end is None:
-                continue
-            src = chunk[start:end]
-            value, form = _literal(src)
-            if value is None:
-                continue
-            items = _items(value)
-            if not items:
-                continue
-            r = _Reader(vocab)
-            for item in items:
-                _item(r, item)
-            if r.steps:
-                return _done(r, form, body)
-    items = _yaml(body)
-    if items:
-        r = _Reader(vocab)
-        for item in items:
-            _item(r, item)
-        if r.steps:
-            return _done(r, "yaml", body)
-    return None
+            value, form = _literal(chunk[start:end]) if end is not None else (None, None)
+            got = _read_items(_items(value), vocab, form, body) if value is not None else None
+            if got:
+                return got
+    return _read_items(_yaml(body), vocab, "yaml", body)
+
+
+def _read_items(items: list | None, vocab: Vocabulary, form: str, body: str, note: str | None = None) -> Mapped | None:
+    """A structured answer's items read as steps; None where none is a step."""
+    if not items:
+        return None
+    r = _Reader(vocab)
+    for item in items:
+        _item(r, item)
+    if not r.steps:
+        return None
+    if note:
+        r.errors.append(note)
+    return _done(r, form, body)
 
 
 def _cut_json(body: str) -> list | None:
@@ -654,7 +648,6 @@ def _read_tree(r: _Reader, nodes: list[_Line]) -> None:
 
 
 def _starts_with_verb(text: str) -> bool:
-    from roblm.planners.answers.sentences import lead
     toks = tokens(text)
     return verb_at(toks, lead(toks)) is not None
 
