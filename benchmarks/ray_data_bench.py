@@ -121,7 +121,7 @@ def run_variant(variant: str, mode: str, kill_after: float) -> dict:
     """One variant in this process: `scheduler` (run_ray) or `ray_data`; the sample rows under WORK."""
     import ray
     from roblm.eval.config import git_commit
-    from roblm.eval.ray_runner import RayPlan, run_ray
+    from roblm.eval.ray_runner import RayOptions, run_ray
     from roblm.eval.run import plan_shards
     from roblm.eval.workers import peak_rss_mb
     cfg = config(mode)
@@ -133,7 +133,7 @@ def run_variant(variant: str, mode: str, kill_after: float) -> dict:
     if variant.startswith("scheduler"):   # scheduler4: 4 shards in flight instead of 2
         if kill_after:
             killer("SimulationWorker", kill_after, log)
-        plan = RayPlan(1, 1, max_in_flight=4 if variant == "scheduler4" else None)
+        plan = RayOptions(1, 1, max_in_flight=4 if variant == "scheduler4" else 2)
         info = run_ray(cfg, out.parent, out.name, plan=plan, progress=False)
         rows, first = info.summary["rows"], info.timings["first_shard_s"]
     else:

@@ -11,11 +11,11 @@ _DIGESTS: dict = {}
 
 def file_digest(path: str | os.PathLike) -> str:
     """sha256 of one file's bytes (not its name)."""
-    return _sha(path)[:16]
+    return sha256(path)[:16]
 
 
-def _sha(path: str | os.PathLike) -> str:
-    """A file's sha256, cached per size and mtime."""
+def sha256(path: str | os.PathLike) -> str:
+    """A file's sha256 (hex), streamed, cached per path, size and mtime."""
     f = Path(path)
     st = f.stat()
     key = (str(f.resolve()), st.st_size, st.st_mtime_ns)
@@ -33,7 +33,7 @@ def content_digest(folder: str | os.PathLike, patterns) -> str:
     files = sorted({f for p in patterns for f in Path(folder).glob(p) if f.is_file()})
     h = hashlib.sha256()
     for f in files:
-        h.update(str(f.relative_to(folder)).encode() + b"\0" + _sha(f).encode())
+        h.update(str(f.relative_to(folder)).encode() + b"\0" + sha256(f).encode())
     return h.hexdigest()[:16]
 
 

@@ -1,13 +1,11 @@
-"""A user's error (a missing or unreadable path, a folder that is not what a command reads, a corrupt file, a bad
-value) becomes one line on stderr naming the command, the thing and what is wrong, and exit 2; any other error
-keeps its traceback (exit 1); `--debug` shows the traceback of a user's error too."""
+"""A user's error (the UserError family: a missing or unreadable path, a folder that is not what a command reads, a
+corrupt file, a bad value) becomes one line on stderr naming the command, the thing and what is wrong, and exit 2;
+any other error keeps its traceback (exit 1); `--debug` shows the traceback of a user's error too."""
 from __future__ import annotations
 
-import json
 import sys
 import traceback
 
-PATH_ERRORS = (FileNotFoundError, NotADirectoryError, IsADirectoryError, PermissionError)
 EXIT_USER, EXIT_BUG = 2, 1
 
 
@@ -23,25 +21,16 @@ class CorruptFile(UserError):
         super().__init__(f"{path}: not a readable {what}{why}")
 
 
+class MissingInput(UserError, FileNotFoundError):
+    """A path a user named (or a folder a command reads) that is not there: a user's error, and a
+    FileNotFoundError to code that catches one."""
+
+
 def user_message(e: BaseException) -> str | None:
-    """The one line a user's error is said in, or None where it is not one (a bug: the traceback is shown)."""
+    """The one line a user's error (the UserError family) is said in, or None for anything else: a bug, whose
+    traceback is shown (a command turns what a user can mend into a UserError where it reads the input)."""
     if isinstance(e, UserError):
         return " ".join(str(e).split("\n"))
-    if isinstance(e, PATH_ERRORS):
-        what = e.strerror or {FileNotFoundError: "not found", NotADirectoryError: "not a folder",
-                              IsADirectoryError: "a folder, not a file", PermissionError: "permission denied"}[type(e)]
-        if e.filename:
-            return f"{e.filename}: {what}"
-        # pyarrow's and pandas' errors carry only a message; a bare path is said with what is wrong with it
-        return f"{e}: {what}" if len(e.args) == 1 and str(e).startswith(("/", ".")) and " " not in str(e) else str(e)
-    if isinstance(e, json.JSONDecodeError):
-        return f"not valid JSON: {e}"
-    try:
-        import pyarrow as pa
-        if isinstance(e, (pa.ArrowInvalid, pa.ArrowIOError)):
-            return f"not a readable Parquet file: {str(e).splitlines()[0]}"
-    except ImportError:
-        pass
     return None
 
 

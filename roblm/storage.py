@@ -9,6 +9,8 @@ import os
 import re
 import shutil
 import uuid
+
+from roblm.errors import MissingInput
 from pathlib import Path
 
 _SCHEME = re.compile(r"^[a-zA-Z][a-zA-Z0-9+.-]+://")
@@ -103,7 +105,7 @@ def local(path: str | os.PathLike | None) -> str | None:
         return str(dest)
     import pyarrow.fs as pafs
     if not exists(uri):
-        raise FileNotFoundError(f"{uri}: not found")
+        raise MissingInput(f"{uri}: not found")
     fs, p = filesystem(uri)
     tmp = dest.with_name(f"{dest.name}.{uuid.uuid4().hex[:8]}.part")
     tmp.mkdir(parents=True)

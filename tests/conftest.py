@@ -14,6 +14,25 @@ TYPES = ALFRED / "ai2thor_object_types.csv"
 PLATE_TRIAL = "valid_seen/pick_cool_then_place_in_recep-Plate-None-Cabinet-7/trial_T20190907_231206_512424"
 
 
+# Tests that start, stop or reach a Ray cluster: one worker runs them all, one after the other (`ray stop --force` in
+# one test would end another's Ray; two clusters on two cores time each other out)
+RAY_MODULES = ("tests/eval/test_ray_runner.py", "tests/eval/test_sweep.py")   # one Ray head between them
+OWN_CLUSTER = ("tests/eval/test_multinode.py",)                                 # starts a cluster of its own
+
+
+def pytest_collection_modifyitems(config, items):
+    """Under `pytest -n N --dist loadgroup` (`make test`): the tests on the module Ray head in one group, every other
+    module a group of its own (its module fixtures, a trained model, a served one, are built once, in one worker);
+    the Ray groups first, as the longest chains of waiting."""
+    root = Path(__file__).resolve().parents[1]
+    first = []
+    for item in items:
+        path = Path(str(item.fspath)).resolve().relative_to(root).as_posix()
+        item.add_marker(pytest.mark.xdist_group("ray" if path in RAY_MODULES else path))
+        first.append(path not in RAY_MODULES + OWN_CLUSTER)
+    items[:] = [it for _, it in sorted(zip(first, items), key=lambda p: p[0])]
+
+
 def pytest_configure(config):
     if not SAMPLE.is_dir():
         raise pytest.UsageError(f"ALFRED sample not found at {SAMPLE}: set ROBLM_ALFRED to the shared alfred folder")
@@ -43,6 +62,17 @@ def prepared_sample(tmp_path_factory):
     out = tmp_path_factory.mktemp("prepared")
     prepare(PrepareOptions(str(SAMPLE), str(LAYOUTS), str(out), progress=False))
     return out
+
+
+@pytest.fixture(scope="session")
+def tiny_reference(prepared_sample, tiny_checkpoint, tmp_path_factory):
+    """The tiny checkpoint's greedy run over both validation splits in this process (shards of 8): the rows the
+    distributed runs of the same configuration must equal (whatever their shard size: only the hash differs)."""
+    from roblm.eval.config import EvalConfig
+    from roblm.eval.run import run_local
+    cfg = EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="roblm",
+                     checkpoint=str(tiny_checkpoint), shard_size=8)
+    return run_local(cfg, tmp_path_factory.mktemp("reference"), "reference").out
 
 
 @pytest.fixture(scope="session")

@@ -73,11 +73,11 @@ def test_jobs_eval_takes_the_sampling_options_roblm_evaluate_takes(prepared_samp
     sys.modules[spec.name] = mod
     spec.loader.exec_module(mod)
     from tests.conftest import LAYOUTS, SAMPLE
-    o, _ = mod.parse(["--planner", "expert", "--data", str(prepared_sample), "--alfred", str(SAMPLE),
-                      "--layouts", str(LAYOUTS), "--top-p", "0.5", "--top-k", "3", "--num-beams", "2",
-                      "--batch-size", "8", "--local"])
-    c = o.config
+    from roblm.eval.options import parse
+    config = lambda *a: parse(vars(mod.build_parser().parse_args(  # noqa: E731
+        ["--planner", "expert", "--data", str(prepared_sample), "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS),
+         "--local", *a])), "jobs/eval.py").eval_config
+    c = config("--top-p", "0.5", "--top-k", "3", "--num-beams", "2", "--batch-size", "8")
     assert (c.top_p, c.top_k, c.num_beams, c.batch_size) == (0.5, 3, 2, 8)
-    d, _ = mod.parse(["--planner", "expert", "--data", str(prepared_sample), "--alfred", str(SAMPLE),
-                      "--layouts", str(LAYOUTS), "--local"])
-    assert (d.config.top_p, d.config.top_k, d.config.num_beams, d.config.batch_size) == (0.9, 10, 4, 64)
+    d = config()
+    assert (d.top_p, d.top_k, d.num_beams, d.batch_size) == (0.9, 10, 4, 64)

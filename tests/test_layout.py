@@ -29,11 +29,6 @@ def _imports() -> dict[str, set[str]]:
     return {m: {d for d in ds if d in out and d != m} for m, ds in out.items()}
 
 
-def _top_level(f: Path) -> set[str]:
-    return {n.module for n in ast.parse(f.read_text()).body if isinstance(n, ast.ImportFrom) and n.module
-            and n.module.startswith("roblm")}
-
-
 def test_folders_import_only_earlier_folders():
     wrong = []
     for mod, deps in _imports().items():
@@ -48,10 +43,11 @@ def test_folders_import_only_earlier_folders():
 
 
 def test_no_import_circles():
+    """No module reaches itself again through what it imports, at the top or inside a function (a module importing
+    its own package's __init__ aside)."""
     g = nx.DiGraph()
-    for f in (ROOT / "roblm").rglob("*.py"):
-        mod = ".".join(f.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")
-        g.add_edges_from((mod, d) for d in _top_level(f))
+    for mod, deps in _imports().items():
+        g.add_edges_from((mod, d) for d in deps if not mod.startswith(d + "."))
     assert list(nx.simple_cycles(g)) == []
 
 

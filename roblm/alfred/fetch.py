@@ -1,7 +1,6 @@
 """`roblm data fetch`: download the official ALFRED json archive and layouts, check them, unpack safely."""
 from __future__ import annotations
 
-import hashlib
 import shutil
 import tarfile
 import urllib.request
@@ -9,6 +8,7 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
+from roblm.digest import sha256
 from roblm.errors import UserError
 
 # ALFRED's official download locations (alfred/data/download_data.sh and the alfred repo's layouts folder).
@@ -165,20 +165,12 @@ def write_object_types(rows: list[dict], path: Path) -> Path:
     return path
 
 
-def sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 def fetch(dest: str | Path, json_url: str = ALFRED_JSON_TAR_URL, layouts_url: str = LAYOUTS_URL,
           expected_sha256: str | None = None, progress: bool = True) -> FetchResult:
     """Download, verify and unpack the trajectories into `dest/json_2.1.0` and the layouts into `dest/layouts`."""
     dest = Path(dest)
     archive = download(json_url, dest / "downloads" / PurePosixPath(json_url.split("?")[0]).name, progress)
-    digest = sha256(archive)
+    digest = sha256(archive)   # roblm.digest: streamed, cached per size and mtime
     if expected_sha256 and digest != expected_sha256:
         archive.unlink()   # a wrong file is not kept for the next try to trust
         raise FetchError(f"{json_url}: sha256 {digest} does not match expected {expected_sha256}")

@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from roblm import storage
 from roblm.errors import UserError
-from roblm.eval.report import TASK_ORDER, load_run
+from roblm.alfred.trajectories import TASK_TYPES
+from roblm.eval.runs import load_run, read_config, run_dirs as expand_sweeps
 from roblm.eval.summary import bootstrap_means
 
 KEY = ["split", "trial_id", "annotation", "sample"]
@@ -67,14 +67,6 @@ def _group(a: pd.DataFrame, b: pd.DataFrame) -> dict:
     return out
 
 
-def read_config(run_dir: str) -> dict:
-    import yaml
-    path = storage.join(run_dir, "config.yaml")
-    if not storage.is_file(path):
-        return {}
-    return yaml.safe_load(storage.read_bytes(path)).get("config", {})
-
-
 def config_diff(configs: dict[str, dict]) -> dict[str, dict[str, object]]:
     """Settings whose values differ between the runs: setting -> run -> value."""
     keys = sorted({k for c in configs.values() for k in c})
@@ -107,7 +99,6 @@ def paired(runs: dict[str, pd.DataFrame], intersect: bool) -> tuple[dict[str, pd
 def compare(run_dirs: list[str], out: str, intersect: bool = False) -> dict:
     """compare.json, compare.md and compare.png in `out`: every run against the first, paired (a sweep folder
     stands for its runs)."""
-    from roblm.eval.sweep import run_dirs as expand_sweeps
     run_dirs = expand_sweeps(run_dirs)
     if len(run_dirs) < 2:
         raise UserError("roblm compare needs two runs or more")
@@ -130,8 +121,8 @@ def compare(run_dirs: list[str], out: str, intersect: bool = False) -> dict:
         for split in sorted(a.split.unique()):
             m = (a.split == split).to_numpy()
             by_type = {}
-            for t in [t for t in TASK_ORDER if t in set(a.task_type[m])] + \
-                     sorted(set(a.task_type[m].dropna()) - set(TASK_ORDER)):
+            for t in [t for t in TASK_TYPES if t in set(a.task_type[m])] + \
+                     sorted(set(a.task_type[m].dropna()) - set(TASK_TYPES)):
                 mt = m & (a.task_type == t).to_numpy()
                 by_type[t] = _group(a[mt], b[mt])
             comp["by_split"][split] = {"all": _group(a[m], b[m]), "by_task_type": by_type}

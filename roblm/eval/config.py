@@ -16,21 +16,18 @@ from roblm.dataset.samples import INSTRUCTIONS
 from roblm.sim.grounding import DEFAULT_CANDIDATE_CAP
 from roblm import storage
 from roblm.digest import content_digest, file_digest  # noqa: F401  (roblm.eval.config.content_digest: the same digest)
-from roblm.errors import UserError
+from roblm.options import OptionError
+from roblm.planners.llm.options import LLMOptions
+from roblm.planners.lm.options import DECODERS, DECODINGS
+from roblm.sim.thor import ThorOptions
 from roblm.sim.goals import GOAL_RULES
 from roblm.sim.reach import REACH_MODES
 
 PLANNER_NAMES = ("roblm", "fd", "expert", "file", "llm")   # roblm.planners.PLANNERS, without importing any planner
 EXTERNAL_TIMEOUT_S = 600.0   # --planner-timeout's default for planners roblm does not ship (none for its own)
-DECODINGS = ("greedy", "sample", "beam")
-DECODERS = ("roblm", "transformers")   # roblm.planners.lm.options.DECODERS, without importing it
 SIMULATORS = ("symbolic", "thor")
 SELECTS = ("first", "feasible")
 FD_SEARCH = "lazy_greedy([ff()], preferred=[ff()])"
-
-
-class OptionError(UserError):
-    """A bad option: commands exit 2 naming it, before any work (or Ray) starts."""
 
 
 @dataclass
@@ -44,7 +41,7 @@ class EvalConfig:
     planner_args: dict = field(default_factory=dict)   # a user's planner's own settings (cfg.planner_args)
     planner_timeout: float | None = None  # seconds per planner batch (None: 600 for planners from outside, else none)
     plans: str | None = None              # --planner file: the plans file (its content is in the hash)
-    llm: dict = field(default_factory=dict)   # roblm.planners.llm.options.LLMOptions fields, for --planner llm
+    llm: LLMOptions | None = None         # --planner llm's settings (a mapping of its fields is read as one)
     checkpoint: str | None = None
     ensemble: tuple[str, ...] = ()        # more checkpoints: each token from the mean of all their log-probabilities
     splits: tuple[str, ...] = ("valid_seen", "valid_unseen")
@@ -76,7 +73,7 @@ class EvalConfig:
     simulator: str = "symbolic"           # symbolic | thor
     reach: str = "visible"                # roblm.sim.reach.REACH_MODES: what the simulated agent can act on
     goal_rules: str = "alfred"            # roblm.sim.goals.GOAL_RULES: alfred (the leaderboard's names) or exact
-    thor: dict = field(default_factory=dict)   # roblm.sim.thor.ThorOptions fields, for --simulator thor
+    thor: ThorOptions | None = None       # --simulator thor's settings (a mapping of its fields is read as one)
     shard_size: int = 64
     max_samples: int | None = None
     object_types: str = ""
@@ -93,6 +90,7 @@ class EvalConfig:
         for name in ("num_samples", "shard_size", "candidate_cap", "batch_size", "max_new_tokens", "num_beams"):
             if getattr(self, name) < 1:
                 raise OptionError(f"--{name.replace('_', '-')} {getattr(self, name)}: at least 1")
+        self._typed_groups()
         if self.decoding == "beam":   # beam search is transformers' (its continuations too)
             self.decoder = "transformers"
         decoded = self.planner != "file"   # a plans file brings its own candidates (its `sample` column)
@@ -139,6 +137,20 @@ class EvalConfig:
         if self.fd_domain:
             self.fd_domain = absolute(self.fd_domain, "--domain")
         self._check_planner()
+
+    def _typed_groups(self) -> None:
+        """--planner llm's and --simulator thor's settings as their dataclasses (validated there)."""
+        if isinstance(self.llm, dict):
+            try:
+                self.llm = LLMOptions(**self.llm) if self.llm else None
+            except (TypeError, ValueError) as e:
+                raise OptionError(str(e)) from e
+        if isinstance(self.thor, dict):
+            self.thor = ThorOptions(**self.thor) if self.thor or self.simulator == "thor" else None
+        if self.simulator == "thor" and self.thor is None:
+            self.thor = ThorOptions()
+        if self.thor is not None:
+            self.thor.reach = self.reach
 
     def _check_planner(self) -> None:
         """The planner exists and accepts its options (a user's class is imported here, before any work)."""
@@ -201,7 +213,8 @@ class EvalConfig:
         if self.plans:   # (these keys are absent where unused: earlier hashes stay as they were)
             d["plans_digest"] = file_digest(storage.local(self.plans))
         if self.llm:
-            d["llm"] = llm_identity(self.llm)
+            d["llm"] = llm_identity(asdict(self.llm))
+        d["thor"] = {k: v for k, v in (d["thor"] or {}).items() if k != "reach"}   # (reach is the run's own)
         if self.planner not in PLANNER_NAMES:
             d["planner_source_digest"] = planner_source_digest(self.planner)
         digest = lambda c: content_digest(storage.local(c), ("*.safetensors", "tokenizer.json"))
@@ -222,7 +235,7 @@ class EvalConfig:
 
 def llm_checkpoint(planner: str, llm: dict) -> str | None:
     """--planner llm with the roblm template on a local RobLM checkpoint: the folder whose training settings are the
-    default context, symbols and instructions."""
+    default context, symbols and instructions (`llm`: LLMOptions' fields)."""
     model = llm.get("llm_model") or ""
     if planner == "llm" and llm.get("prompt_template", "roblm") == "roblm" and os.path.isfile(
             os.path.join(model, "roblm_training.json")):
@@ -239,24 +252,6 @@ def planner_help() -> str:
             f"(docs/planners.md)")
 
 
-def planner_args(text: str) -> dict:
-    """--planner-args: a JSON object."""
-    if not text:
-        return {}
-    try:
-        d = json.loads(text)
-    except ValueError as e:
-        raise OptionError(f"--planner-args {text!r}: not JSON ({e})") from e
-    if not isinstance(d, dict):
-        raise OptionError(f"--planner-args {text!r}: a JSON object is expected")
-    return d
-
-
-def planner_timeout(value: float | None) -> float | None:
-    """--planner-timeout: a negative value (the command lines' default) leaves the choice to EvalConfig."""
-    return None if value is None or value < 0 else value
-
-
 def llm_identity(llm: dict) -> dict:
     """The LLM settings that decide answers: the model (a local folder by its content), template (a file by its
     content), shots, sampling; never the endpoint, the key's variable, concurrency, time-outs or the cache."""
@@ -267,7 +262,7 @@ def llm_identity(llm: dict) -> dict:
         d["llm_model"] = content_digest(model, ("*.safetensors", "tokenizer*.json")) if Path(model).is_dir() else model
     t = d.get("prompt_template")
     if t and t not in TEMPLATES:
-        d["prompt_template"] = hashlib.sha256(Path(t).read_bytes()).hexdigest()[:16]
+        d["prompt_template"] = file_digest(t)
     return d
 
 
@@ -277,7 +272,7 @@ def planner_source_digest(name: str) -> str | None:
     from roblm.planners import planner_class
     try:
         src = inspect.getsourcefile(planner_class(name))
-        return hashlib.sha256(Path(src).read_bytes()).hexdigest()[:16] if src else None
+        return file_digest(src) if src else None
     except (TypeError, OSError, ValueError):
         return None
 

@@ -12,7 +12,7 @@ import pandas as pd
 from roblm import storage
 from roblm.alfred.scene import GRID, load_layout
 from roblm.alfred.trajectories import parse_object_id
-from roblm.eval.compare import read_config
+from roblm.eval.runs import read_config
 from roblm.sim.failures import DESCRIPTIONS, FAILURE_CLASSES, alignment
 from roblm.dataset.plan import Plan, parse_plan
 

@@ -2,30 +2,29 @@
 one; Fast Downward with its time limit) and a pool of simulator actors; shards go to the least loaded actors."""
 from __future__ import annotations
 
+import json
+import logging
 import time
-from dataclasses import dataclass
-from pathlib import Path
+from collections import defaultdict
+from dataclasses import asdict, dataclass, field
 
 from roblm.eval.config import EvalConfig
+from roblm.eval.options import RayOptions
+from roblm.errors import UserError
 from roblm.eval.rows import base_row, error_fields
 from roblm.eval.run import RunInfo, finish_run, prepare_run, process_shard, shard_path, write_shard
-from roblm.eval.workers import PlannerWorker, SimulationWorker, inline
+from roblm.eval.workers import Routed, SweepWorker, inline
+
+log = logging.getLogger("roblm.scheduler")
 
 
 @dataclass
-class RayPlan:
-    planner_actors: int = 1                  # RobLM: generation actors (each loads the model); fd: solver actors
-    simulator_actors: int = 1
-    gpus_per_planner_actor: float = 0.0      # GPUs each planner actor asks for (roblm, llm, a class; not fd)
-    cpus_per_planner_actor: float = 1.0
-    generation_threads: int = 1
-    max_in_flight: int | None = None         # shards submitted at once (default: 2 per actor)
-    retries: int = 3
-    thor_cpus: float = 1.0                   # per simulator actor with --simulator thor
-    thor_gpus: float = 0.0
-    thor_memory_gb: float = 4.0
-    actor_start_timeout: float = 600.0       # seconds for every actor to be placed and ready, else the job stops
-    keep_minutes: float = 0.0                # --keep-actors: actors stay (detached, named) this long idle after the job
+class RunEntry:
+    """One configuration a job runs: its config, its run id, and the options it sets beyond a sweep's base."""
+
+    cfg: EvalConfig
+    run_id: str
+    varies: dict = field(default_factory=dict)
 
 
 def _ray_shard(rows: list[dict], cfg: EvalConfig, planner, sim) -> list[dict]:
@@ -53,40 +52,20 @@ def actors_ready(actors: list, in_flight: int, timeout: float) -> list[dict]:
     return starts
 
 
-def planner_resources(cfg: EvalConfig, plan: RayPlan) -> dict:
+def planner_resources(cfg: EvalConfig, plan: RayOptions) -> dict:
     """What a planner actor asks Ray for: a CPU, and its GPU share (roblm, llm's hf backend, a class; not fd)."""
     res = {"num_cpus": plan.cpus_per_planner_actor}
-    if cfg.planner != "fd" and plan.gpus_per_planner_actor > 0:
-        res["num_gpus"] = plan.gpus_per_planner_actor
+    if cfg.planner != "fd" and plan.gpus_per_actor > 0:
+        res["num_gpus"] = plan.gpus_per_actor
     return res
 
 
-def simulator_resources(cfg: EvalConfig, plan: RayPlan) -> dict:
+def simulator_resources(cfg: EvalConfig, plan: RayOptions) -> dict:
     """What a simulator actor asks for: a CPU; a THOR actor renders, so its GPU share and memory."""
     if cfg.simulator != "thor":
         return {"num_cpus": 1}
     res = {"num_cpus": plan.thor_cpus, "num_gpus": plan.thor_gpus, "memory": int(plan.thor_memory_gb * 2**30)}
     return {k: v for k, v in res.items() if v}
-
-
-def _start_actors(cfg: EvalConfig, plan: RayPlan, run_id: str) -> tuple[list, list, dict, dict]:
-    """The planner and simulator actors, created (not yet ready), with the resources each asks for: what the
-    plan states, never what the cluster happens to hold now (an autoscaler adds nodes for what is asked)."""
-    import ray
-    # A call to an actor being restarted (its node lost, say) waits for the new one (-1: retried for as long as the
-    # actor can restart, which `retries` bounds); a fixed count is spent in the seconds a lost node takes to notice.
-    opts = dict(max_restarts=plan.retries, max_task_retries=-1)
-    planners, planner_res = [], planner_resources(cfg, plan)
-    if not inline(cfg):
-        Planner = ray.remote(PlannerWorker)
-        # Named, so that operators (and the fault tests) can find them: `ray.get_actor("roblm-sim-<run>-0")`.
-        planners = [Planner.options(name=f"roblm-{cfg.planner}-{run_id}-{i}", **planner_res, **opts)
-                    .remote(cfg, plan.generation_threads) for i in range(plan.planner_actors)]
-    sim_res = simulator_resources(cfg, plan)
-    Sim = ray.remote(SimulationWorker)
-    sims = [Sim.options(name=f"roblm-sim-{run_id}-{i}", **sim_res, **opts).remote(cfg)
-            for i in range(plan.simulator_actors)]
-    return planners, sims, planner_res, sim_res
 
 
 WARM_NAMESPACE = "roblm-warm"
@@ -100,23 +79,22 @@ def warm_key(kind: str, cfg: EvalConfig, res: dict, threads: int | None, commit:
     ck = lambda c: content_digest(storage.local(c), ("*.safetensors", "tokenizer.json")) if c else None  # noqa: E731
     if kind == "planner":
         what = [cfg.planner, ck(cfg.checkpoint), [ck(c) for c in cfg.ensemble], cfg.planner_args,
-                llm_identity(cfg.llm) if cfg.llm else {}, threads]
+                llm_identity(asdict(cfg.llm)) if cfg.llm else {}, threads]
     else:
         what = [cfg.data and content_digest(storage.local(cfg.data), ("*.parquet", "evidence.json", "trajectories/*")),
                 None if cfg.data else cfg.alfred, content_digest(cfg.layouts, ("*.npy", "*.json")), cfg.simulator,
-                cfg.thor]
+                cfg.thor and asdict(cfg.thor)]
     import hashlib
     import json
     blob = json.dumps([kind, commit, what, res], sort_keys=True, default=str)
     return hashlib.sha1(blob.encode()).hexdigest()[:12]
 
 
-def kept_actors(kind: str, cfgs: dict, plan: RayPlan, res: dict, n: int, commit: str) -> tuple[list, int]:
+def kept_actors(kind: str, cfgs: dict, plan: RayOptions, res: dict, n: int, commit: str) -> tuple[list, int]:
     """`--keep-actors`: n actors of `kind` for these configurations that outlive the job, named by warm_key: those
     an earlier job left are reused (their model and trajectories loaded), the others are started detached; each
-    exits after plan.keep_minutes without a call. Returns them and how many were reused."""
+    exits after plan.keep_actors minutes without a call. Returns them and how many were reused."""
     import ray
-    from roblm.eval.workers import SweepWorker
     first = next(iter(cfgs.values()))
     threads = plan.generation_threads if kind == "planner" else None
     key = warm_key(kind, first, res, threads, commit)
@@ -129,7 +107,7 @@ def kept_actors(kind: str, cfgs: dict, plan: RayPlan, res: dict, n: int, commit:
             reused += 1
         except ValueError:   # none left by an earlier job (or it exited when idle)
             actors.append(Actor.options(name=name, namespace=WARM_NAMESPACE, lifetime="detached", get_if_exists=True,
-                                        max_restarts=0, **res).remote(kind, {}, threads, plan.keep_minutes * 60))
+                                        max_restarts=0, **res).remote(kind, {}, threads, plan.keep_actors * 60))
     for a in actors:   # held until the job ends (release_kept): the idle clock starts then
         a.hold.remote()
     return actors, reused
@@ -144,33 +122,43 @@ def release_kept(actors: list) -> None:
         pass
 
 
-def peak_memory(planners: list, sims: list) -> dict:
+def peak_memory(actors: list) -> dict:
     """peak_rss_mb: the driver's peak resident memory and the largest of each actor kind's, MiB (the actors
     counted so far, while the driver's rows are still to be aggregated: finish_run adds its own figure)."""
     import ray
     from roblm.eval.workers import peak_rss_mb
     out = {"driver": peak_rss_mb()}
-    for kind, actors in (("planner", planners), ("simulator", sims)):
-        try:
-            got = ray.get([a.peak_memory.remote() for a in actors], timeout=60)
-        except Exception:   # an actor lost at the end: no figure, not a failed run
-            got = []
-        if got:
-            out[kind] = max(got)
+    try:
+        got = ray.get([a.peak_memory.remote() for a in actors], timeout=60)
+        kinds = ray.get([a.kind_name.remote() for a in actors], timeout=60)
+    except Exception:   # an actor lost at the end: no figure, not a failed run
+        got, kinds = [], []
+    for kind, mb in zip(kinds, got):
+        kind = "simulator" if kind == "sim" else kind
+        out[kind] = max(out.get(kind, 0.0), mb)
     return {"peak_rss_mb": out}
 
 
-def not_started(e, actors: list, plan: RayPlan, asked: list[tuple[int, str, dict]]) -> RuntimeError:
-    """Actors that could not start, killed, and the one-line cause: an actor that failed (THOR without a display,
-    say), or actors not placeable within the time-out (asking for more than the cluster has), naming what each
-    pool asked for and what the cluster has."""
+class ActorsNotStarted(UserError):
+    """Actors that could not start (more resources asked than the cluster has, THOR without a display)."""
+
+
+def not_started(e, actors: list, plan: RayOptions, asked: list[tuple[int, str, dict]]) -> UserError | None:
+    """Actors that could not start, killed, and the one-line cause: actors not placeable within the time-out
+    (asking for more than the cluster has), naming what each pool asked for and what the cluster has, or an actor
+    that failed on a user's error (THOR without a display, say); None for anything else (a bug: its traceback)."""
     import ray
     _kill(actors)
     if isinstance(e, ray.exceptions.GetTimeoutError):
         what = ", ".join(f"{n} {kind} actor(s) x {res}" for n, kind, res in asked)
-        return RuntimeError(f"actors not ready within {plan.actor_start_timeout:.0f} s: asked for {what}; the "
+        return ActorsNotStarted(f"actors not ready within {plan.actor_start_timeout:.0f} s: asked for {what}; the "
                             f"cluster has {ray.cluster_resources()}")
-    return RuntimeError(f"actors could not start: {e}")
+    cause = e
+    for _ in range(4):   # Ray wraps an actor's own error (ActorDiedError -> RayTaskError -> the exception)
+        if isinstance(cause, UserError):
+            return ActorsNotStarted(f"actors could not start: {cause}")
+        cause = getattr(cause, "cause", None)
+    return None
 
 
 def _kill(actors: list) -> None:
@@ -179,91 +167,151 @@ def _kill(actors: list) -> None:
         ray.kill(a)
 
 
-def run_ray(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume: bool = False,
-            plan: RayPlan | None = None, progress: bool = True, commit: str | None = None,
-            timings: dict | None = None, retry: bool = False) -> RunInfo:
-    """Shard tasks on the connected Ray cluster; finished shards are written as they complete. `timings`: phases
-    the caller measured before (ray.init), recorded with the run's."""
+def planner_group(cfg) -> str | None:
+    """Configurations whose planners one pool of actors serves: the same planner loading the same things
+    (checkpoints, a class's settings, an LLM's backend and model); None for planners that run inline."""
+    if inline(cfg):
+        return None
+    llm = {k: getattr(cfg.llm, k) for k in ("llm_backend", "llm_model", "endpoint")} if cfg.llm else {}
+    return json.dumps([cfg.planner, cfg.checkpoint, list(cfg.ensemble), cfg.planner_args, llm], sort_keys=True,
+                      default=str)
+
+
+def _actors(entries: list[RunEntry], plan: RayOptions, name: str, commit: str | None) -> tuple:
+    """The simulator actors every configuration shares and a pool of planner actors per planner group, created
+    (not yet ready) with what the plan asks, never what the cluster happens to hold now (an autoscaler adds nodes
+    for what is asked); with --keep-actors, those an earlier job left are reused. Returns the simulators, the
+    pools, the calls that prepare kept actors, how many were reused, and what each pool asked for."""
+    import ray
+    cfgs = {e.run_id: e.cfg for e in entries}
+    groups: dict[str, dict] = defaultdict(dict)
+    for e in entries:
+        if (g := planner_group(e.cfg)) is not None:
+            groups[g][e.run_id] = e.cfg
+    sim_res = simulator_resources(entries[0].cfg, plan)
+    pool_res = {g: planner_resources(next(iter(m.values())), plan) for g, m in groups.items()}
+    asked = [(plan.planner_actors, "planner", pool_res[g]) for g in groups] + [
+        (plan.simulator_actors, "simulator", sim_res)]
+    prepared, reused = [], 0
+    if plan.keep_actors:
+        from roblm.eval.config import git_commit
+        code = commit or git_commit() or ""
+        sims, reused = kept_actors("sim", cfgs, plan, sim_res, plan.simulator_actors, code)
+        pools = {}
+        for g, m in groups.items():
+            pools[g], n = kept_actors("planner", m, plan, pool_res[g], plan.planner_actors, code)
+            reused += n
+            prepared += [a.ensure.remote(k, c) for a in pools[g] for k, c in m.items()]
+        prepared += [a.ensure.remote(k, c) for a in sims for k, c in cfgs.items()]
+        return sims, pools, prepared, reused, asked
+    Actor = ray.remote(SweepWorker)
+    # A call to an actor being restarted (its node lost, say) waits for the new one (-1: retried for as long as the
+    # actor can restart, which `retries` bounds); a fixed count is spent in the seconds a lost node takes to notice.
+    opts = dict(max_restarts=plan.retries, max_task_retries=-1)
+    # Named, so that operators (and the fault tests) can find them: `ray.get_actor("roblm-sim-<run>-0")`.
+    sims = [Actor.options(name=f"roblm-sim-{name}-{i}", **sim_res, **opts).remote("sim", cfgs)
+            for i in range(plan.simulator_actors)]
+    pools = {g: [Actor.options(name=f"roblm-planner-{name}-g{j}-{i}", **pool_res[g], **opts)
+                 .remote("planner", m, plan.generation_threads) for i in range(plan.planner_actors)]
+             for j, (g, m) in enumerate(groups.items())}
+    return sims, pools, prepared, reused, asked
+
+
+def schedule(entries: list[RunEntry], out, resume: bool = False, plan: RayOptions | None = None,
+             name: str | None = None, progress: bool = True, commit: str | None = None, retry: bool = False,
+             timings: dict | None = None) -> list[RunInfo]:
+    """The one scheduler: every configuration's shards on one set of actors (a job is a sweep of one). The least
+    loaded actors take the next shard, configuration after configuration; a shard whose retries are spent becomes
+    error rows; each run is timed and finished (metrics, summary) as its last shard is written. `timings`: phases
+    the caller measured before (ray.init)."""
     import ray
     from roblm.progress import progress as bar_for
-    plan = plan or RayPlan()
-    run_id = run_id or f"{cfg.planner}-{cfg.hash()}"
+    plan, name = plan or RayOptions(), name or entries[0].run_id
     t0, created = time.perf_counter(), time.time()
-    reused = 0
-    if plan.keep_minutes:   # actors an earlier job left, or new ones that outlive this job
-        from roblm.eval.config import git_commit
-        from roblm.eval.workers import Routed
-        key, planner_res, sim_res = cfg.hash(), planner_resources(cfg, plan), simulator_resources(cfg, plan)
-        code = commit or git_commit() or ""
-        raw_p, rp = kept_actors("planner", {key: cfg}, plan, planner_res, plan.planner_actors, code) \
-            if not inline(cfg) else ([], 0)
-        raw_s, rs = kept_actors("sim", {key: cfg}, plan, sim_res, plan.simulator_actors, code)
-        reused = rp + rs
-        prepared = [a.ensure.remote(key, cfg) for a in raw_p + raw_s]
-        planners, sims = [Routed(a, key) for a in raw_p], [Routed(a, key) for a in raw_s]
-    else:
-        # Actors start first: they import and load (the model, the trajectories) while this process cuts the shards.
-        planners, sims, planner_res, sim_res = _start_actors(cfg, plan, run_id)
-        raw_p, raw_s = planners, sims
-        prepared = []
-    limit = plan.max_in_flight or 2 * max(len(planners), len(sims))
+    # Actors start first: they import and load (the model, the trajectories) while this process cuts the shards.
+    sims, pools, prepared, reused, asked = _actors(entries, plan, name, commit)
+    actors = sims + [a for p in pools.values() for a in p]
+    # One in-flight rule: 4 shards per actor of the largest pool. Queued calls keep both pools fed when a shard goes
+    # back and forth between them, or consecutive shards load them unequally (a sweep's configurations).
+    limit = plan.max_in_flight or 4 * max(len(sims), *(len(p) for p in pools.values()), 1)
     try:
-        info = prepare_run(cfg, out, run_id, resume, commit, retry=retry)
+        infos = {e.run_id: prepare_run(e.cfg, out, e.run_id, resume, commit, retry=retry) for e in entries}
         t_cut = time.perf_counter() - t0
         ray.get(prepared, timeout=plan.actor_start_timeout)
-        starts = actors_ready(raw_s + raw_p, limit, plan.actor_start_timeout)
+        starts = actors_ready(actors, limit, plan.actor_start_timeout)
     except (ray.exceptions.RayActorError, ray.exceptions.GetTimeoutError) as e:
-        asked = [(len(planners), "planner", planner_res)] if planners else []
-        raise not_started(e, raw_s + raw_p, plan, asked + [(len(sims), "simulator", sim_res)]) from e
+        err = not_started(e, actors, plan, asked)
+        if err is None:
+            raise
+        raise err from e
     except BaseException:   # a run folder that refuses this run: no actor outlives it (kept ones exit when idle)
-        if not plan.keep_minutes:
-            _kill(raw_s + raw_p)
-        else:
-            release_kept(raw_s + raw_p)
+        release_kept(actors) if plan.keep_actors else _kill(actors)
         raise
     t1 = time.perf_counter()
+    shared = {**(timings or {}), "actors_s": round(t1 - t0, 2), "cut_s": round(t_cut, 2),
+              "actor_wait_s": round(max(0.0, max(r["started"] for r in starts) - created), 2),
+              "actor_init_s": round(max(r["init_s"] for r in starts), 2),
+              **({"sweep": name} if len(entries) > 1 else {}),
+              **({"kept_actors": len(actors), "reused_actors": reused} if plan.keep_actors else {})}
+    cfgs = {e.run_id: e.cfg for e in entries}
     # Shard tasks only orchestrate (they wait on actors), so they hold no CPU.
     task = ray.remote(_ray_shard).options(num_cpus=0, max_retries=plan.retries, retry_exceptions=False)
-    todo = iter(info.shards)   # rows read as shards are submitted, let go once written
+    # configuration after configuration, each run's rows read as its shards are submitted, let go once written
+    todo = ((e.run_id, shard, rows) for e in entries for shard, rows in infos[e.run_id].shards)
     pending = next(todo, None)
-    running: dict = {}
-    bar = bar_for(total=len(info.shards), desc=f"shards ({info.run_id})", enabled=progress)
-    first_shard = None
-    load = {"planner": [0] * len(planners), "sim": [0] * len(sims)}   # shards in flight per actor
+    left = {e.run_id: len(infos[e.run_id].shards) for e in entries}
+    begun, first, running = {}, {}, {}
+
+    def finish(rid: str) -> None:
+        # the actors' peak memory once nothing is queued on them (asking earlier would stall the other runs' shards)
+        memory = peak_memory(actors) if pending is None and not running else {}
+        infos[rid].timings = shared | {"shards_s": round(time.perf_counter() - begun.get(rid, time.perf_counter()), 2),
+                                       "first_shard_s": first.get(rid), **memory}
+        finish_run(infos[rid], cfgs[rid])
+        log.info("%s: %d rows, written to %s", rid, infos[rid].summary["rows"], infos[rid].out)
+
+    for rid in [r for r, n in left.items() if n == 0]:   # resumed and already complete
+        finish(rid)
+    load = {id(a): 0 for a in actors}   # shards in flight per actor
+    desc = f"shards ({name})" if len(entries) == 1 else f"sweep {name} ({len(entries)} runs)"
+    bar = bar_for(total=sum(left.values()), desc=desc, enabled=progress)
     while pending is not None or running:
         while pending is not None and len(running) < limit:
-            (name, rows), pending = pending, next(todo, None)
+            (rid, shard, rows), pending = pending, next(todo, None)
+            pool = pools.get(planner_group(cfgs[rid]), [])
             # the least loaded actors take the next shard (not actor k mod n): a slow actor holds no one back
-            p = min(range(len(planners)), key=lambda i: (load["planner"][i], i)) if planners else None
-            m = min(range(len(sims)), key=lambda i: (load["sim"][i], i))
-            ref = task.remote(rows, cfg, planners[p] if planners else None, sims[m])
-            running[ref] = (name, rows, p, m)
-            if p is not None:
-                load["planner"][p] += 1
-            load["sim"][m] += 1
+            p = min(pool, key=lambda a: load[id(a)]) if pool else None
+            m = min(sims, key=lambda a: load[id(a)])
+            ref = task.remote(rows, cfgs[rid], Routed(p, rid) if p is not None else None, Routed(m, rid))
+            running[ref] = (rid, shard, rows, p, m)
+            begun.setdefault(rid, time.perf_counter())
+            for a in (p, m):
+                if a is not None:
+                    load[id(a)] += 1
         ready, _ = ray.wait(list(running), num_returns=1)
         for ref in ready:
-            name, rows, p, m = running.pop(ref)
-            if p is not None:
-                load["planner"][p] -= 1
-            load["sim"][m] -= 1
+            rid, shard, rows, p, m = running.pop(ref)
+            for a in (p, m):
+                if a is not None:
+                    load[id(a)] -= 1
             try:
                 result = ray.get(ref)
             except Exception as e:   # retries spent: the shard's samples become error rows, none is lost
-                result = [base_row(r, 0, cfg) | error_fields(e, with_traceback=False) for r in rows]
-            write_shard(shard_path(info, name), result, info, cfg)
-            first_shard = first_shard or round(time.perf_counter() - t0, 2)
+                result = [base_row(r, 0, cfgs[rid]) | error_fields(e, with_traceback=False) for r in rows]
+            write_shard(shard_path(infos[rid], shard), result, infos[rid], cfgs[rid])
+            first.setdefault(rid, round(time.perf_counter() - t0, 2))
             bar.update(1)
+            left[rid] -= 1
+            if left[rid] == 0:
+                finish(rid)
     bar.close()
-    memory = peak_memory(raw_p, raw_s)
-    # start-up apart: until the slowest actor's construction began (placement, a worker process) and its longest
-    # construction (imports, the model, the trajectories)
-    info.timings = {**(timings or {}), "actors_s": round(t1 - t0, 2), "cut_s": round(t_cut, 2),
-                    "actor_wait_s": round(max(0.0, max(r["started"] for r in starts) - created), 2),
-                    "actor_init_s": round(max(r["init_s"] for r in starts), 2),
-                    "shards_s": round(time.perf_counter() - t1, 2), "first_shard_s": first_shard, **memory,
-                    **({"kept_actors": len(raw_s + raw_p), "reused_actors": reused} if plan.keep_minutes else {})}
-    if plan.keep_minutes:
-        release_kept(raw_s + raw_p)
-    finish_run(info, cfg)
-    return info
+    release_kept(actors) if plan.keep_actors else _kill(actors)
+    return [infos[e.run_id] for e in entries]
+
+
+def run_ray(cfg: EvalConfig, out, run_id: str | None = None, resume: bool = False, plan: RayOptions | None = None,
+            progress: bool = True, commit: str | None = None, timings: dict | None = None,
+            retry: bool = False) -> RunInfo:
+    """One configuration on Ray: `schedule` of a sweep of one."""
+    entry = RunEntry(cfg, run_id or f"{cfg.planner}-{cfg.hash()}")
+    return schedule([entry], out, resume, plan, entry.run_id, progress, commit, retry, timings)[0]

@@ -6,33 +6,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from roblm.eval.summary import BOOTSTRAP, aggregate, intervals, read_samples, scored
+from roblm.alfred.trajectories import HIGH_ACTIONS, TASK_TYPES
+from roblm.eval.runs import load_run, run_dirs as expand_sweeps
+from roblm.eval.summary import BOOTSTRAP, aggregate, intervals
 from roblm.sim.failures import DESCRIPTIONS, FAILURE_CLASSES
-
-TASK_ORDER = ["pick_and_place_simple", "pick_two_obj_and_place", "look_at_obj_in_light",
-              "pick_clean_then_place_in_recep", "pick_heat_then_place_in_recep", "pick_cool_then_place_in_recep",
-              "pick_and_place_with_movable_recep"]
-ACTIONS = ["GotoLocation", "PickupObject", "PutObject", "CoolObject", "HeatObject", "CleanObject", "SliceObject",
-           "ToggleObject"]
-
-
-def load_run(run_dir: str | Path) -> tuple[str, pd.DataFrame]:
-    """A run folder of any command (`roblm evaluate`, `simulate`, `baseline`, `jobs/eval.py`): label and rows,
-    the metric columns scored under the one rule (error rows count as failures)."""
-    df = scored(read_samples(run_dir))
-    r = df.iloc[0]
-    label = r["planner"] if r["planner"] != "roblm" else f"roblm/{r['context'] or 'none'}" + \
-        ("/sym" if r.get("symbols") else "") + ("/steps" if r.get("instructions") == "steps" else "") + \
-        (f"/{r['decoding']}" if r["decoding"] != "greedy" else "") + \
-        ("/constrained" if r.get("constrained") else "")
-    if r.get("use_ids"):
-        label += "/ids"
-    if r.get("reach") == "location":   # task success under ALFRED's PDDL reach, not the camera's
-        label += " [location]"
-    if r.get("goal_rules") == "exact":   # goals name exact types, not the leaderboard's substrings
-        label += " [exact names]"
-    return label, df
-
 
 def _md(df: pd.DataFrame) -> str:
     cols = list(df.columns)
@@ -44,7 +21,7 @@ def _md(df: pd.DataFrame) -> str:
 
 def accuracy_table(runs: dict[str, pd.DataFrame], split: str) -> pd.DataFrame:
     rows = []
-    for t in TASK_ORDER + ["mean"]:
+    for t in [*TASK_TYPES, "mean"]:
         row = {"task type": t}
         for label, df in runs.items():
             d = df[df.split == split]
@@ -84,7 +61,7 @@ def subtask_table(runs: dict[str, pd.DataFrame]) -> pd.DataFrame:
                 for s in sub:
                     acc[s["action"]].append(bool(s["ok"]))
             rows.append({"run": label, "split": split,
-                         **{a: (sum(acc[a]) / len(acc[a]) if acc[a] else float("nan")) for a in ACTIONS}})
+                         **{a: (sum(acc[a]) / len(acc[a]) if acc[a] else float("nan")) for a in HIGH_ACTIONS}})
     return pd.DataFrame(rows)
 
 
@@ -135,14 +112,14 @@ def plot(runs: dict[str, pd.DataFrame], path: Path) -> None:
     for row, split in zip(axes, splits):
         for ax, (col, name) in zip(row, PLOTTED):
             for k, (label, m) in enumerate(metrics.items()):
-                d = m[m.split == split].set_index("task_type").reindex(TASK_ORDER)
+                d = m[m.split == split].set_index("task_type").reindex(list(TASK_TYPES))
                 vals = d[col].to_numpy(dtype=float)
                 err = [vals - d[f"{col}_ci_low"].to_numpy(dtype=float), d[f"{col}_ci_high"].to_numpy(dtype=float) - vals]
-                ax.bar([i + k * width for i in range(len(TASK_ORDER))], vals, width, yerr=err, capsize=2, label=label,
+                ax.bar([i + k * width for i in range(len(TASK_TYPES))], vals, width, yerr=err, capsize=2, label=label,
                        color=f"C{k}")
-            ax.set_xticks([i + width * (len(runs) - 1) / 2 for i in range(len(TASK_ORDER))])
+            ax.set_xticks([i + width * (len(runs) - 1) / 2 for i in range(len(TASK_TYPES))])
             ax.set_xticklabels([t.replace("_", " ").replace("then place in recep", "& place").replace("pick and place ", "")
-                                for t in TASK_ORDER], rotation=20, fontsize=7, ha="right")
+                                for t in TASK_TYPES], rotation=20, fontsize=7, ha="right")
             ax.set_ylim(0, 1.05)
             ax.set_ylabel(f"{name} (95% CI)", fontsize=8)
             ax.set_title(f"{split}: {name}", fontsize=9)
@@ -198,7 +175,6 @@ def failure_plot(runs: dict[str, pd.DataFrame], path: Path) -> None:
 def report(run_dirs: list[str], out: str | None = None, html: bool = False, layouts: str | None = None) -> Path:
     """Write `report.md`, `accuracy.png` and `failures.png` (into `out`, default the first run's folder); with
     `html`, also the static `report.html` (roblm.eval.html_report). A sweep folder stands for its runs."""
-    from roblm.eval.sweep import run_dirs as expand_sweeps
     run_dirs = expand_sweeps(run_dirs)
     runs: dict[str, pd.DataFrame] = {}
     for d in run_dirs:

@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 
 from roblm import storage
+from roblm.errors import MissingInput
 from roblm.eval.rows import METRIC_COLUMNS
 from roblm.sim.failures import FAILURE_CLASSES
 
@@ -31,7 +32,7 @@ def _shard_names(run_dir) -> tuple[str, list[str]]:
     samples = storage.join(run_dir, "samples")
     names = sorted(storage.list_names(samples, ".parquet"))
     if not names:
-        raise FileNotFoundError(f"{run_dir}: no samples/*.parquet (not a roblm run folder?)")
+        raise MissingInput(f"{run_dir}: no samples/*.parquet (not a roblm run folder?)")
     return samples, names
 
 

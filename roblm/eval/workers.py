@@ -91,8 +91,8 @@ class SimulationWorker(_Memory):
         self.backend = SymbolicBackend(cfg.reach)
         self._planner = None
         if cfg.simulator == "thor":   # starts THOR once per actor; ThorUnavailable names the cause if it cannot
-            from roblm.sim.thor import ThorBackend, ThorOptions
-            self.backend = ThorBackend(ThorOptions(**cfg.thor, reach=cfg.reach))
+            from roblm.sim.thor import ThorBackend
+            self.backend = ThorBackend(cfg.thor)
         if self.world is not None:
             self.floor_plans_ready()
         self.init_seconds = time.time() - self.started
@@ -272,6 +272,9 @@ class SweepWorker(_Memory):
 
     def ready(self) -> dict:
         return {"started": self.started, "init_s": self.init_seconds}
+
+    def kind_name(self) -> str:
+        return self.kind
 
     def hold(self) -> None:
         """A job uses this actor: it does not exit for idleness until the job lets it go."""

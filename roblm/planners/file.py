@@ -9,6 +9,7 @@ import pandas as pd
 
 from roblm import storage
 from roblm.dataset.samples import splits_domain
+from roblm.options import OptionError
 from roblm.planners.base import Planned, Planner
 from roblm.planners.guard import error_planned
 from roblm.planners.answers import Vocabulary, answer_counts, mapped_plans
@@ -30,28 +31,28 @@ def read_plans(path: str) -> dict[tuple[str, str, int], list[str]]:
         elif suffix in (".csv", ".csv.gz"):
             df = pd.read_csv(local, dtype={"trial_id": str, "split": str, "plan": str}, keep_default_na=False)
         else:
-            raise ValueError(f"--plans {path}: a .jsonl, .parquet or .csv file is expected")
+            raise OptionError(f"--plans {path}: a .jsonl, .parquet or .csv file is expected")
     except (ValueError, OSError, json.JSONDecodeError) as e:
         if str(e).startswith("--plans"):
             raise
-        raise ValueError(f"--plans {path}: cannot be read ({type(e).__name__}: {str(e)[:200]})") from e
+        raise OptionError(f"--plans {path}: cannot be read ({type(e).__name__}: {str(e)[:200]})") from e
     missing = [c for c in COLUMNS if c not in df.columns]
     if missing:
-        raise ValueError(f"--plans {path}: no column(s) {', '.join(missing)} (it has {', '.join(map(str, df.columns))})")
+        raise OptionError(f"--plans {path}: no column(s) {', '.join(missing)} (it has {', '.join(map(str, df.columns))})")
     if "sample" not in df.columns:
         df["sample"] = 0
     for c in ("annotation", "sample"):
         bad = pd.to_numeric(df[c], errors="coerce")
         if bad.isna().any() or (bad % 1 != 0).any():
             i = int(bad.index[bad.isna() | (bad % 1 != 0)][0])
-            raise ValueError(f"--plans {path}: row {i}: {c} {df[c].iloc[i]!r} is not a whole number")
+            raise OptionError(f"--plans {path}: row {i}: {c} {df[c].iloc[i]!r} is not a whole number")
         df[c] = bad.astype(int)
     dup = df.duplicated(list(KEY) + ["sample"], keep=False)
     if dup.any():
         r = df[dup].iloc[0]
         rows = list(df.index[dup & (df.split == r.split) & (df.trial_id == r.trial_id) &
                              (df.annotation == r.annotation) & (df["sample"] == r["sample"])])
-        raise ValueError(f"--plans {path}: duplicate key split={r.split} trial_id={r.trial_id} "
+        raise OptionError(f"--plans {path}: duplicate key split={r.split} trial_id={r.trial_id} "
                          f"annotation={r.annotation} sample={r['sample']} (rows {', '.join(map(str, rows))}); "
                          f"{int(dup.sum())} rows share a key")
     out: dict = {}
@@ -70,7 +71,7 @@ class FilePlanner(Planner):
     @classmethod
     def check(cls, cfg) -> None:
         if not cfg.plans:
-            raise ValueError("--planner file needs --plans PATH (JSONL, Parquet or CSV)")
+            raise OptionError("--planner file needs --plans PATH (JSONL, Parquet or CSV)")
         read_plans(cfg.plans)
 
     def __init__(self, cfg, world=None):

@@ -8,9 +8,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from roblm.alfred.trajectories import Pose, Trajectory
+from roblm.errors import UserError
 from roblm.sim.navigation import navigator
 from roblm.alfred.scene import Scene, SceneObject
 from roblm.alfred import camera as view
+from roblm.options import opt
 from roblm.sim.reach import check_mode
 from roblm.sim.base import KNIVES, OK, ActionResult, Simulator, closed_holder, fail, holders
 
@@ -19,7 +21,7 @@ POSE_ACTIONS = frozenset({"TeleportFull", "MoveAhead", "RotateLeft", "RotateRigh
 LOOK_DEGREES = 15          # ALFRED's camera step (roblm.sim.navigation plans in these)
 
 
-class ThorUnavailable(RuntimeError):
+class ThorUnavailable(UserError):
     """AI2-THOR cannot start here; the message names the cause."""
 
 
@@ -27,19 +29,24 @@ class ThorUnavailable(RuntimeError):
 class ThorOptions:
     """How the Controller starts and how plans are executed in it."""
 
-    platform: str = "auto"               # auto | CloudRendering | Linux64
-    x_display: str | None = None         # for Linux64, e.g. ":0" (else $DISPLAY)
-    width: int = 300
-    height: int = 300
-    visibility_distance: float = 1.5     # ALFRED's interaction distance
-    grid_size: float = 0.25
-    navigation: str = "teleport"         # teleport: one TeleportFull per GotoLocation; steps: the A* MoveAhead/Rotate/Look
-    api: str = "5"                       # "5": PutObject(objectId=receptacle); "2.1": ALFRED's build, receptacleObjectId
-    local_executable_path: str | None = None
-    commit_id: str | None = None         # pin the Unity build (ALFRED used THOR 2.1.0)
-    gpu_device: int | None = None
-    server_timeout: float = 100.0
-    controller: str = "ai2thor"          # ai2thor: a real Controller; standin: roblm.sim.thor_standin (tests, dry runs)
+    platform: str = opt("auto", "thor: auto (CloudRendering with a GPU, else Linux64 on $DISPLAY), CloudRendering or "
+                        "Linux64", choices=("auto", "CloudRendering", "Linux64"))
+    x_display: str | None = opt(None, "thor: X display for Linux64, e.g. :0 (default: $DISPLAY)")
+    width: int = opt(300, "thor: frame width, pixels")
+    height: int = opt(300, "thor: frame height, pixels")
+    visibility_distance: float = opt(1.5, "thor: metres within which objects can be acted on (ALFRED's)")
+    grid_size: float = opt(0.25, "thor: the navigation grid, metres")
+    navigation: str = opt("teleport", "thor: teleport (one TeleportFull per GotoLocation) or steps (the A* "
+                          "MoveAhead/Rotate/Look actions)", choices=("teleport", "steps"))
+    api: str = opt("5", "thor: action API, 5 (ai2thor 5.x: PutObject(objectId=receptacle)) or 2.1 (ALFRED's THOR "
+                   "build: receptacleObjectId)", choices=("5", "2.1"))
+    local_executable_path: str | None = opt(None, "thor: path of a local Unity build (offline machines)",
+                                            aliases=("--thor-local-executable",))
+    commit_id: str | None = opt(None, "thor: pin the Unity build by commit (ALFRED used THOR 2.1.0)")
+    gpu_device: int | None = opt(None, "thor: the GPU index CloudRendering renders on")
+    server_timeout: float = opt(100.0, "thor: seconds for the Unity process to answer")
+    controller: str = opt("ai2thor", "thor: ai2thor (a real Controller) or standin (THOR's formats over the "
+                          "symbolic scene, for dry runs)", choices=("ai2thor", "standin"))
     reach: str = "visible"               # visible: THOR judges (no forceAction); location: ALFRED's PDDL, forced
 
     def __post_init__(self):

@@ -161,7 +161,7 @@ def test_evaluate_refuses_a_context_the_checkpoint_was_not_trained_with(prepared
 def test_evaluate_without_simulation_scores_only(prepared_sample, tiny_checkpoint, tmp_path):
     out = tmp_path / "scored"
     assert main(["evaluate", "--checkpoint", str(tiny_checkpoint), "--data", str(prepared_sample), "--max-samples", "3",
-                 "--out", str(out), "--summary-json", str(tmp_path / "s.json"), "--no-progress"]) == 0
+                 "--no-simulate", "--out", str(out), "--summary-json", str(tmp_path / "s.json"), "--no-progress"]) == 0
     df = read_samples(out)
     assert len(df) == 6 and not df.simulated.any() and df.success.isna().all() and df.error.isna().all()
     s = json.loads((tmp_path / "s.json").read_text())

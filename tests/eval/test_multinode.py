@@ -14,7 +14,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from roblm.eval.run import plan_shards, run_local
+from roblm.eval.run import plan_shards
 from tests.eval.test_ray_runner import KEY, ROOT, _eval_args, cfg_for, rows_of, stable
 
 LOCAL_SH = ROOT / "cluster" / "local.sh"
@@ -37,7 +37,10 @@ def two_node_cluster():
     port, dash, worker0 = _free_ports(3)
     tmp = Path(tempfile.mkdtemp(prefix="ray-", dir="/tmp"))   # short: Ray's socket paths must fit in 107 bytes
     env = {**os.environ, "RAY_PORT": str(port), "RAY_DASHBOARD_PORT": str(dash), "RAY_WORKER_PORT0": str(worker0),
-           "RAY_WORKER_CPUS": "2", "RAY_AUTH_TOKEN_PATH": str(tmp / "auth_token"), "RAY_TMPDIR": str(tmp)}
+           "RAY_WORKER_CPUS": "2", "RAY_AUTH_TOKEN_PATH": str(tmp / "auth_token"), "RAY_TMPDIR": str(tmp),
+           # the head notices a lost node within seconds (Ray's defaults: 3 s checks, 5 misses of 10 s each)
+           "RAY_health_check_period_ms": "1000", "RAY_health_check_timeout_ms": "1000",
+           "RAY_health_check_failure_threshold": "3"}
     env.pop("RAY_ADDRESS", None)
     r = subprocess.run(["bash", str(LOCAL_SH), "start", "--workers", "2"], env=env, capture_output=True, text=True,
                        timeout=300)
@@ -68,9 +71,8 @@ print(sum(a.num_restarts or 0 for a in list_actors(detail=True, limit=1000)))
 """
 
 
-def test_job_survives_a_stopped_worker_node(two_node_cluster, prepared_sample, tiny_checkpoint, tmp_path):
+def test_job_survives_a_stopped_worker_node(two_node_cluster, prepared_sample, tiny_checkpoint, tiny_reference, tmp_path):
     cl = two_node_cluster
-    clean = run_local(cfg_for(prepared_sample, tiny_checkpoint, shard_size=4), tmp_path, "clean")
     total = len(plan_shards(cfg_for(prepared_sample, tiny_checkpoint, shard_size=4)))
     env = {**cl["env"], "RAY_ADDRESS": cl["gcs"]}
     args = [sys.executable, str(ROOT / "jobs" / "eval.py"),
@@ -96,7 +98,8 @@ def test_job_survives_a_stopped_worker_node(two_node_cluster, prepared_sample, t
     restarts = int(ray_py(_RESTARTS).strip().splitlines()[-1])
     df = rows_of(tmp_path / "node")
     assert len(df) == 84 and df.groupby(KEY).size().max() == 1
-    pd.testing.assert_frame_equal(stable(df), stable(rows_of(clean.out)))
+    pd.testing.assert_frame_equal(stable(df).drop(columns=["config_hash"]),
+                                  stable(rows_of(tiny_reference)).drop(columns=["config_hash"]))
     assert restarts >= 1
     print(f"\nworker node {victim} stopped after {done} of {total} shards; {len(df)} rows, {seconds:.1f} s, "
           f"{restarts} actor restart(s)")

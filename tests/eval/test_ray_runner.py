@@ -6,6 +6,7 @@ import shutil
 import signal
 import socket
 import subprocess
+import tempfile
 import sys
 import threading
 import time
@@ -94,7 +95,9 @@ def ray_head(tmp_path_factory):
         pytest.skip("the ray command is not installed")
     import secrets
     port, dash = _free_port(), _free_port()
-    tmp = tmp_path_factory.mktemp("ray")
+    # a short folder: Ray's socket paths under it must stay within AF_UNIX's 107 bytes (pytest-xdist's per-worker
+    # temporary folders are longer)
+    tmp = Path(tempfile.mkdtemp(prefix="roblm-ray-", dir="/tmp"))
     # Ray >= 2.61 starts clusters with token authentication: this cluster's own token, for every client here.
     token = tmp / "auth_token"
     token.write_text(secrets.token_hex(32))
@@ -110,6 +113,7 @@ def ray_head(tmp_path_factory):
         yield {"gcs": f"127.0.0.1:{port}", "dashboard": f"http://127.0.0.1:{dash}", "env": env}
     finally:
         subprocess.run(["ray", "stop", "--force"], capture_output=True, env=env)
+        shutil.rmtree(tmp, ignore_errors=True)
         if saved is None:
             os.environ.pop("RAY_AUTH_TOKEN_PATH", None)
         else:
@@ -132,7 +136,7 @@ def _eval_args(prepared, checkpoint, out, run_id, extra=()):
             "--checkpoint", str(checkpoint), "--shard-size", "8", "--out", str(out), "--run-id", run_id, *extra]
 
 
-def test_ray_job_submit(ray_head, prepared_sample, tiny_checkpoint, tmp_path):
+def test_ray_job_submit(ray_head, prepared_sample, tiny_checkpoint, tiny_reference, tmp_path):
     cmd = ["ray", "job", "submit", "--address", ray_head["dashboard"], "--working-dir", str(ROOT),
            "--runtime-env-json", json.dumps({"excludes": [".git/", "results/", "benchmarks/results/"],
                                              "env_vars": {"ROBLM_GIT_COMMIT": git_commit()}}), "--",
@@ -141,19 +145,17 @@ def test_ray_job_submit(ray_head, prepared_sample, tiny_checkpoint, tmp_path):
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     df = rows_of(tmp_path / "job")
     assert len(df) == 84 and df.groupby(KEY).size().max() == 1 and df.error.isna().all()
-    local = run_local(cfg_for(prepared_sample, tiny_checkpoint), tmp_path, "local")
     # Greedy decoding is deterministic: the cluster's rows equal the in-process ones.
     pd.testing.assert_frame_equal(stable(df).drop(columns=["config_hash"]),
-                                  stable(rows_of(local.out)).drop(columns=["config_hash"]))
+                                  stable(rows_of(tiny_reference)).drop(columns=["config_hash"]))
     summary = json.loads((tmp_path / "job" / "summary.json").read_text())
     assert summary["rows"] == 84
 
 
-def test_killed_simulator_actor_changes_nothing(ray_head, prepared_sample, tiny_checkpoint, tmp_path):
+def test_killed_simulator_actor_changes_nothing(ray_head, prepared_sample, tiny_checkpoint, tiny_reference, tmp_path):
     import ray
-    from roblm.eval.ray_runner import RayPlan, run_ray
+    from roblm.eval.ray_runner import RayOptions, run_ray
     cfg = cfg_for(prepared_sample, tiny_checkpoint, shard_size=4)
-    clean = run_local(cfg, tmp_path, "clean")
     ray.init(address=ray_head["gcs"], log_to_driver=False)
     try:
         killed = []
@@ -169,14 +171,15 @@ def test_killed_simulator_actor_changes_nothing(ray_head, prepared_sample, tiny_
                 time.sleep(0.05)
         t = threading.Thread(target=killer)
         t.start()
-        info = run_ray(cfg, tmp_path, "faulty", plan=RayPlan(1, 1, generation_threads=2), progress=False)
+        info = run_ray(cfg, tmp_path, "faulty", plan=RayOptions(1, 1, generation_threads=2), progress=False)
         t.join()
     finally:
         ray.shutdown()
     assert killed, "the simulator actor was never killed"
     faulty = rows_of(info.out)
     assert len(faulty) == 84 and faulty.groupby(KEY).size().max() == 1
-    pd.testing.assert_frame_equal(stable(faulty), stable(rows_of(clean.out)))
+    pd.testing.assert_frame_equal(stable(faulty).drop(columns=["config_hash"]),
+                                  stable(rows_of(tiny_reference)).drop(columns=["config_hash"]))
 
 
 def test_resume_after_killed_driver(ray_head, prepared_sample, tiny_checkpoint, tmp_path):
@@ -206,16 +209,16 @@ def test_resume_after_killed_driver(ray_head, prepared_sample, tiny_checkpoint, 
 def test_fast_downward_runs_in_its_own_actor_pool(ray_head, prepared_sample, tmp_path):
     """FD solves in planner actors of its own (not in the simulator actors); the rows equal the in-process run's."""
     import ray
-    from roblm.eval.ray_runner import RayPlan, run_ray
-    cfg = cfg_for(prepared_sample, planner="fd", splits=("valid_seen",), shard_size=4)
+    from roblm.eval.ray_runner import ActorsNotStarted, RayOptions, run_ray
+    cfg = cfg_for(prepared_sample, planner="fd", splits=("valid_seen",), shard_size=4, max_samples=12)
     local = run_local(cfg, tmp_path, "local")
     ray.init(address=ray_head["gcs"], log_to_driver=False)
     try:
-        info = run_ray(cfg, tmp_path, "ray", plan=RayPlan(planner_actors=1, simulator_actors=1), progress=False)
+        info = run_ray(cfg, tmp_path, "ray", plan=RayOptions(planner_actors=1, simulator_actors=1), progress=False)
         # asking for more than the head's 2 CPUs stops the run with the resources named, it does not hang
-        with pytest.raises(RuntimeError, match=r"not ready within 20 s: asked for 2 planner actor\(s\)"):
-            run_ray(cfg, tmp_path, "too-many", plan=RayPlan(planner_actors=2, simulator_actors=1,
-                                                             actor_start_timeout=20), progress=False)
+        with pytest.raises(ActorsNotStarted, match=r"not ready within 6 s: asked for 2 planner actor\(s\)"):
+            run_ray(cfg, tmp_path, "too-many", plan=RayOptions(planner_actors=2, simulator_actors=1,
+                                                             actor_start_timeout=6), progress=False)
     finally:
         ray.shutdown()
     df = rows_of(info.out)
@@ -228,19 +231,19 @@ def test_generation_actors_ask_for_the_gpus_stated(ray_head, prepared_sample, ti
     """--gpus-per-actor is each generation actor's request, whatever the cluster holds: more actors than the
     head's one (fake) GPU stop the job within the time-out, naming what was asked and what the cluster has."""
     import ray
-    from roblm.eval.ray_runner import RayPlan, run_ray
+    from roblm.eval.ray_runner import ActorsNotStarted, RayOptions, run_ray
     cfg = cfg_for(prepared_sample, tiny_checkpoint, splits=("valid_seen",), max_samples=8)
     ray.init(address=ray_head["gcs"], log_to_driver=False)
     try:
         t0 = time.time()
-        with pytest.raises(RuntimeError, match=r"not ready within 15 s: asked for 2 planner actor\(s\) x "
+        with pytest.raises(ActorsNotStarted, match=r"not ready within 6 s: asked for 2 planner actor\(s\) x "
                                                r"\{'num_cpus': 0.5, 'num_gpus': 1.0\}.*'GPU': 1.0"):
             run_ray(cfg, tmp_path, "two-gpus", progress=False,
-                    plan=RayPlan(planner_actors=2, simulator_actors=1, gpus_per_planner_actor=1.0,
-                                 cpus_per_planner_actor=0.5, actor_start_timeout=15))
+                    plan=RayOptions(planner_actors=2, simulator_actors=1, gpus_per_actor=1.0,
+                                 cpus_per_planner_actor=0.5, actor_start_timeout=6))
         assert time.time() - t0 < 60
         info = run_ray(cfg, tmp_path, "one-gpu", progress=False,   # one actor fits the one GPU and runs
-                       plan=RayPlan(planner_actors=1, simulator_actors=1, gpus_per_planner_actor=1.0,
+                       plan=RayOptions(planner_actors=1, simulator_actors=1, gpus_per_actor=1.0,
                                     cpus_per_planner_actor=0.5))
     finally:
         ray.shutdown()
@@ -254,14 +257,14 @@ def test_feasible_candidates_and_replans_are_simulated_across_simulator_actors(r
     each replan (with --greedy-first, each batch of more candidates) back to the generation actor; the rows equal
     the in-process run's (the sampler is seeded per call)."""
     import ray
-    from roblm.eval.ray_runner import RayPlan, run_ray
+    from roblm.eval.ray_runner import RayOptions, run_ray
     cfg = cfg_for(prepared_sample, tiny_checkpoint, splits=("valid_seen",), shard_size=4, decoding="sample",
                   num_samples=4, select="feasible", replan=1, constrained=True, greedy_first=greedy_first)
     local = run_local(cfg, tmp_path, "local")
     ray.init(address=ray_head["gcs"], log_to_driver=False)
     try:
         # the head's 2 CPUs hold the two simulator actors; the generation actor asks for none here
-        info = run_ray(cfg, tmp_path, "ray", plan=RayPlan(planner_actors=1, simulator_actors=2,
+        info = run_ray(cfg, tmp_path, "ray", plan=RayOptions(planner_actors=1, simulator_actors=2,
                                                           cpus_per_planner_actor=0, actor_start_timeout=120),
                        progress=False)
     finally:
@@ -341,18 +344,18 @@ def test_a_sweep_with_impossible_resources_says_so_in_one_line(ray_head, prepare
     """As a single run does: the sweep's actors not placeable within the time-out stop it with what each pool asked
     for and what the cluster has (before issue 35's fix, Ray's GetTimeoutError came through as a traceback)."""
     import ray
-    from roblm.eval.ray_runner import RayPlan
-    from roblm.eval.sweep import SweepEntry, run_sweep_ray
-    entries = [SweepEntry(cfg_for(prepared_sample, tiny_checkpoint, splits=("valid_seen",), max_samples=4, seed=s),
+    from roblm.eval.ray_runner import RayOptions
+    from roblm.eval.ray_runner import ActorsNotStarted, RunEntry, schedule
+    entries = [RunEntry(cfg_for(prepared_sample, tiny_checkpoint, splits=("valid_seen",), max_samples=4, seed=s),
                           f"s{s}", {"seed": s}) for s in (0, 1)]
     ray.init(address=ray_head["gcs"], log_to_driver=False)
     try:
         t0 = time.time()
-        with pytest.raises(RuntimeError, match=r"not ready within 15 s: asked for 2 planner actor\(s\) x "
+        with pytest.raises(ActorsNotStarted, match=r"not ready within 6 s: asked for 2 planner actor\(s\) x "
                                                r"\{'num_cpus': 0.5, 'num_gpus': 1.0\}.*'GPU': 1.0"):
-            run_sweep_ray(entries, tmp_path, False, RayPlan(planner_actors=2, simulator_actors=1,
-                                                            gpus_per_planner_actor=1.0, cpus_per_planner_actor=0.5,
-                                                            actor_start_timeout=15), "impossible", progress=False)
+            schedule(entries, tmp_path, False, RayOptions(planner_actors=2, simulator_actors=1,
+                                                            gpus_per_actor=1.0, cpus_per_planner_actor=0.5,
+                                                            actor_start_timeout=6), "impossible", progress=False)
         assert time.time() - t0 < 60
     finally:
         ray.shutdown()

@@ -79,7 +79,7 @@ def test_a_bad_configuration_stops_the_sweep_before_any_work(prepared_sample, ti
 def test_an_llm_sweep_of_two_models_gets_two_planner_groups(prepared_sample):
     """Each model its own pool of planner actors (before issue 35's fix, every LLM configuration of a sweep shared
     one: the group read `llm["backend"]` and `["model"]`, keys the config does not have)."""
-    from roblm.eval.sweep import planner_group
+    from roblm.eval.ray_runner import planner_group
     llm = lambda model, backend="hf": cfg_for(prepared_sample, planner="llm", llm={  # noqa: E731
         "llm_backend": backend, "llm_model": model, "endpoint": "http://127.0.0.1:1/v1"})
     a, b = planner_group(llm("/models/a")), planner_group(llm("/models/b"))

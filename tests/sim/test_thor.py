@@ -155,7 +155,7 @@ def test_live_thor_runs_an_expert_plan(plate_traj, builder):
     assert ex.success, ex.failure_reason
 
 
-def test_eval_job_stops_with_the_cause_when_thor_cannot_start(prepared_sample, tmp_path, monkeypatch):
+def test_eval_job_stops_with_the_cause_when_thor_cannot_start(prepared_sample, tmp_path, monkeypatch, capsys):
     import importlib.util
     from pathlib import Path
     monkeypatch.setitem(sys.modules, "ai2thor", None)   # as on a machine without the package
@@ -163,6 +163,8 @@ def test_eval_job_stops_with_the_cause_when_thor_cannot_start(prepared_sample, t
     job = importlib.util.module_from_spec(spec)
     monkeypatch.setitem(sys.modules, "eval_job", job)   # dataclasses look their module up there
     spec.loader.exec_module(job)
-    with pytest.raises(SystemExit, match="ai2thor package is not installed"):
-        job.main(["--local", "--planner", "expert", "--simulator", "thor", "--data", str(prepared_sample),
-                  "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--out", str(tmp_path), "--max-samples", "2"])
+    assert job.main(["--local", "--planner", "expert", "--simulator", "thor", "--data", str(prepared_sample),
+                     "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--out", str(tmp_path),
+                     "--max-samples", "2"]) == 2   # ThorUnavailable: a user's error, one line
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("jobs/eval.py: ") and "ai2thor package is not installed" in err[0]

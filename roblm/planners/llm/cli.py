@@ -7,6 +7,8 @@ from pathlib import Path
 from types import SimpleNamespace
 
 from roblm.dataset.graph2nl import CONTEXT_MODES
+from roblm.options import add_options
+from roblm.planners.llm.options import LLMOptions
 
 
 def register_prompts(sub) -> None:
@@ -14,14 +16,13 @@ def register_prompts(sub) -> None:
                                        "score with --planner file")
     p.add_argument("--data", required=True, help="output folder of `roblm prepare`")
     p.add_argument("--splits", default="valid_seen,valid_unseen", help="comma-separated splits")
-    p.add_argument("--prompt-template", default="fewshot", help="roblm, fewshot or a template file (docs/planners.md)")
-    p.add_argument("--shots", type=int, default=3, help="fewshot: train examples per prompt, nearest in goal")
+    # the llm planner's own options, as it reads them (fewshot by default: a prompt to answer anywhere)
+    add_options(p, LLMOptions, only=("prompt_template", "shots", "llm_api", "answer_format"),
+                defaults={"prompt_template": "fewshot"})
     p.add_argument("--context", default="none", choices=list(CONTEXT_MODES), help="the Graph2NL context in the prompt")
     p.add_argument("--symbols", action="store_true", help="context in 3-letter relation symbols")
     p.add_argument("--instructions", default="goal", choices=["goal", "steps"],
                    help="goal, or goal and ALFRED's step descriptions")
-    p.add_argument("--llm-api", default="auto", choices=["auto", "completions", "chat"],
-                   help="completions: a `prompt` text per line; chat: `messages`; auto: the template's own")
     p.add_argument("--max-samples", type=int, default=None, help="only the first N samples of each split")
     p.add_argument("--out", required=True, help="the JSONL file to write")
 
@@ -47,7 +48,7 @@ def register_prompts(sub) -> None:
             raise UserError(str(e)) from e
         cfg = SimpleNamespace(data=str(data.resolve()), context=args.context, symbols=args.symbols,
                               instructions=args.instructions)
-        builder = PromptBuilder(cfg, args.prompt_template, args.shots, args.llm_api)
+        builder = PromptBuilder(cfg, args.prompt_template, args.shots, args.llm_api, args.answer_format)
         template = args.prompt_template if args.prompt_template in TEMPLATES else Path(args.prompt_template).name
         shots = 0 if args.prompt_template == "roblm" else args.shots
         n = 0

@@ -2,10 +2,10 @@
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 
-from roblm.options import opt
+from roblm.options import OptionError, opt
 
 BACKENDS = ("openai", "hf")
 ANSWER_FORMATS = ("text", "json")
@@ -55,41 +55,37 @@ class LLMOptions:
 
     def __post_init__(self):
         if self.llm_backend not in BACKENDS:
-            raise ValueError(f"--llm-backend {self.llm_backend!r}: one of {', '.join(BACKENDS)}")
+            raise OptionError(f"--llm-backend {self.llm_backend!r}: one of {', '.join(BACKENDS)}")
         if self.answer_format not in ANSWER_FORMATS:
-            raise ValueError(f"--answer-format {self.answer_format!r}: one of {', '.join(ANSWER_FORMATS)}")
+            raise OptionError(f"--answer-format {self.answer_format!r}: one of {', '.join(ANSWER_FORMATS)}")
         if self.schema_field not in SCHEMA_FIELDS:
-            raise ValueError(f"--schema-field {self.schema_field!r}: one of {', '.join(SCHEMA_FIELDS)}")
+            raise OptionError(f"--schema-field {self.schema_field!r}: one of {', '.join(SCHEMA_FIELDS)}")
         if self.answer_format == "json" and self.prompt_template == "roblm":
-            raise ValueError("--answer-format json: a RobLM checkpoint's own template asks for the plan grammar, not "
+            raise OptionError("--answer-format json: a RobLM checkpoint's own template asks for the plan grammar, not "
                              "JSON; use --prompt-template fewshot or a template file")
         if self.llm_api not in APIS:
-            raise ValueError(f"--llm-api {self.llm_api!r}: one of {', '.join(APIS)}")
+            raise OptionError(f"--llm-api {self.llm_api!r}: one of {', '.join(APIS)}")
         if not self.llm_model:
-            raise ValueError("--llm-model: the model to prompt (its name on the server, or a local folder with "
+            raise OptionError("--llm-model: the model to prompt (its name on the server, or a local folder with "
                              "--llm-backend hf)")
         if self.llm_backend == "openai" and not self.endpoint.startswith(("http://", "https://")):
-            raise ValueError(f"--endpoint {self.endpoint!r}: the server's base URL, http(s)://host:port/v1")
+            raise OptionError(f"--endpoint {self.endpoint!r}: the server's base URL, http(s)://host:port/v1")
         if self.api_key_env and self.api_key_env not in os.environ:
-            raise ValueError(f"--api-key-env {self.api_key_env}: that environment variable is not set")
+            raise OptionError(f"--api-key-env {self.api_key_env}: that environment variable is not set")
         if self.prompt_template not in TEMPLATES and not Path(self.prompt_template).is_file():
-            raise ValueError(f"--prompt-template {self.prompt_template!r}: roblm, fewshot, or a template file "
+            raise OptionError(f"--prompt-template {self.prompt_template!r}: roblm, fewshot, or a template file "
                              f"(not found)")
         for name in ("concurrency",):
             if getattr(self, name) < 1:
-                raise ValueError(f"--{name.replace('_', '-')} {getattr(self, name)}: at least 1")
+                raise OptionError(f"--{name.replace('_', '-')} {getattr(self, name)}: at least 1")
         for name in ("shots", "max_retries"):
             if getattr(self, name) < 0:
-                raise ValueError(f"--{name.replace('_', '-')} {getattr(self, name)}: 0 or more")
+                raise OptionError(f"--{name.replace('_', '-')} {getattr(self, name)}: 0 or more")
         if self.request_timeout <= 0 or self.temperature < 0:
-            raise ValueError("--request-timeout: more than 0 seconds; --temperature: 0 or more")
+            raise OptionError("--request-timeout: more than 0 seconds; --temperature: 0 or more")
         if self.prompt_template not in TEMPLATES:
             self.prompt_template = str(Path(self.prompt_template).resolve())
 
     @property
     def cache_dir(self) -> str | None:
         return None if self.llm_cache == "off" else (self.llm_cache or default_cache())
-
-
-def llm_fields() -> list:
-    return list(fields(LLMOptions))

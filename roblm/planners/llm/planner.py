@@ -6,11 +6,11 @@ import importlib.util
 import json
 import os
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import asdict
 from pathlib import Path
 
 from roblm import storage
 from roblm.digest import content_digest
+from roblm.errors import UserError
 from roblm.dataset.plan import parse_plan
 from roblm.dataset.samples import splits_domain
 from roblm.planners.base import Planned, Planner
@@ -28,8 +28,7 @@ class LLMPlanner(Planner):
 
     @classmethod
     def check(cls, cfg) -> None:
-        o = LLMOptions(**cfg.llm)
-        cfg.llm = asdict(o)   # paths resolved: a Ray job's copy of the working dir finds them
+        o = cfg.llm if cfg.llm is not None else LLMOptions()   # (no --llm-model: LLMOptions says so)
         if cfg.decoding == "beam":
             raise ValueError("--planner llm: --decoding greedy or sample")
         if cfg.constrained and o.llm_backend != "hf":
@@ -51,7 +50,7 @@ class LLMPlanner(Planner):
 
     def __init__(self, cfg, world=None):
         super().__init__(cfg, world)
-        self.o = o = LLMOptions(**cfg.llm)
+        self.o = o = cfg.llm
         self.prompts = PromptBuilder(cfg, o.prompt_template, o.shots, o.llm_api, o.answer_format)
         self.cache = ResponseCache(o.cache_dir)
         self.local = self.client = None
@@ -59,7 +58,7 @@ class LLMPlanner(Planner):
             key = os.environ.get(o.api_key_env) if o.api_key_env else None
             if o.api_key_env and key is None:
                 import platform
-                raise RuntimeError(f"--api-key-env {o.api_key_env}: not set on {platform.node()}, where this planner "
+                raise UserError(f"--api-key-env {o.api_key_env}: not set on {platform.node()}, where this planner "
                                    f"runs (set it on every node, or in the job's runtime_env env_vars)")
             self.client = OpenAIClient(o.endpoint, o.llm_model, key, o.request_timeout, o.max_retries)
             self.pool = ThreadPoolExecutor(o.concurrency, thread_name_prefix="llm-request")

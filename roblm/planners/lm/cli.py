@@ -5,49 +5,18 @@ import json
 import sys
 from pathlib import Path
 
-from roblm.dataset.graph2nl import CONTEXT_MODES
-from roblm.planners.lm.options import ENSEMBLE_HELP, add_decoding_args, decoding_config
+from roblm.options import add_options, pick
+from roblm.planners.lm.options import ENSEMBLE_HELP, TrainOptions, add_decoding_args, decoding_config
 
 
 def register_train(sub) -> None:
     p = sub.add_parser("train", help="train a RobLM checkpoint on a prepared dataset")
-    p.add_argument("--data", required=True, help="output folder of `roblm prepare`")
-    p.add_argument("--out", required=True, help="checkpoint folder (save_pretrained, safetensors)")
-    p.add_argument("--context", default="none", choices=list(CONTEXT_MODES))
-    p.add_argument("--symbols", action="store_true", help="context in 3-letter relation symbols instead of words")
-    p.add_argument("--instructions", default="goal", choices=["goal", "steps"],
-                   help="goal: the goal sentence; steps: the goal and ALFRED's step-by-step descriptions "
-                        "(Goal <SEP> Steps [<SEP> Context] <BOS> Plan)")
-    src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--model", help="pretrained weights: HF id (gpt2) or local folder")
-    src.add_argument("--model-config", help="build GPT-2 from a preset: tiny, small, medium, gpt2-124m")
-    p.add_argument("--symbol-tokens", action="store_true", help="add the 64 relation symbols as single tokens")
-    p.add_argument("--vocab-size", type=int, default=4096, help="BPE vocabulary for presets")
-    p.add_argument("--epochs", type=float, default=None, help="default 2 (pretrained) / 4 (preset)")
-    p.add_argument("--lr", type=float, default=None, help="default 5e-5 (pretrained) / 1e-3 (preset)")
-    p.add_argument("--batch-size", type=int, default=32)
-    p.add_argument("--max-length", type=int, default=768, help="longer samples are left out (and counted)")
-    p.add_argument("--loss", default="plan", choices=["plan", "all"], help="loss on plan tokens or whole sequence")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--max-train-samples", type=int, default=None, help="subsample the training split")
-    p.add_argument("--max-minutes", type=float, default=None, help="stop and checkpoint after this long")
-    p.add_argument("--max-steps", type=int, default=None,
-                   help="stop and checkpoint after this many optimizer steps in all (the same model on every "
-                        "machine, unlike --max-minutes)")
-    p.add_argument("--card-samples", type=int, default=200,
-                   help="valid_seen samples decoded greedily at the end for the model card's accuracy (0: none)")
-    p.add_argument("--threads", type=int, default=None, help="torch CPU threads")
-    p.add_argument("--device", default=None, help="cpu or cuda (default: cuda where available)")
+    add_options(p, TrainOptions)
     p.add_argument("--no-progress", action="store_true")
 
     def run(args) -> int:
-        from roblm.planners.lm.train import TrainOptions, train
-        r = train(TrainOptions(args.data, args.out, args.context, args.symbols, args.instructions, args.model, args.model_config,
-                               args.symbol_tokens, args.vocab_size, args.epochs, args.lr, args.batch_size,
-                               args.max_length, args.loss, seed=args.seed, max_train_samples=args.max_train_samples,
-                               max_minutes=args.max_minutes, max_steps=args.max_steps, threads=args.threads,
-                               device=args.device,
-                               progress=not args.no_progress, card_samples=args.card_samples))
+        from roblm.planners.lm.train import train
+        r = train(TrainOptions(**pick(TrainOptions, args), progress=not args.no_progress))
         print(json.dumps({k: r[k] for k in ("train_samples", "steps_done", "history", "seconds", "measured")
                           if k in r}, indent=2))
         return 0

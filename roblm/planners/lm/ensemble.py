@@ -6,6 +6,7 @@ from types import SimpleNamespace
 
 import torch
 
+from roblm.errors import UserError
 from roblm.planners.lm.model import LoadedModel, load_checkpoint
 
 
@@ -63,6 +64,6 @@ def load_models(folders: list[str]) -> tuple[LoadedModel, dict]:
     vocab = first.tokenizer.get_vocab()
     for f, m in zip(folders[1:], rest):
         if m.tokenizer.get_vocab() != vocab:
-            raise ValueError(f"{f}: its tokenizer differs from {folders[0]}'s: an ensemble's checkpoints share one")
+            raise UserError(f"{f}: its tokenizer differs from {folders[0]}'s: an ensemble's checkpoints share one")
     return LoadedModel(Ensemble([first.model, *(m.model for m in rest)]), first.tokenizer,
                        ",".join(str(Path(f)) for f in folders)), training

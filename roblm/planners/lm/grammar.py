@@ -5,6 +5,7 @@ from typing import Sequence
 
 from roblm.alfred.trajectories import HIGH_ACTIONS
 from roblm.dataset.plan import ARITY
+from roblm.errors import UserError
 from roblm.planners.base import Ban
 
 MAX_STEPS = 20             # ALFRED plans have at most 17 steps (NoOp dropped)
@@ -42,7 +43,7 @@ class PlanGrammar:
     def _single(self, s: str) -> int:
         ids = self._ids(s)
         if len(ids) != 1:
-            raise ValueError(f"tokenizer splits {s!r} into {len(ids)} tokens: constrained decoding needs roblm's tokenizer")
+            raise UserError(f"tokenizer splits {s!r} into {len(ids)} tokens: constrained decoding needs roblm's tokenizer")
         return ids[0]
 
     def args(self, words: frozenset[str]) -> dict:

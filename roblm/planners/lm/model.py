@@ -14,6 +14,8 @@ from transformers import AutoModelForCausalLM, AutoTokenizer, GPT2Config, GPT2LM
 
 from roblm.dataset.graph2nl import DISTANCE, PITCH, YAW
 from roblm.dataset.plan import BOS, EOS, SEP
+from roblm.errors import MissingInput
+from roblm.options import OptionError
 
 PAD = "<PAD>"
 SPECIAL = [PAD, SEP, BOS, EOS]
@@ -56,7 +58,7 @@ def train_tokenizer(texts: Iterable[str], vocab_size: int = 4096, symbol_tokens:
 def build_model(preset: str, tokenizer: PreTrainedTokenizerFast, n_positions: int = 1024, seed: int = 0) -> GPT2LMHeadModel:
     """A randomly initialised GPT-2 of a preset size for this tokenizer."""
     if preset not in PRESETS:
-        raise ValueError(f"unknown --model-config {preset!r}; presets: {', '.join(PRESETS)}")
+        raise OptionError(f"--model-config {preset!r}: one of {', '.join(PRESETS)}")
     torch.manual_seed(seed)
     cfg = GPT2Config(vocab_size=len(tokenizer), n_positions=n_positions, bos_token_id=tokenizer.bos_token_id,
                      eos_token_id=tokenizer.eos_token_id, pad_token_id=tokenizer.pad_token_id, **PRESETS[preset])
@@ -152,7 +154,7 @@ def load_checkpoint(folder: str | Path) -> tuple[LoadedModel, dict]:
     classes, so any causal LM `roblm train --model` fine-tuned loads."""
     folder = Path(folder)
     if not (folder / "model.safetensors").is_file():
-        raise FileNotFoundError(f"{folder}: no model.safetensors (a roblm checkpoint folder is expected)")
+        raise MissingInput(f"{folder}: no model.safetensors (a roblm checkpoint folder is expected)")
     tok = AutoTokenizer.from_pretrained(folder)
     tok.padding_side = "left"
     model = AutoModelForCausalLM.from_pretrained(folder, use_safetensors=True)

@@ -5,7 +5,7 @@ import json
 import math
 import random
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -17,38 +17,10 @@ from transformers import get_linear_schedule_with_warmup
 from roblm import storage
 from roblm.progress import progress
 from roblm.planners.lm.model import LoadedModel, build_model, encode_sample, load_checkpoint, load_pretrained, save_checkpoint, train_tokenizer
-from roblm.dataset.samples import INSTRUCTIONS, context_column, prompt
+from roblm.dataset.samples import context_column, prompt
+from roblm.planners.lm.options import TrainOptions  # noqa: F401  (roblm.planners.lm.train.TrainOptions)
 
 RESUME = ".resume"   # <ckpt>.resume/ beside the exported model: weights, optimizer, scheduler and RNG state
-
-
-@dataclass
-class TrainOptions:
-    data: str                          # output folder of `roblm prepare`
-    out: str                           # checkpoint folder
-    context: str = "none"              # none | scene_knowledge | scene_graph | full
-    symbols: bool = False              # condensed relation symbols instead of words
-    instructions: str = "goal"         # goal | steps: also ALFRED's step-by-step descriptions (roblm.dataset.samples)
-    model: str | None = None           # pretrained: hub id or local folder (the paper: gpt2)
-    model_config: str | None = None    # from scratch: a preset of roblm.planners.lm.model.PRESETS
-    symbol_tokens: bool = False        # the 64 relation symbols as single tokens
-    vocab_size: int = 4096
-    epochs: float | None = None        # default: 2 for pretrained weights (the paper), 4 from scratch
-    lr: float | None = None            # default: 5e-5 pretrained (the paper), 1e-3 from scratch
-    batch_size: int = 32
-    max_length: int = 768
-    loss: str = "plan"                 # plan: loss on the plan tokens only; all: the whole sequence
-    warmup: float = 0.05
-    weight_decay: float = 0.01
-    seed: int = 0
-    max_train_samples: int | None = None
-    max_minutes: float | None = None   # stop (and checkpoint) after this long
-    max_steps: int | None = None       # stop (and checkpoint) once this many steps are done in all
-    eval_samples: int = 400            # valid_seen samples for the evaluation loss
-    card_samples: int = 200            # valid_seen samples decoded greedily at the end: the model card's accuracy
-    threads: int | None = None
-    device: str | None = None          # default: cuda where available, else cpu
-    progress: bool = True
 
 
 def _texts(df: pd.DataFrame, col: str | None, instructions: str) -> list[tuple[str, str, str, str]]:
@@ -104,12 +76,6 @@ def evaluation_loss(m: LoadedModel, samples: list[tuple[list[int], int]], batch_
 
 def train(opts: TrainOptions) -> dict:
     """Train, evaluate on valid_seen each epoch, checkpoint (resumable); returns the run's record."""
-    if (opts.model is None) == (opts.model_config is None):
-        raise ValueError("give exactly one of --model (pretrained) or --model-config (preset)")
-    if opts.loss not in ("plan", "all"):
-        raise ValueError(f"--loss must be plan or all, not {opts.loss!r}")
-    if opts.instructions not in INSTRUCTIONS:
-        raise ValueError(f"--instructions must be one of {', '.join(INSTRUCTIONS)}, not {opts.instructions!r}")
     if opts.threads:
         torch.set_num_threads(opts.threads)
     random.seed(opts.seed)
