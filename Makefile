@@ -65,7 +65,7 @@ demo: model expert
 	$(EVAL) --planner expert --run-id $(RUN)-expert
 	roblm report results/$(RUN)-roblm results/$(RUN)-fd results/$(RUN)-expert --out $(OUT)
 
-# two workers (this machine's two cores): Ray's tests in one, the other modules shared out (tests/conftest.py)
+# two workers (this machine's two cores): the Ray modules first, each module in one worker (tests/conftest.py)
 TEST_WORKERS ?= 2
 test: install
 	ROBLM_ALFRED=$(ALFRED) $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup

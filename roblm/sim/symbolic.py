@@ -10,6 +10,7 @@ from roblm.sim.base import KNIVES, OK, ActionResult, Simulator, closed_holder, f
 from roblm.sim.navigation import navigator
 from roblm.sim.reach import check_mode
 
+_PROPERTY = {"open": "opened", "on": "on", "clean": "clean", "hot": "hot", "cool": "cool", "sliced": "sliced"}
 SLICES = 10            # slice objects made by SliceObject (ALFRED plans use up to BreadSliced_8)
 
 
@@ -102,9 +103,7 @@ class SymbolicSimulator(Simulator):
         return oid not in self.state.sliced
 
     def is_(self, prop: str, oid: str) -> bool:
-        s = self.state
-        return oid in {"open": s.opened, "on": s.on, "clean": s.clean, "hot": s.hot, "cool": s.cool,
-                       "sliced": s.sliced}[prop]
+        return oid in getattr(self.state, _PROPERTY[prop])
 
     def object_ids(self) -> list[str]:
         key = self.state.sliced   # presence changes only when something is sliced
