@@ -16,21 +16,19 @@ PLATE_TRIAL = "valid_seen/pick_cool_then_place_in_recep-Plate-None-Cabinet-7/tri
 
 # Tests that start, stop or reach a Ray cluster: one worker runs them all, one after the other (`ray stop --force` in
 # one test would end another's Ray; two clusters on two cores time each other out)
-RAY_MODULES = ("tests/eval/test_ray_runner.py", "tests/eval/test_sweep.py")   # one Ray head between them
-OWN_CLUSTER = ("tests/eval/test_multinode.py",)                                 # starts a cluster of its own
+# the modules that start Ray clusters: never two at once (a cluster's `ray stop --force` ends every Ray process on
+# the machine, and a driver whose cluster is gone exits), so one group, one worker; `make test` runs them first,
+# alone, then the rest on two workers
+RAY_MODULES = ("tests/eval/test_ray_runner.py", "tests/eval/test_sweep.py", "tests/eval/test_multinode.py")
 
 
 def pytest_collection_modifyitems(config, items):
-    """Under `pytest -n N --dist loadgroup` (`make test`): the tests on the module Ray head in one group, every other
-    module a group of its own (its module fixtures, a trained model, a served one, are built once, in one worker);
-    the Ray groups first, as the longest chains of waiting."""
+    """Under `pytest -n N --dist loadgroup`: the Ray modules in one group, every other module a group of its own
+    (its module fixtures, a trained model, a served one, are built once, in one worker)."""
     root = Path(__file__).resolve().parents[1]
-    first = []
     for item in items:
         path = Path(str(item.fspath)).resolve().relative_to(root).as_posix()
         item.add_marker(pytest.mark.xdist_group("ray" if path in RAY_MODULES else path))
-        first.append(path not in RAY_MODULES + OWN_CLUSTER)
-    items[:] = [it for _, it in sorted(zip(first, items), key=lambda p: p[0])]
 
 
 def pytest_configure(config):

@@ -43,7 +43,7 @@ def _opens(monkeypatch) -> list:
 
 
 def test_a_model_folder_is_read_once_in_chunks_and_changes_with_its_content(tmp_path, monkeypatch):
-    from roblm.planners.llm.planner import model_identity
+    from roblm.planners.llm.models import model_identity
     model = tmp_path / "model"
     model.mkdir()
     weights = model / "model.safetensors"
@@ -62,7 +62,7 @@ def test_a_model_folder_is_read_once_in_chunks_and_changes_with_its_content(tmp_
 
 
 def test_a_hub_id_or_a_servers_model_name_is_its_name(tmp_path):
-    from roblm.planners.llm.planner import model_identity
+    from roblm.planners.llm.models import model_identity
     assert model_identity("Qwen/Qwen2.5-0.5B-Instruct") == "Qwen/Qwen2.5-0.5B-Instruct"
     f = tmp_path / "a.txt"
     f.write_text("x")

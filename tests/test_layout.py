@@ -10,7 +10,7 @@ import networkx as nx
 from tests.conftest import LAYOUTS, SAMPLE
 
 ROOT = Path(__file__).resolve().parents[1]
-ORDER = ["alfred", "dataset", "sim", "planners", "eval"]   # roblm/cli.py comes last
+ORDER = ["alfred", "dataset", "sim", "env", "planners", "eval"]   # roblm/cli.py comes last
 
 
 def _imports() -> dict[str, set[str]]:

@@ -28,6 +28,10 @@ EXTERNAL_TIMEOUT_S = 600.0   # --planner-timeout's default for planners roblm do
 SIMULATORS = ("symbolic", "thor")
 SELECTS = ("first", "feasible")
 FD_SEARCH = "lazy_greedy([ff()], preferred=[ff()])"
+LOOPS = ("plan", "step")
+DIALECTS = ("roblm", "alfworld")                 # roblm.env.text_env.DIALECTS, without importing the environment
+AGENT_TEMPLATES = ("plain", "react")
+AGENT_NAMES = ("expert", "random", "llm")         # roblm.planners.agents.AGENTS
 
 
 @dataclass
@@ -77,6 +81,11 @@ class EvalConfig:
     shard_size: int = 64
     max_samples: int | None = None
     object_types: str = ""
+    loop: str = "plan"                    # plan, or step: an agent acts in roblm.env one action at a time
+    dialect: str = "roblm"                # --loop step: roblm (the plan grammar) or alfworld (ALFWorld's commands)
+    max_steps: int = 50                   # --loop step: actions per episode
+    agent_template: str = "plain"         # --loop step --planner llm: plain or react
+    agent_turns: int = 0                  # --loop step --planner llm: the last N turns in the prompt (0: all)
 
     def __post_init__(self):
         """Choices, ranges and paths (made absolute, so a Ray job's copy of the working dir finds them)."""
@@ -84,13 +93,17 @@ class EvalConfig:
                                      ("context", self.context, CONTEXT_MODES), ("simulator", self.simulator, SIMULATORS),
                                      ("instructions", self.instructions, INSTRUCTIONS), ("select", self.select, SELECTS),
                                      ("reach", self.reach, REACH_MODES), ("decoder", self.decoder, DECODERS),
-                                     ("goal-rules", self.goal_rules, GOAL_RULES)):
+                                     ("goal-rules", self.goal_rules, GOAL_RULES), ("loop", self.loop, LOOPS),
+                                     ("dialect", self.dialect, DIALECTS)):
             if value not in choices:
                 raise OptionError(f"--{name} {value!r}: one of {', '.join(choices)}")
-        for name in ("num_samples", "shard_size", "candidate_cap", "batch_size", "max_new_tokens", "num_beams"):
+        for name in ("num_samples", "shard_size", "candidate_cap", "batch_size", "max_new_tokens", "num_beams",
+                     "max_steps"):
             if getattr(self, name) < 1:
                 raise OptionError(f"--{name.replace('_', '-')} {getattr(self, name)}: at least 1")
         self._typed_groups()
+        if self.loop == "step":
+            self._check_step()
         if self.decoding == "beam":   # beam search is transformers' (its continuations too)
             self.decoder = "transformers"
         decoded = self.planner != "file"   # a plans file brings its own candidates (its `sample` column)
@@ -152,6 +165,26 @@ class EvalConfig:
         if self.thor is not None:
             self.thor.reach = self.reach
 
+    def _check_step(self) -> None:
+        """--loop step: an agent in the environment (the alfworld dialect at PDDL locations, as ALFWorld acts)."""
+        if self.dialect == "alfworld":
+            self.reach = "location"
+        if self.agent_template not in AGENT_TEMPLATES:   # a file of the user's own instructions
+            if not os.path.isfile(self.agent_template):
+                raise OptionError(f"--agent-template {self.agent_template!r}: plain, react, or a text file of "
+                                  f"instructions (not found)")
+            self.agent_template = absolute(self.agent_template, "--agent-template")
+        if self.agent_turns < 0:
+            raise OptionError(f"--agent-turns {self.agent_turns}: 0 (every turn) or more")
+        if self.simulator != "symbolic":
+            raise OptionError("--loop step: the embedded symbolic simulator (--simulator symbolic)")
+        if not self.simulate:
+            raise OptionError("--loop step: the agent acts in the simulator (not with --no-simulate)")
+        if self.select != "first" or self.replan or self.greedy_first or self.use_ids:
+            raise OptionError("--loop step: an agent chooses each action itself (--candidates K proposes K actions a "
+                              "turn, the first that applies is kept); --select, --replan, --greedy-first and "
+                              "--use-ids are for --loop plan")
+
     def _check_planner(self) -> None:
         """The planner exists and accepts its options (a user's class is imported here, before any work)."""
         from roblm.planners import PlannerNotFound, is_external, planner_class
@@ -168,6 +201,13 @@ class EvalConfig:
                 raise OptionError("--plans: the plans of --planner file")
         if self.llm and self.planner != "llm":
             raise OptionError("--llm-* options: for --planner llm")
+        if self.loop == "step":
+            from roblm.planners.agents import AgentNotFound, agent_class
+            try:
+                agent_class(self.planner).check(self)
+            except (AgentNotFound, ValueError) as e:
+                raise OptionError(str(e)) from e
+            return
         if self.planner in ("roblm", "fd", "expert"):   # checked above, without importing them
             return
         try:
@@ -208,6 +248,11 @@ class EvalConfig:
         for k in ("data", "alfred", "layouts", "checkpoint", "ensemble", "object_types", "fd_domain", "planner_timeout",
                   "plans", "llm"):
             d.pop(k)
+        if self.loop == "plan":   # (absent for plans: earlier hashes stay as they were)
+            for k in ("loop", "dialect", "max_steps", "agent_template", "agent_turns"):
+                d.pop(k)
+        elif self.agent_template not in AGENT_TEMPLATES:   # a template file by its content
+            d["agent_template"] = file_digest(self.agent_template)
         if not d["planner_args"]:
             d.pop("planner_args")
         if self.plans:   # (these keys are absent where unused: earlier hashes stay as they were)
@@ -215,8 +260,8 @@ class EvalConfig:
         if self.llm:
             d["llm"] = llm_identity(asdict(self.llm))
         d["thor"] = {k: v for k, v in (d["thor"] or {}).items() if k != "reach"}   # (reach is the run's own)
-        if self.planner not in PLANNER_NAMES:
-            d["planner_source_digest"] = planner_source_digest(self.planner)
+        if self.planner not in (AGENT_NAMES if self.loop == "step" else PLANNER_NAMES):
+            d["planner_source_digest"] = planner_source_digest(self.planner, self.loop == "step")
         digest = lambda c: content_digest(storage.local(c), ("*.safetensors", "tokenizer.json"))
         d["checkpoint_digest"] = digest(self.checkpoint) if self.checkpoint else None
         if self.ensemble:   # (absent without one: single-checkpoint hashes stay as they were)
@@ -266,12 +311,13 @@ def llm_identity(llm: dict) -> dict:
     return d
 
 
-def planner_source_digest(name: str) -> str | None:
-    """A planner from outside by the content of its module's source: changed code, another hash."""
+def planner_source_digest(name: str, agent: bool = False) -> str | None:
+    """A planner (or agent) from outside by the content of its module's source: changed code, another hash."""
     import inspect
     from roblm.planners import planner_class
+    from roblm.planners.agents import agent_class
     try:
-        src = inspect.getsourcefile(planner_class(name))
+        src = inspect.getsourcefile((agent_class if agent else planner_class)(name))
         return file_digest(src) if src else None
     except (TypeError, OSError, ValueError):
         return None

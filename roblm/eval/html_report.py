@@ -17,7 +17,7 @@ from roblm.sim.failures import DESCRIPTIONS, FAILURE_CLASSES, alignment
 from roblm.dataset.plan import Plan, parse_plan
 
 ASSETS = Path(__file__).with_name("html_assets")
-NEWER = ("failure_class", "extra_steps", "missing_steps", "start_pose", "sim_steps")
+NEWER = ("failure_class", "extra_steps", "missing_steps", "start_pose", "sim_steps", "trace")
 
 
 def _plan(text) -> Plan:
@@ -64,6 +64,14 @@ def _sample(i: int, run: int, r, context: str | None) -> dict:
         walk = s.get("path")
         walk = [round(float(v), 3) for v in walk] if walk is not None and len(walk) else None
         steps.append([int(bool(s["ok"])), s["reason"] or "", s["instance"] or "", pose, walk])
+    turns = []
+    for t in (r.trace if r.trace is not None else []):   # --loop step: the episode turn by turn, on the map too
+        pose = list(t["pose"]) if t.get("pose") is not None and len(t["pose"]) else None
+        turns.append([t["action"] or "", t["thought"] or "", t["read"] or "", int(bool(t["ok"])), t["reason"] or "",
+                      t["observation"] or ""])
+        steps.append([int(bool(t["ok"])), t["reason"] or "", "", pose, None])
+    if turns:
+        pred = [t[2] or t[0] for t in turns]
     aligned = alignment(pred_plan, truth_plan)
     touched = {}
     for s in steps:
@@ -84,7 +92,7 @@ def _sample(i: int, run: int, r, context: str | None) -> dict:
             "answer": text(getattr(r, "completion", None)), "form": text(getattr(r, "answer_form", None)),
             "skipped": [str(e) for e in (getattr(r, "answer_errors", None) if getattr(r, "answer_errors", None)
                                          is not None else [])],
-            "pred": pred, "truth": truth, "aligned": aligned, "steps": steps,
+            "pred": pred, "truth": truth, "aligned": aligned, "steps": steps, "turns": turns,
             "start": list(r.start_pose) if r.start_pose is not None and len(r.start_pose) else None,
             "touched": list(touched.values()), "reason": text(r.failure_reason) or "", "error": text(r.error),
             "extra": None if r.extra_steps is None or pd.isna(r.extra_steps) else int(r.extra_steps),

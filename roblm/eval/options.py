@@ -10,8 +10,8 @@ from dataclasses import asdict, dataclass, field
 from roblm import storage
 from roblm.dataset.graph2nl import CONTEXT_MODES
 from roblm.dataset.samples import INSTRUCTIONS
-from roblm.eval.config import (FD_SEARCH, SELECTS, SIMULATORS, EvalConfig, absolute, llm_checkpoint, planner_help,
-                               resolve_context)
+from roblm.eval.config import (DIALECTS, FD_SEARCH, LOOPS, SELECTS, SIMULATORS, EvalConfig, absolute,
+                               llm_checkpoint, planner_help, resolve_context)
 from roblm.options import OptionError, add_options, from_dict, opt, option_fields, pick
 from roblm.planners.llm.options import LLMOptions
 from roblm.planners.lm.options import ENSEMBLE_HELP, GenerationConfig
@@ -74,6 +74,24 @@ class ConfigOptions:
                           "the other rules' verdict in success_other_rules", choices=GOAL_RULES)
     shard_size: int = opt(64, "samples per shard (one unit of work: a Ray task, a finished file)")
     max_samples: int = opt(0, "only the first N samples of each split (0: all)")
+
+
+@dataclass
+class LoopOptions:
+    """Step-by-step evaluation: an agent acts in roblm's text environment (roblm.env), one action per turn."""
+
+    loop: str = opt("plan", "plan: the planner writes the whole plan, then the simulator runs it; step: an agent "
+                    "(--planner expert, random, llm, or package.module:Class) acts one step at a time, seeing what "
+                    "each action did (docs/agents.md)", choices=LOOPS)
+    dialect: str = opt("roblm", "--loop step: roblm (actions in the plan grammar, GotoLocation(fridge)) or alfworld "
+                       "(ALFWorld's text game: go to fridge 1, take apple 1 from countertop 1; acts at PDDL "
+                       "locations: sets --reach location)", choices=DIALECTS)
+    max_steps: int = opt(50, "--loop step: actions per episode before it is cut off (stop_reason max_steps)")
+    agent_template: str = opt("plain", "--loop step --planner llm: plain (the observations and the model's actions "
+                              "as a chat) or react (the model may write `think: ...` lines, kept in the trace, not "
+                              "carried out), or a text file holding your own instructions (the system message)")
+    agent_turns: int = opt(0, "--loop step --planner llm: the prompt holds the first observation and the last N "
+                           "turns (a model's context is finite); 0: every turn")
 
 
 @dataclass
@@ -147,8 +165,8 @@ class JobOptions:
 
 
 # the groups of one configuration, and of a job (a sweep's configurations may set only the first)
-CONFIG_GROUPS = (("config", ConfigOptions, ""), ("decoding", GenerationConfig, ""), ("llm", LLMOptions, ""),
-                 ("thor", ThorOptions, "thor_"))
+CONFIG_GROUPS = (("config", ConfigOptions, ""), ("loop", LoopOptions, ""), ("decoding", GenerationConfig, ""),
+                 ("llm", LLMOptions, ""), ("thor", ThorOptions, "thor_"))
 JOB_GROUPS = (("ray", RayOptions, ""), ("job", JobOptions, ""))
 
 
@@ -157,6 +175,7 @@ class Options:
     """One evaluation's options, by concern; `config` is the EvalConfig they make, validated before any work."""
 
     config: ConfigOptions = field(default_factory=ConfigOptions)
+    loop: LoopOptions = field(default_factory=LoopOptions)
     decoding: GenerationConfig = field(default_factory=GenerationConfig)
     llm: dict = field(default_factory=dict)     # LLMOptions' fields: built (and checked) for --planner llm only
     thor: dict = field(default_factory=dict)    # ThorOptions' fields: built for --simulator thor only
@@ -219,7 +238,7 @@ def planner_args(text: str) -> dict:
 def eval_config(o: Options) -> EvalConfig:
     """The configuration the options make: the checkpoint's training context unless given (a mismatch is an error
     unless forced), paths resolved, the planner's and simulator's settings as their dataclasses."""
-    c, d = o.config, o.decoding
+    c, d, lp = o.config, o.decoding, o.loop
     llm = o.llm if c.planner == "llm" else {}
     checkpoint = absolute(c.checkpoint, "--checkpoint") if c.checkpoint and c.planner == "roblm" else c.checkpoint
     trained = checkpoint if c.planner == "roblm" else llm_checkpoint(c.planner, llm)
@@ -249,13 +268,14 @@ def eval_config(o: Options) -> EvalConfig:
         validate=c.fd_validate, validate_per_type=c.validate_per_type or None, use_ids=c.use_ids,
         per_trajectory=c.per_trajectory, simulate=c.simulate, seed=d.seed, simulator=c.simulator, reach=c.reach,
         goal_rules=c.goal_rules, thor=o.thor if c.simulator == "thor" else {}, shard_size=c.shard_size,
-        max_samples=c.max_samples or None)
+        max_samples=c.max_samples or None, loop=lp.loop, dialect=lp.dialect, max_steps=lp.max_steps,
+        agent_template=lp.agent_template, agent_turns=lp.agent_turns)
 
 
 def add_option_groups(ap, job: bool = True) -> None:
     """Every group's fields as options of `ap`, with one name, type, default and set of choices everywhere; `job`:
     with the Ray and job groups (jobs/eval.py), else without (roblm evaluate, which runs in its own process)."""
-    titles = {"config": None, "decoding": "decoding", "llm": "--planner llm", "thor": "--simulator thor",
+    titles = {"config": None, "loop": "step by step (--loop step)", "decoding": "decoding", "llm": "--planner llm", "thor": "--simulator thor",
               "ray": "Ray", "job": "the job"}
     for name, cls_, prefix in CONFIG_GROUPS + (JOB_GROUPS if job else ()):
         add_options(ap if titles[name] is None else ap.add_argument_group(titles[name]), cls_, prefix=prefix)

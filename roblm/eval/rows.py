@@ -16,6 +16,9 @@ _STEP = pa.struct([("index", pa.int32()), ("action", pa.string()), ("args", pa.l
 _REPLAN = pa.struct([("step", pa.int32()), ("action", pa.string()), ("args", pa.list_(pa.string())),
                      ("reason", pa.string()), ("banned", pa.string()), ("plan", pa.string())])
 _ACTION_OK = pa.list_(pa.struct([("action", pa.string()), ("ok", pa.bool_())]))
+_TURN = pa.struct([("action", pa.string()), ("thought", pa.string()), ("read", pa.string()), ("ok", pa.bool_()),
+                   ("reason", pa.string()), ("observation", pa.string()), ("candidates", pa.int32()),
+                   ("goal_satisfied", pa.int32()), ("pose", pa.list_(pa.float64()))])
 # Every sample row, whatever its kind (scored, unparseable, simulation error, planner time-out, missing
 # trajectory), is written with every column: shards read as one table (results/README.md documents each).
 SAMPLE_SCHEMA = pa.schema([
@@ -44,6 +47,8 @@ SAMPLE_SCHEMA = pa.schema([
     ("llm_backend", pa.string()), ("llm_model", pa.string()), ("prompt_template", pa.string()), ("shots", pa.int32()),
     ("prompt_tokens", pa.int64()), ("completion_tokens", pa.int64()), ("llm_seconds", pa.float64()),
     ("llm_retries", pa.int32()), ("llm_cache_hits", pa.int32()),
+    ("loop", pa.string()), ("dialect", pa.string()), ("steps", pa.int32()), ("invalid_actions", pa.int32()),
+    ("stop_reason", pa.string()), ("trace", pa.list_(_TURN)),
     ("error", pa.string()), ("error_kind", pa.string()), ("traceback", pa.string()),
     ("run_id", pa.string()), ("git_commit", pa.string()), ("config_hash", pa.string()), ("seed", pa.int64()),
 ])
@@ -61,7 +66,8 @@ def base_row(r: dict, sample: int, cfg) -> dict:
             "decoding": cfg.decoding, "decoder": cfg.decoder,
             "checkpoints": (1 + len(cfg.ensemble)) if cfg.planner == "roblm" else 0, "constrained": cfg.constrained, "use_ids": cfg.use_ids, "reach": cfg.reach,
             "goal_rules": cfg.goal_rules, "select": cfg.select, "greedy_first": cfg.greedy_first, "replan": cfg.replan,
-            "goal": r.get("goal"), "target_plan": r.get("plan"), "simulated": False, "error": None, "error_kind": None}
+            "goal": r.get("goal"), "target_plan": r.get("plan"), "simulated": False, "error": None, "error_kind": None,
+            "loop": cfg.loop, "dialect": cfg.dialect if cfg.loop == "step" else None}
 
 
 def per_text(fields: dict, k: int) -> dict:

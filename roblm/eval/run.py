@@ -23,7 +23,8 @@ from roblm.eval.replan import replan
 from roblm.eval.rows import base_row, error_fields, sample_table, write_atomic
 from roblm.sim.failures import row_class
 from roblm.eval.summary import action_counts, aggregate, run_values, scored, summarize, summary_rows
-from roblm.eval.workers import PlannerWorker, SimulationWorker, inline, needs_world, peak_rss_mb, world_for
+from roblm.eval.workers import (PlannerWorker, SimulationWorker, inline, kind_class, needs_world, peak_rss_mb,
+                                world_for)
 from roblm.planners import is_external, planner_class
 
 
@@ -45,7 +46,7 @@ class RunInfo:
 def sample_contexts(cfg: EvalConfig) -> tuple[str, ...] | None:
     """The context columns a run's rows carry: a built-in planner's own context and the scene's object list
     (scoring reads it); a planner from outside gets them all (docs/planners.md)."""
-    if is_external(cfg.planner):
+    if is_external(cfg.planner) and cfg.loop == "plan":   # (an agent reads the episode, not the row)
         return None
     return tuple(c for c in ("context_scene_knowledge_words", context_column(cfg.context, cfg.symbols)) if c)
 
@@ -138,7 +139,10 @@ def process_shard(rows: list[dict], cfg: EvalConfig, planner, sim, call=lambda f
     bad = [r for r in rows if r.get("data_error")]
     live = [r for r in rows if not r.get("data_error")]
     out = []
-    if live:
+    if live and cfg.loop == "step":
+        from roblm.eval.loop import play
+        out = call(sim.play_episodes, live) if planner is None else play(live, sim, planner, call)
+    elif live:
         if planner is None:
             out = call(sim.plan_and_score, live)
         else:
@@ -244,7 +248,7 @@ def finish_run(info: RunInfo, cfg: EvalConfig) -> dict:
     """metrics.parquet and summary.json from every sample row of the run folder (all attempts), and the attempt's
     provenance appended to runs.jsonl."""
     # the columns aggregation reads, and step accuracy counted shard by shard: no process holds every row whole
-    t0, kind = time.perf_counter(), planner_class(cfg.planner)
+    t0, kind = time.perf_counter(), kind_class(cfg)
     # scored once, in place (the table is this function's), read by every figure below
     df = scored(summary_rows(info.out, kind.summary_columns), copy=False)
     info.metrics = aggregate(df, run_values(info.out))

@@ -22,6 +22,8 @@ def load_run(run_dir: str | Path) -> tuple[str, pd.DataFrame]:
         ("/constrained" if r.get("constrained") else "")
     if r.get("use_ids"):
         label += "/ids"
+    if r.get("loop") == "step":   # an agent acting step by step, not a plan
+        label += f" [step, {r.get('dialect')}]"
     if r.get("reach") == "location":   # task success under ALFRED's PDDL reach, not the camera's
         label += " [location]"
     if r.get("goal_rules") == "exact":   # goals name exact types, not the leaderboard's substrings

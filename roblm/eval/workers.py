@@ -30,13 +30,27 @@ def world_for(cfg) -> World:
     return World(cfg.alfred, cfg.layouts, cfg.data, cfg.splits, cfg.object_types)
 
 
+def kind_class(cfg):
+    """The planner class, or with --loop step the agent class, a run's --planner names."""
+    if cfg.loop == "step":
+        from roblm.planners.agents import agent_class
+        return agent_class(cfg.planner)
+    return planner_class(cfg.planner)
+
+
 def needs_world(cfg) -> bool:
-    return planner_class(cfg.planner).needs_world(cfg)
+    return kind_class(cfg).needs_world(cfg)
 
 
 def inline(cfg) -> bool:
-    """Planners cheap enough to run beside the simulator (the expert) need no pool of their own."""
-    return planner_class(cfg.planner).inline
+    """Planners (and agents) cheap enough to run beside the simulator (the expert) need no pool of their own."""
+    return kind_class(cfg).inline
+
+
+def guarded_agent(cfg, world: World | None):
+    from roblm.planners.agents import make_agent
+    from roblm.planners.agents.guard import GuardedAgent
+    return GuardedAgent(make_agent(cfg, world), cfg.planner, cfg.planner_timeout, cfg.num_samples)
 
 
 def guarded(cfg, planner) -> GuardedPlanner:
@@ -51,6 +65,10 @@ class PlannerWorker(_Memory):
 
     def __init__(self, cfg, threads: int | None = None, world: World | None = None):
         self.started = time.time()
+        if cfg.loop == "step":   # an agent: a batch of episode histories in, actions out
+            self.agent = guarded_agent(cfg, world or (world_for(cfg) if needs_world(cfg) else None))
+            self.init_seconds = time.time() - self.started
+            return
         if cfg.planner == "roblm":
             from roblm.planners.lm.planner import RobLMPlanner
             planner = RobLMPlanner(cfg, threads=threads)
@@ -66,6 +84,10 @@ class PlannerWorker(_Memory):
 
     def plan(self, rows: list[dict]) -> list[Planned]:
         return self.planner.plan(rows)
+
+    def propose(self, histories: list) -> list[list]:
+        """--loop step: per episode history, the agent's actions (an error action where it failed)."""
+        return self.agent.propose(histories)
 
     def continue_plans(self, rows: list[dict], prefixes: list[str], bans: list) -> tuple[list[str], float]:
         return self.planner.continue_plans(rows, prefixes, bans)
@@ -130,6 +152,35 @@ class SimulationWorker(_Memory):
         """Once the actor is constructed (a THOR actor has started its controller): when construction began and
         how long it took."""
         return {"started": self.started, "init_s": self.init_seconds}
+
+    # --- --loop step: a shard's episodes, kept here between rounds ---------------------------------------------
+    def episodes_start(self, rows: list[dict]) -> tuple[str, list[int], list]:
+        """A shard's episodes started: a token for the later calls, and the active ones' indices and histories."""
+        import uuid
+        from roblm.eval.loop import Episodes
+        token = uuid.uuid4().hex
+        self._episodes = getattr(self, "_episodes", {})
+        self._episodes[token] = eps = Episodes(self.world, self.cfg, rows)
+        index = eps.active()
+        return token, index, [eps.histories[k] for k in index]
+
+    def episodes_step(self, token: str, index: list[int], proposals: list[list]) -> tuple[list[int], list]:
+        """One round: the agent's actions carried out; the episodes still active, and their histories."""
+        eps = self._episodes[token]
+        eps.apply(index, proposals)
+        index = eps.active()
+        return index, [eps.histories[k] for k in index]
+
+    def episodes_finish(self, token: str) -> list[dict]:
+        """One row per episode; the shard's episodes dropped."""
+        return self._episodes.pop(token).results()
+
+    def play_episodes(self, rows: list[dict]) -> list[dict]:
+        """An inline agent (expert, random) playing a shard's episodes here, round by round."""
+        if self._planner is None:
+            self._planner = guarded_agent(self.cfg, self.world)
+        from roblm.eval.loop import play
+        return play(rows, self, self._planner, lambda f, *a: f(*a))
 
     def plan_and_score(self, rows: list[dict]) -> list[dict]:
         """For planners that run beside the simulator (`inline`)."""
@@ -315,6 +366,11 @@ class Routed:
     more_candidates = property(lambda self: self.method("more_candidates"))
     continue_plans = property(lambda self: self.method("continue_plans"))
     plan_and_score = property(lambda self: self.method("plan_and_score"))
+    propose = property(lambda self: self.method("propose"))
+    episodes_start = property(lambda self: self.method("episodes_start"))
+    episodes_step = property(lambda self: self.method("episodes_step"))
+    episodes_finish = property(lambda self: self.method("episodes_finish"))
+    play_episodes = property(lambda self: self.method("play_episodes"))
     select = property(lambda self: self.method("select"))
     first_failures = property(lambda self: self.method("first_failures"))
     score = property(lambda self: self.method("score"))

@@ -24,10 +24,11 @@ class PlannerNotFound(ValueError):
     """A planner name or `module:Class` that names no planner class (an option error: checked before work)."""
 
 
-def entry_points() -> dict[str, str]:
-    """Planners that installed packages register: name -> `module:Class` (never imported here)."""
+def entry_points(group: str = ENTRY_POINTS) -> dict[str, str]:
+    """Classes that installed packages register in an entry-point group: name -> `module:Class` (never imported
+    here)."""
     from importlib.metadata import entry_points as eps
-    return {e.name: e.value for e in eps(group=ENTRY_POINTS)}
+    return {e.name: e.value for e in eps(group=group)}
 
 
 def installed_planners() -> dict[str, str]:
@@ -40,30 +41,35 @@ def is_external(name: str) -> bool:
     return name not in PLANNERS
 
 
-def planner_class(name: str):
-    """The class a planner name, an entry point or `module:Class` names; PlannerNotFound says why not."""
-    path = PLANNERS.get(name)
+def named_class(name: str, builtin: dict[str, str], group: str, base: type, what: str, error: type):
+    """The class a built-in name, an entry point of `group` or `module:Class` names, a subclass of `base`;
+    `error(message)` says why not (what: "planner", "agent")."""
+    installed = builtin | {k: v for k, v in entry_points(group).items() if k not in builtin}
+    path = installed.get(name)
     if path is None and ":" in name:
         if not _SPEC.match(name):
-            raise PlannerNotFound(f"--planner {name!r}: a planner class is named as package.module:Class")
+            raise error(f"--planner {name!r}: a{'n' if what[0] in 'aeiou' else ''} {what} class is named as "
+                        f"package.module:Class")
         path = name
     if path is None:
-        path = entry_points().get(name)
-    if path is None:
-        raise PlannerNotFound(f"unknown planner {name!r}: one of {', '.join(installed_planners())}, or "
-                              f"package.module:Class")
+        raise error(f"unknown {what} {name!r}: one of {', '.join(installed)}, or package.module:Class")
     module, cls = path.split(":")
     try:
         obj = getattr(importlib.import_module(module), cls)
     except ImportError as e:
-        raise PlannerNotFound(f"--planner {name}: cannot import {module} ({e}); is its package installed, or on "
-                              f"PYTHONPATH on every node?") from e
+        raise error(f"--planner {name}: cannot import {module} ({e}); is its package installed, or on "
+                    f"PYTHONPATH on every node?") from e
     except AttributeError as e:
-        raise PlannerNotFound(f"--planner {name}: {module} has no {cls}") from e
-    from roblm.planners.base import Planner
-    if not (isinstance(obj, type) and issubclass(obj, Planner)):
-        raise PlannerNotFound(f"--planner {name}: {path} is not a roblm.planners.base.Planner subclass")
+        raise error(f"--planner {name}: {module} has no {cls}") from e
+    if not (isinstance(obj, type) and issubclass(obj, base)):
+        raise error(f"--planner {name}: {path} is not a {base.__module__}.{base.__name__} subclass")
     return obj
+
+
+def planner_class(name: str):
+    """The class a planner name, an entry point or `module:Class` names; PlannerNotFound says why not."""
+    from roblm.planners.base import Planner
+    return named_class(name, PLANNERS, ENTRY_POINTS, Planner, "planner", PlannerNotFound)
 
 
 def make_planner(cfg, world=None):

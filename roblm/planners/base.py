@@ -31,15 +31,15 @@ class Ban:
     args: tuple[str, ...]
 
 
-class Planner(ABC):
-    """A kind of planner; `roblm.planners.PLANNERS` names every kind, each in its own module."""
+class Kind(ABC):
+    """What every planner and agent class has: a name, its options checked before work, its world, readiness."""
 
     name: str = ""
     inline = False          # cheap enough to run beside the simulator: no pool of its own
 
     @classmethod
     def needs_world(cls, cfg) -> bool:
-        """Whether it plans from trajectories and scenes (else from the rows' text alone)."""
+        """Whether it reads trajectories and scenes (else the rows' or episodes' text alone)."""
         return False
 
     @classmethod
@@ -52,6 +52,10 @@ class Planner(ABC):
     def ready(self) -> bool:
         """Returns once constructed (a model loaded): Ray actors are awaited on it."""
         return True
+
+
+class Planner(Kind):
+    """A kind of planner; `roblm.planners.PLANNERS` names every kind, each in its own module."""
 
     @abstractmethod
     def plan(self, rows: list[dict]) -> list[Planned]:

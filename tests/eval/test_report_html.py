@@ -150,3 +150,41 @@ def test_html_report_renders_and_filters_in_headless_chromium(runs, tmp_path):
         assert page.locator("#index").is_visible() and page.locator("#list tbody tr").count() == len(want)
         browser.close()
     assert errors == []
+
+
+def test_a_step_run_pairs_with_plan_mode_and_its_page_shows_the_episode_turn_by_turn(runs, prepared_sample,
+                                                                                       tmp_path):
+    """`roblm compare` pairs a plan-mode run with a step-mode run of the same samples (the expert: no
+    difference); the HTML page of an episode lists its turns (action, outcome, observation) beside the map."""
+    step = Path(run_local(EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS),
+                                     planner="expert", loop="step", dialect="alfworld", shard_size=32),
+                          tmp_path, "step").out)
+    r = _roblm("compare", runs["expert"], step, "--out", tmp_path / "cmp")
+    assert r.returncode == 0, r.stderr
+    o = json.loads((tmp_path / "cmp" / "compare.json").read_text())["comparisons"][0]["overall"]
+    assert o["n"] == 84 and o["success"]["a"] == o["success"]["b"] == 1.0
+    assert o["success"]["mcnemar"]["only_a"] == o["success"]["mcnemar"]["only_b"] == 0
+    if CHROMIUM is None:
+        assert not os.environ.get("ROBLM_REQUIRE_CHROMIUM"), "chromium is not installed"
+        pytest.skip("Debian's chromium is not installed (apt-get install chromium; .ci/run installs it)")
+    from playwright.sync_api import sync_playwright
+    r = _roblm("report", step, "--out", tmp_path / "rep", "--html")
+    assert r.returncode == 0, r.stderr
+    rows = pd.read_parquet(step / "samples").sort_values(["split", "trial_id", "annotation"])
+    errors = []
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=["--no-sandbox", "--disable-gpu"])
+        page = browser.new_page(viewport={"width": 1300, "height": 900})
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.goto((tmp_path / "rep" / "report.html").as_uri())
+        page.locator("#list tbody tr").first.click()
+        words = page.locator("#sample h2").inner_text().split()
+        row = rows[(rows.trial_id == words[0]) & (rows.annotation == int(words[words.index("annotation") + 1]))]
+        trace = row.iloc[0]["trace"]
+        assert page.locator("#sample h3", has_text="turn by turn").count() == 1
+        assert page.locator("#steps tbody tr").count() == len(trace) > 2
+        assert page.locator("#steps pre.obs").first.inner_text() == trace[0]["observation"]
+        assert page.locator("#steps code").first.inner_text() == trace[0]["action"]
+        assert len(page.locator("#path").get_attribute("points").split()) >= 2
+        browser.close()
+    assert not errors, errors

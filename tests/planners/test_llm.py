@@ -3,6 +3,7 @@ proxy in front of it, the response cache, and the in-process backend."""
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import threading
@@ -261,3 +262,55 @@ def test_a_model_retrained_into_the_same_folder_misses_the_cache(prepared_sample
 def cache_key_of(planner, item):
     from roblm.planners.llm.client import cache_key
     return cache_key(planner.model_id, *item)
+
+
+def test_an_llm_agent_plays_episodes_through_jobs_eval_on_ray_and_retry_errors_fills_a_stopped_server(
+        server, prepared_sample, served_checkpoint, tmp_path):
+    """--loop step --planner llm behind `transformers serve`, through jobs/eval.py on a local Ray head: one row per
+    episode with its trace; the server stopped mid-run leaves error rows, which --resume --retry-errors fills."""
+    cache, out = tmp_path / "cache", tmp_path / "runs"
+    rules = tmp_path / "rules.txt"   # short instructions: the tiny model's context is 768 tokens
+    rules.write_text("Act. think: first, then the step.\n")
+    args = [sys.executable, str(ROOT / "jobs" / "eval.py"), "--data", str(prepared_sample), "--alfred", str(SAMPLE),
+            "--layouts", str(LAYOUTS), "--planner", "llm", "--loop", "step", "--max-steps", "4", "--agent-template",
+            str(rules), "--endpoint", server.endpoint, "--llm-model", str(served_checkpoint), "--llm-api", "completions",
+            "--llm-cache", str(cache), "--max-retries", "1", "--request-timeout", "30", "--max-new-tokens", "24",
+            "--max-samples", "6", "--shard-size", "2", "--ray-num-cpus", "2", "--out", str(out), "--run-id", "agent",
+            "--max-in-flight", "1", "--agent-turns", "1",
+            "--max-error-rate", "1", "--no-progress"]
+    env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}
+    stopped = []
+
+    def stopper():   # the server dies once a shard's episodes are written
+        deadline = time.time() + 300
+        while time.time() < deadline and not stopped:
+            if any((out / "agent" / "samples").glob("*.parquet")):
+                server.stop()
+                stopped.append(time.time())
+            time.sleep(0.02)
+    t = threading.Thread(target=stopper)
+    t.start()
+    r = subprocess.run(args, capture_output=True, text=True, timeout=600, env=env)
+    t.join()
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]
+    assert stopped, "the server was never stopped"
+    first = pd.read_parquet(out / "agent" / "samples")
+    errors = first[first.error.notna()]
+    assert len(first) == 12 and 0 < len(errors) < 12 and first.groupby(KEY).size().max() == 1
+    assert set(errors.error_kind) == {"LLMRequestError"} and (errors.stop_reason == "error").all()
+    server.start()
+    r = subprocess.run(args + ["--resume", "--retry-errors"], capture_output=True, text=True, timeout=600, env=env)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]
+    again = pd.read_parquet(out / "agent" / "samples")
+    assert len(again) == 12 and again.error.isna().all() and again.groupby(KEY).size().max() == 1
+    assert set(again.stop_reason) <= {"goal", "done", "max_steps"} and (again.steps >= 1).all()
+    for row in again.itertuples():
+        assert len(row.trace) == row.steps and all(t["observation"] for t in row.trace)
+    assert again.completion_tokens.notna().all() and set(again.llm_backend) == {"openai"}
+    assert set(again.prompt_template) == {"rules.txt"}
+    # an episode played again from its start: the turns answered before the server stopped come from the cache
+    replayed = errors[["split", "trial_id", "annotation", "sample", "steps"]].merge(again, on=KEY,
+                                                                                 suffixes=("_first", ""))
+    assert (replayed.llm_cache_hits >= replayed.steps_first).all()
+    kept = first[first.error.isna()].merge(again, on=KEY, suffixes=("", "_again"))
+    assert (kept.shard_seconds == kept.shard_seconds_again).all()   # the rows that were fine are kept as written

@@ -73,6 +73,14 @@ function stepRows(s) {
   }).join("");
 }
 
+function turnRows(s) {
+  return s.turns.map(([action, thought, read, ok, reason, obs], k) =>
+    `<tr data-step="${k}" class="${ok ? "" : "step-bad"}"><td>${k}</td><td>${thought ? `<div class="muted">think: ${esc(thought)}</div>` : ""}` +
+    `<code>${esc(action)}</code>${read && read !== action ? ` <span class="muted">read as</span> <code>${esc(read)}</code>` : ""}</td>` +
+    `<td>${ok ? '<span class="ok">ok</span>' : `<span class="bad">${esc(reason || "failed")}</span>`}</td>` +
+    `<td><pre class="obs">${esc(obs)}</pre></td></tr>`).join("");
+}
+
 function mapSvg(s) {
   const fp = D.floor_plans[s.fp];
   if (!fp) return '<p class="muted">No map: the floor plan\'s layout files were not found when the report was made.</p>';
@@ -135,9 +143,11 @@ function renderSample(i) {
       (s.skipped.length ? `<p class="muted">Skipped or read together:</p><ul>${s.skipped.map((e) => `<li>${esc(e)}</li>`).join("")}</ul>` : "") +
       `</div></div>` :
       (s.generated !== null ? `<details><summary>Generated text</summary><pre>${esc(s.generated)}</pre></details>` : "")) +
+    (s.turns.length ? `<div class="cols"><div><h3>The episode, turn by turn</h3><table class="tbl" id="steps"><thead><tr><th>#</th>` +
+      `<th>action</th><th>outcome</th><th>observation</th></tr></thead><tbody>${turnRows(s)}</tbody></table></div>` :
     `<div class="cols"><div><h3>Plan against the expert's</h3><table class="tbl" id="steps"><thead><tr><th>#</th>` +
     `<th>predicted step</th><th>outcome</th><th>instance</th><th>#</th><th>expert step</th></tr></thead>` +
-    `<tbody>${stepRows(s)}</tbody></table></div>` +
+    `<tbody>${stepRows(s)}</tbody></table></div>`) +
     `<div><h3>Floor plan</h3><p><input type="range" id="step" min="0" max="${s.steps.length}" value="${s.steps.length}"> ` +
     `<span id="step-label"></span></p>${mapSvg(s)}<p class="muted">grey cells: where the agent can stand; ` +
     `blue squares: receptacles; orange: objects the plan acted on (where they started); green: start; red: the path the agent's navigation walked, to where each step left it.</p></div></div>`;

@@ -1,0 +1,75 @@
+"""roblm.env's speed in one process: environment steps per second with random admissible actions (both dialects,
+as alfworld/alfworld#23 measures ALFWorld's), resets per second, and memory per active episode (a batch held)."""
+from __future__ import annotations
+
+import gc
+import random
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from benchmarks.common import ALFRED, save  # noqa: E402
+from roblm.dataset.samples import World, load_samples  # noqa: E402
+from roblm.env.text_env import EnvOptions, TextEnv, VectorTextEnv  # noqa: E402
+
+SPLITS = ("valid_seen", "valid_unseen")
+STEPS = 20000
+MAX_STEPS = 50      # ALFWorld's usual episode length
+
+
+def random_steps(env: TextEnv, n: int, seed: int = 0) -> dict:
+    """n steps of random admissible actions (not `done`), a new random episode whenever one ends."""
+    rng = random.Random(seed)
+    obs, info = env.reset(seed=seed)
+    steps = resets = 0
+    t0 = time.perf_counter()
+    while steps < n:
+        a = rng.choice([c for c in info["admissible_commands"] if c != "done"])
+        obs, reward, term, trunc, info = env.step(a)
+        steps += 1
+        if term or trunc:
+            obs, info = env.reset()
+            resets += 1
+    s = time.perf_counter() - t0
+    return {"steps": steps, "episodes": resets, "seconds": round(s, 2), "steps_per_s": round(steps / s, 1)}
+
+
+def memory_per_episode(world: World, rows: list[dict], dialect: str, n: int = 200) -> dict:
+    """Bytes Python allocates per active episode: a batch of n episodes reset and held, a few steps taken."""
+    gc.collect()
+    tracemalloc.start()
+    base = tracemalloc.get_traced_memory()[0]
+    vec = VectorTextEnv(world, rows, EnvOptions(dialect=dialect, max_steps=MAX_STEPS))
+    obs, infos = vec.reset([k % len(rows) for k in range(n)])
+    rng = random.Random(0)
+    for _ in range(5):
+        acts = [None if e.ended else rng.choice([c for c in i.get("admissible_commands", ["done"]) if c != "done"]
+                                                or ["done"]) for e, i in zip(vec.envs, infos)]
+        obs, _, _, _, infos = vec.step(acts)
+    held = tracemalloc.get_traced_memory()[0] - base
+    tracemalloc.stop()
+    return {"episodes": n, "kib_per_episode": round(held / n / 1024, 1)}
+
+
+def main() -> None:
+    world = World(str(ALFRED / "sample"), str(ALFRED / "layouts"), None, SPLITS,
+                  str(ALFRED / "ai2thor_object_types.csv"))
+    rows = [r for rs in load_samples(None, SPLITS, world=world).values() for r in rs]
+    for r in rows:   # scenes built once (a simulator actor caches them): steps, not scene building, are timed
+        world.scene(r["split"], r["trial_id"])
+    out = {"episodes": len(rows), "max_steps": MAX_STEPS, "steps_timed": STEPS}
+    for dialect in ("roblm", "alfworld"):
+        env = TextEnv(world, rows, EnvOptions(dialect=dialect, max_steps=MAX_STEPS))
+        random_steps(env, 500)   # warm: navigation graphs and routes of the floor plans
+        out[dialect] = random_steps(env, STEPS) | memory_per_episode(world, rows, dialect)
+        t0 = time.perf_counter()
+        for k in range(200):
+            env.reset(options={"episode": k % len(rows)})
+        out[dialect]["resets_per_s"] = round(200 / (time.perf_counter() - t0), 1)
+    save("env_bench", out)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,410 @@
+"""The `alfworld` dialect: ALFWorld's text game (numbered instances, `go to cabinet 4`, `take apple 1 from
+countertop 1`), partially observable, over roblm's simulator with ALFRED's PDDL reach (docs/agents.md)."""
+from __future__ import annotations
+
+import math
+import re
+from collections import defaultdict
+
+from roblm.dataset.plan import PlanStep
+from roblm.env.game import Game, Outcome, said_done
+from roblm.sim.base import KNIVES, Simulator, closed_holder
+from roblm.sim.grounding import APPLIANCE, interaction_pose, primitives, sharing_pose
+
+NOTHING = "Nothing happens."
+WELCOME = "-= Welcome to TextWorld, ALFRED! =-"
+LAMPS = ("DeskLamp", "FloorLamp")
+OPENABLE = ("Fridge", "Cabinet", "Microwave", "Drawer", "Safe", "Box")   # what ALFWorld opens and closes
+_PATTERNS = [(name, re.compile(p)) for name, p in (
+    ("goto", r"go to (.+)"), ("open", r"open (.+)"), ("close", r"close (.+)"), ("take", r"take (.+) from (.+)"),
+    ("put", r"move (.+) to (.+)"), ("put", r"put (.+?) (?:in/on|in|on|into|onto) (.+)"),
+    ("heat", r"heat (.+) with (.+)"), ("cool", r"cool (.+) with (.+)"), ("clean", r"clean (.+) with (.+)"),
+    ("slice", r"slice (.+) with (.+)"), ("use", r"(?:use|toggle|turn on) (.+)"), ("look", r"look"),
+    ("inventory", r"(?:inventory|inv|i)"), ("examine", r"(?:examine|x) (.+)"))]
+TASKS = {   # ALFWorld's task sentences (its goal library's templates), by ALFRED task type
+    "pick_and_place_simple": "put {a} {obj} in {recep}.",
+    "look_at_obj_in_light": "look at {obj} under the {lamp}.",
+    "pick_clean_then_place_in_recep": "put a clean {obj} in {recep}.",
+    "pick_heat_then_place_in_recep": "put a hot {obj} in {recep}.",
+    "pick_cool_then_place_in_recep": "put a cool {obj} in {recep}.",
+    "pick_two_obj_and_place": "put two {obj} in {recep}.",
+    "pick_and_place_with_movable_recep": "put {a} {obj} in {a} {mrecep} in {recep}.",
+}
+
+
+def task_text(task_type: str, pddl: dict) -> str:
+    """The task as ALFWorld words it (lowercase type names, `some` before what comes sliced)."""
+    low = {k: str(pddl.get(k) or "").lower() for k in ("object_target", "parent_target", "toggle_target",
+                                                       "mrecep_target")}
+    sliced = bool(pddl.get("object_sliced"))
+    obj = ("sliced " if sliced else "") + low["object_target"]
+    return TASKS.get(task_type, "put {a} {obj} in {recep}.").format(
+        a="some" if sliced else "a", obj=obj, recep=low["parent_target"], lamp=low["toggle_target"],
+        mrecep=low["mrecep_target"])
+
+
+def listing(names: list[str]) -> str:
+    """ALFWorld's lists: `a apple 1, a bread 1, and a knife 2` (its article is always `a`)."""
+    items = [f"a {n}" for n in names]
+    if not items:
+        return "nothing"
+    if len(items) == 1:
+        return items[0]
+    return ", ".join(items[:-1]) + ", and " + items[-1]
+
+
+def _by_number(name: str) -> tuple[str, int]:
+    """ALFWorld's order of the room's receptacles: by type, the highest number first."""
+    word, _, k = name.rpartition(" ")
+    return word, -int(k)
+
+
+def _by_name(name: str) -> tuple[str, int]:
+    word, _, k = name.rpartition(" ")
+    return word, int(k)
+
+
+class AlfworldGame(Game):
+    """ALFWorld's commands on instances; what the agent sees is what lies at the receptacle it went to."""
+
+    dialect = "alfworld"
+
+    def __init__(self, sim: Simulator, *a, **k):
+        super().__init__(sim, *a, **k)
+        counts: dict[str, int] = defaultdict(int)
+        self.name: dict[str, str] = {}
+        # instances numbered per type in the order of their ids, as ALFWorld numbers a type's PDDL objects
+        for oid in sorted(sim.objects if hasattr(sim, "objects") else sim.object_ids()):
+            word = sim.object(oid).word
+            counts[word] += 1
+            self.name[oid] = f"{word} {counts[word]}"
+        self.id = {n: o for o, n in self.name.items()}
+        self.receptacles = [o for o in sim.object_ids() if (ob := sim.object(o)).receptacle and not ob.movable
+                            and interaction_pose(sim, o) is not None]
+        self.host = self._lamp_hosts()
+        self.here: str | None = None   # the receptacle the agent went to (None: the middle of the room)
+
+    def _lamp_hosts(self) -> dict[str, list[str]]:
+        """Fixed lamps that lie in no receptacle, by the receptacle they are used from (ALFWorld has a desk lamp on
+        a desk, dresser or side table; roblm's scenes do not say which)."""
+        sim, out = self.sim, defaultdict(list)
+        for o in sim.object_ids():
+            ob = sim.object(o)
+            if ob.type not in LAMPS or sim.container(o) is not None or not self.receptacles:
+                continue
+            # a lamp stands on a surface, never in a drawer or cabinet: the open-topped receptacle sharing its
+            # pose, else the nearest one on the floor plan
+            surfaces = [r for r in self.receptacles if not sim.object(r).openable] or self.receptacles
+            share = [r for r in surfaces if ob.pose is not None and r in sharing_pose(sim, ob.pose)]
+            x, _, z = sim.position(o)
+            host = share[0] if share else min(surfaces, key=lambda r: (math.hypot(sim.position(r)[0] - x,
+                                                                                 sim.position(r)[2] - z), r))
+            out[host].append(o)
+        return out
+
+    # --- what the agent is told --------------------------------------------------------------------------------
+    def intro(self) -> str:
+        return f"{WELCOME}\n\n{self._middle()}\n\nYour task is to: {task_text(self.episode.task_type, self.episode.pddl)}"
+
+    def contents(self, r: str) -> list[str]:
+        sim = self.sim
+        inside = [o for o in sim.object_ids() if sim.container(o) == r and o != sim.holding()]
+        return sorted((self.name[o] for o in inside + self.host.get(r, [])), key=_by_name)
+
+    def openable(self, r: str) -> bool:
+        """Opened and closed by the agent: ALFWorld's openable types (a toilet's lid, a laptop: always open)."""
+        return self.sim.object(r).openable and self.sim.object(r).type in OPENABLE
+
+    def _lid(self, r: str) -> None:
+        """What ALFWorld never closes (a toilet, a laptop) but THOR's state may: opened as part of the command."""
+        if self.sim.object(r).openable and not self.openable(r) and not self.sim.is_("open", r):
+            self.sim.open(r)
+
+    def describe(self, r: str) -> str:
+        sim, n = self.sim, self.name[r]
+        if self.openable(r):
+            if not sim.is_("open", r):
+                return f"The {n} is closed."
+            return f"The {n} is open. In it, you see {listing(self.contents(r))}."
+        return f"On the {n}, you see {listing(self.contents(r))}."
+
+    # --- acting ------------------------------------------------------------------------------------------------
+    def _obj(self, name: str) -> str | None:
+        o = self.id.get(name.strip().removeprefix("the ").strip())
+        return o if o is not None and self.sim.present(o) else None
+
+    def _open_here(self) -> bool:
+        r = self.here
+        return r is not None and (not self.openable(r) or self.sim.is_("open", r))
+
+    def step(self, action: str) -> Outcome:
+        if said_done(action):
+            return Outcome("done", True, "", "You stop.", done=True)
+        text = " ".join(action.strip().lower().rstrip(".").split())
+        for kind, pattern in _PATTERNS:
+            m = pattern.fullmatch(text)
+            if m:
+                said, reason = getattr(self, "_" + kind)(*m.groups())
+                if reason:
+                    return Outcome(text, False, reason, NOTHING)
+                return Outcome(text, True, "", said)
+        return Outcome("", False, "unreadable", NOTHING)
+
+    def _goto(self, name: str):
+        r = self._obj(name)
+        if r is None or r not in self.receptacles:
+            return "", "no_such_receptacle"
+        if r == self.here:
+            return "", "already_there"
+        sim, pose = self.sim, interaction_pose(self.sim, r)
+        res = sim.navigate(pose, tuple(sorted({r} | sharing_pose(sim, pose) | set(self.host.get(r, ())))))
+        if not res.ok:
+            return "", res.reason
+        self.here = r
+        return f"You arrive at {self.name[r]}. {self.describe(r)}", ""
+
+    def _at(self, name: str) -> tuple[str | None, str]:
+        r = self._obj(name)
+        if r is None:
+            return None, "no_such_object"
+        if not self._here(r):
+            return None, "not_here"
+        return r, ""
+
+    def _here(self, oid: str) -> bool:
+        """At the agent's PDDL location: the receptacle gone to, one sharing its pose, or in or on one of those."""
+        at = self.sim.located_at()
+        return oid == self.here or oid in at or self.sim.top(oid) in at
+
+    def _movables_in(self, r: str) -> set[str]:
+        return {o for o in self.sim.object_ids() if self.sim.container(o) == r and self.sim.object(o).receptacle}
+
+    def _open(self, name: str):
+        r, why = self._at(name)
+        if why or not self.openable(r):
+            return "", why or "not_openable"
+        res = self.sim.open(r)
+        return (f"You open the {self.name[r]}. {self.describe(r)}", "") if res.ok else ("", res.reason)
+
+    def _close(self, name: str):
+        r, why = self._at(name)
+        if why or not self.openable(r):
+            return "", why or "not_openable"
+        res = self.sim.close(r)
+        return (f"You close the {self.name[r]}.", "") if res.ok else ("", res.reason)
+
+    def _take(self, obj: str, rec: str):
+        r, why = self._at(rec)
+        o = self._obj(obj)
+        if why or o is None or self.sim.container(o) != r and self.sim.container(o) not in self._movables_in(r):
+            return "", why or "not_there"
+        self._lid(self.sim.top(o))
+        res = self.sim.pickup(o)
+        return (f"You pick up the {self.name[o]} from the {self.name[r]}.", "") if res.ok else ("", res.reason)
+
+    def _put(self, obj: str, rec: str):
+        r, why = self._at(rec)
+        o = self._obj(obj)
+        if why or o is None or o != self.sim.holding():
+            return "", why or "not_holding"
+        self._lid(r)
+        res = self.sim.put(r)
+        return (f"You move the {self.name[o]} to the {self.name[r]}.", "") if res.ok else ("", res.reason)
+
+    def _treat(self, action: str, obj: str, tool: str):
+        r, why = self._at(tool)
+        o = self._obj(obj)
+        if why or o is None or o != self.sim.holding():
+            return "", why or "not_holding"
+        if self.sim.object(r).type != APPLIANCE[action]:
+            return "", "wrong_appliance"
+        snap = self.sim.save()
+        for prim in primitives(self.sim, PlanStep(action, (self.sim.object(o).word,)), r):
+            res = prim()
+            if not res.ok:
+                self.sim.restore(snap)
+                return "", res.reason
+        return f"You {action.removesuffix('Object').lower()} the {self.name[o]} using the {self.name[r]}.", ""
+
+    def _heat(self, obj, tool):
+        return self._treat("HeatObject", obj, tool)
+
+    def _cool(self, obj, tool):
+        return self._treat("CoolObject", obj, tool)
+
+    def _clean(self, obj, tool):
+        return self._treat("CleanObject", obj, tool)
+
+    def _slice(self, obj: str, tool: str):
+        o, k = self._obj(obj), self._obj(tool)
+        if o is None or k is None or k != self.sim.holding() or self.sim.object(k).type not in KNIVES:
+            return "", "no_knife"
+        if not self._here(o) or closed_holder(self.sim, o):
+            return "", "not_here"
+        res = self.sim.slice(o)
+        return (f"You sliced the {self.name[o]} with the {self.name[k]}.", "") if res.ok else ("", res.reason)
+
+    def _use(self, name: str):
+        o = self._obj(name)
+        if o is None or not self.sim.object(o).toggleable or not self._here(o):
+            return "", "not_here"
+        on = self.sim.is_("on", o)   # ALFWorld's `use` switches: on, or off again
+        res = self.sim.toggle_off(o) if on else self.sim.toggle_on(o)
+        return (f"You turn {'off' if on else 'on'} the {self.name[o]}.", "") if res.ok else ("", res.reason)
+
+    def _look(self):
+        if self.here is None:
+            return self._middle(), ""
+        at = [self.here] + sorted((r for r in self.sim.located_at() if r != self.here and r in self.receptacles),
+                                  key=lambda r: _by_name(self.name[r]))
+        names = [self.name[r] for r in at]
+        # (objects on the floor at a location, which ALFWorld lists after "Next to it", are none in ALFRED's scenes)
+        return f"You are facing the {names[0] if len(names) == 1 else ', '.join(names[:-1]) + ', and ' + names[-1]}" \
+               f". Next to it, you see nothing.", ""
+
+    def _middle(self) -> str:
+        rec = sorted((self.name[r] for r in self.receptacles), key=_by_number)
+        return f"You are in the middle of a room. Looking quickly around you, you see {listing(rec)}."
+
+    def _inventory(self):
+        held = self.sim.holding()
+        return (f"You are carrying: a {self.name[held]}." if held else "You are not carrying anything."), ""
+
+    def _examine(self, name: str):
+        o = self._obj(name)
+        if o is None:
+            return "", "no_such_object"
+        if o == self.here:
+            return self.describe(o), ""
+        if o == self.sim.holding() or self._here(o):
+            return self._about(o), ""
+        return "", "not_here"
+
+    def _about(self, o: str) -> str:
+        """ALFWorld's `examine` of an object: what is in it, or its state."""
+        sim, n, ob = self.sim, self.name[o], self.sim.object(o)
+        if ob.receptacle:
+            inside = sorted((self.name[x] for x in sim.object_ids() if sim.container(x) == o), key=_by_name)
+            return f"This is a normal {n}. In it, you see {listing(inside)}."
+        hot, cool, clean = (sim.is_(p, o) for p in ("hot", "cool", "clean"))
+        sliced = ob.type.endswith("Sliced")
+        word = "sliced " + n if sliced else n
+        state = ("hot and clean" if hot and clean else "cool and clean" if cool and clean else "clean" if clean
+                 else "hot" if hot else ("cool" if sliced else "cold") if cool else "")
+        if state:
+            return f"This is a {state} {word}."
+        if ob.toggleable:
+            return f"This {n} is {'on' if sim.is_('on', o) else 'off'}."
+        if sliced:
+            return f"This is a sliced {n}."
+        return f"There's nothing special about {n}."
+
+    def _state(self):
+        return self.here
+
+    def _set_state(self, state) -> None:
+        self.here = state
+
+    def admissible(self) -> list[str]:
+        sim, here, held = self.sim, self.here, self.sim.holding()
+        out = [f"go to {self.name[r]}" for r in self.receptacles if r != here] + ["inventory", "look"]
+        if held is not None:
+            out.append(f"examine {self.name[held]}")
+        if here is not None:
+            n = self.name[here]
+            out.append(f"examine {n}")
+            if self.openable(here):
+                out.append(f"close {n}" if sim.is_("open", here) else f"open {n}")
+            # the receptacle gone to, those sharing its place (a sink's two basins), what stands open in them
+            places = [here] + sorted(r for r in sim.located_at() if r != here and r in self.receptacles)
+            places = [p for p in places if not self.openable(p) or sim.is_("open", p)]
+            things = [o for o in sim.object_ids() if sim.container(o) in places and o != held]
+            places += [o for o in things if sim.object(o).receptacle]   # a bowl, a cup: in or on them too
+            if held is None:
+                out += [f"take {self.name[o]} from {self.name[sim.container(o)]}" for o in sim.object_ids()
+                        if sim.container(o) in places and o != held]
+            elif places and places[0] == here:
+                out += [f"move {self.name[held]} to {self.name[r]}" for r in places if r != held]
+            if held is not None:
+                for action, t in APPLIANCE.items():
+                    if sim.object(here).type == t:
+                        out.append(f"{action.removesuffix('Object').lower()} {self.name[held]} with {n}")
+                if sim.object(held).type in KNIVES:
+                    out += [f"slice {self.name[o]} with {self.name[held]}" for o in things if sim.object(o).sliceable]
+            out += [f"use {self.name[o]}" for o in self.host.get(here, [])]
+            out += [f"use {self.name[o]}" for o in sim.object_ids() if sim.object(o).toggleable
+                    and sim.container(o) in places]
+        return sorted(set(out))
+
+
+def expert_game_commands(world, key: tuple) -> list[str]:
+    """The expert's ALFWorld commands for episode `key` (split, trial_id, annotation) of `world`."""
+    from roblm.env.game import Episode
+    from roblm.sim.symbolic import SymbolicSimulator
+    split, trial, annotation = key
+    traj = world.trajectory(split, trial)
+    episode = Episode(split, trial, int(annotation), "", "", "", traj.task_type, traj.pddl_params)
+    return expert_commands(AlfworldGame(SymbolicSimulator(world.scene(split, trial), "location"), episode, traj))
+
+
+def expert_commands(game: AlfworldGame) -> list[str]:
+    """The expert's plan as ALFWorld commands, with the `open` and `close` steps ALFRED's high-level plans leave
+    out: played on `game` (a fresh game of the episode, left at the plan's end); a command that does not apply
+    raises, naming it."""
+    from roblm.sim.grounding import StepIds, located   # the trajectory's instances, as the scene spells them
+
+    sim, traj = game.sim, game.traj
+    steps = traj.steps
+    ids = located(steps, StepIds.of(traj), sim.scene)
+    out: list[str] = []
+
+    def run(cmd: str) -> None:
+        o = game.step(cmd)
+        if not o.ok:
+            raise RuntimeError(f"{game.episode.trial_id}: expert command {cmd!r} does not apply ({o.reason})")
+        out.append(cmd)
+
+    def place(k: int) -> str | None:
+        """Where the agent stands for step k: the receptacle it acts on, or where its object lies."""
+        if k >= len(steps) or ids[k] is None:
+            return None
+        st, sid = steps[k], ids[k]
+        if st.action in APPLIANCE or st.action == "PutObject":
+            r = sid.object_id if st.action in APPLIANCE else sid.receptacle_id
+            return sim.top(r) if r else None
+        o = sid.object_id
+        if o and sim.object(o).type in LAMPS and sim.container(o) is None:
+            return next((h for h, lamps in game.host.items() if o in lamps), None)
+        return sim.top(o) if o else None
+
+    def opened(r: str) -> bool:
+        if game.openable(r) and not sim.is_("open", r):
+            run(f"open {game.name[r]}")
+            return True
+        return False
+
+    for k, (st, sid) in enumerate(zip(steps, ids)):
+        if st.action == "GotoLocation":
+            r = place(k + 1)
+            if r is not None and r != game.here:
+                run(f"go to {game.name[r]}")
+        elif st.action == "PickupObject":
+            o = sid.object_id
+            r = sim.container(o)
+            shut = opened(sim.top(o))
+            run(f"take {game.name[o]} from {game.name[r]}")
+            if shut:
+                run(f"close {game.name[sim.top(r)]}")
+        elif st.action == "PutObject":
+            held, r = sim.holding(), sid.receptacle_id
+            shut = opened(sim.top(r))
+            run(f"move {game.name[held]} to {game.name[r]}")
+            if shut:
+                run(f"close {game.name[sim.top(r)]}")
+        elif st.action in APPLIANCE:
+            run(f"{st.action.removesuffix('Object').lower()} {game.name[sim.holding()]} with {game.name[game.here]}")
+        elif st.action == "SliceObject":
+            run(f"slice {game.name[sid.object_id]} with {game.name[sim.holding()]}")
+        elif st.action == "ToggleObject":
+            run(f"use {game.name[sid.object_id]}")
+    return out

@@ -1,0 +1,176 @@
+"""ALFRED episodes as a Gymnasium text environment, one or a batch stepped together."""
+from __future__ import annotations
+
+import json
+import string
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from roblm.dataset.graph2nl import CONTEXT_MODES
+from roblm.dataset.samples import World, context_column
+from roblm.env.alfworld_dialect import AlfworldGame
+from roblm.env.game import Episode, Game
+from roblm.env.roblm_dialect import RoblmGame
+from roblm.errors import UserError
+from roblm.sim.goals import GOAL_RULES, goal_conditions
+from roblm.sim.grounding import DEFAULT_CANDIDATE_CAP
+from roblm.sim.reach import REACH_MODES
+from roblm.sim.symbolic import SymbolicSimulator
+
+DIALECTS: dict[str, type[Game]] = {"roblm": RoblmGame, "alfworld": AlfworldGame}
+DIALECT_REACH = {"roblm": "visible", "alfworld": "location"}   # alfworld: ALFWorld's PDDL locations only
+STOP_REASONS = ("goal", "done", "max_steps", "error")
+_TEXT = gym.spaces.Text(max_length=1 << 20, charset=string.printable)
+
+
+def register_dialect(cls: type[Game]) -> type[Game]:
+    DIALECTS[cls.dialect] = cls
+    return cls
+
+
+@dataclass
+class EnvOptions:
+    """How episodes are played: the dialect, the reach rule, the step limit, what the first observation tells."""
+
+    dialect: str = "roblm"
+    reach: str = ""                 # "": the dialect's own (roblm: visible, alfworld: location)
+    max_steps: int = 50
+    context: str = "none"           # roblm dialect: the Graph2NL context of the first observation
+    symbols: bool = False
+    goal_rules: str = "alfred"
+    candidate_cap: int = DEFAULT_CANDIDATE_CAP
+
+    def __post_init__(self):
+        if self.dialect in DIALECTS:
+            self.reach = self.reach or DIALECT_REACH.get(self.dialect, "visible")
+        for name, value, allowed in (("dialect", self.dialect, tuple(DIALECTS)), ("reach", self.reach, REACH_MODES),
+                                     ("context", self.context, CONTEXT_MODES), ("goal_rules", self.goal_rules,
+                                                                                GOAL_RULES)):
+            if value not in allowed:
+                raise UserError(f"--{name.replace('_', '-')} must be one of {', '.join(allowed)}, not {value!r}")
+        if self.dialect == "alfworld" and self.reach != "location":
+            raise UserError("the alfworld dialect acts where ALFWorld does, at PDDL locations: --reach location")
+        if self.max_steps < 1:
+            raise UserError(f"--max-steps must be at least 1, not {self.max_steps}")
+
+
+def episode_of(row: dict, opts: EnvOptions) -> Episode:
+    """A prepared sample row as an episode (its annotation's goal, the chosen context)."""
+    col = context_column(opts.context, opts.symbols)
+    pddl = row.get("pddl_params")
+    return Episode(row["split"], row["trial_id"], int(row.get("annotation", 0)), row["goal"],
+                   row.get(col, "") if col else "", row.get("plan", ""), row.get("task_type", ""),
+                   json.loads(pddl) if isinstance(pddl, str) else dict(pddl or {}))
+
+
+class TextEnv(gym.Env):
+    """One ALFRED episode at a time over roblm's symbolic simulator (`reset(options={"episode": i})`)."""
+
+    metadata = {"render_modes": ["ansi"]}
+
+    def __init__(self, world: World, rows: list[dict] = (), options: EnvOptions | None = None,
+                 episodes: list[Episode] | None = None):
+        self.world, self.opts = world, options or EnvOptions()
+        self.episodes = episodes if episodes is not None else [episode_of(r, self.opts) for r in rows]
+        self.observation_space = _TEXT
+        self.action_space = _TEXT
+        self.game: Game | None = None
+        self.steps = 0
+        self.last = ""
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[str, dict]:
+        super().reset(seed=seed)
+        options = options or {}
+        i = options.get("episode")
+        if i is None:
+            i = int(self.np_random.integers(len(self.episodes)))
+        if not 0 <= i < len(self.episodes):
+            raise IndexError(f"episode {i} is not one of the {len(self.episodes)} episodes")
+        e = self.episode = self.episodes[i]
+        traj = self.world.trajectory(e.split, e.trial_id)
+        sim = SymbolicSimulator(self.world.scene(e.split, e.trial_id), self.opts.reach)
+        self.game = DIALECTS[self.opts.dialect](sim, e, traj, self.opts.candidate_cap, self.opts.goal_rules)
+        self.steps, self.ended = 0, False
+        self.last = self.game.intro()
+        return self.last, self._info(None)
+
+    def _goal(self) -> tuple[int, int]:
+        e = self.episode
+        g = goal_conditions(self.game.sim, e.task_type, e.pddl, self.opts.goal_rules)
+        return g.satisfied, g.total
+
+    def _info(self, outcome) -> dict:
+        if outcome is None or outcome.ok:   # an action that did not apply left the state as it was
+            self.goal = self._goal()
+        sat, total = self.goal
+        info = {"admissible_commands": self.game.admissible(), "goal_conditions": (sat, total),
+                "won": total > 0 and sat == total, "steps": self.steps, "episode": self.episode.key}
+        if outcome is not None:
+            info |= {"action_read": outcome.read, "action_ok": outcome.ok, "action_reason": outcome.reason}
+        return info
+
+    def step(self, action: str) -> tuple[str, float, bool, bool, dict]:
+        if self.game is None or self.ended:
+            raise RuntimeError("step() after the episode ended: call reset()")
+        self.steps += 1
+        outcome = self.game.step(str(action))
+        info = self._info(outcome)
+        terminated = info["won"] or outcome.done
+        truncated = not terminated and self.steps >= self.opts.max_steps
+        info["stop_reason"] = ("goal" if info["won"] else "done") if terminated else "max_steps" if truncated else ""
+        self.ended = terminated or truncated
+        self.last = outcome.observation
+        return self.last, float(info["won"]), terminated, truncated, info
+
+    def snapshot(self) -> tuple:
+        """Everything step() changes, for trying an action and taking it back (--candidates K)."""
+        return self.game.snapshot(), self.steps, self.ended, self.goal, self.last
+
+    def restore(self, snap: tuple) -> None:
+        game, self.steps, self.ended, self.goal, self.last = snap
+        self.game.restore(game)
+
+    def render(self) -> str:
+        return self.last
+
+
+class VectorTextEnv:
+    """A batch of TextEnv episodes stepped together: `step(actions)` with one action per episode, None for an
+    episode that ended (it stays ended: no automatic reset, so that every episode gives exactly one result)."""
+
+    def __init__(self, world: World, rows: list[dict], options: EnvOptions | None = None):
+        self.world, self.opts = world, options or EnvOptions()
+        self.episodes = [episode_of(r, self.opts) for r in rows]
+        self.envs: list[TextEnv] = []
+
+    @property
+    def num_envs(self) -> int:
+        return len(self.envs)
+
+    def reset(self, episodes: list[int], seed: int | None = None) -> tuple[list[str], list[dict]]:
+        self.envs = []
+        obs, infos = [], []
+        for k, i in enumerate(episodes):
+            env = TextEnv(self.world, options=self.opts, episodes=self.episodes)
+            o, info = env.reset(seed=None if seed is None else seed + k, options={"episode": i})
+            self.envs.append(env)
+            obs.append(o)
+            infos.append(info)
+        return obs, infos
+
+    def step(self, actions: list[str | None]) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray, list[dict]]:
+        if len(actions) != len(self.envs):
+            raise ValueError(f"{len(actions)} actions for {len(self.envs)} episodes")
+        n = len(self.envs)
+        obs, infos = [""] * n, [{}] * n
+        rew, term, trunc = np.zeros(n), np.zeros(n, bool), np.zeros(n, bool)
+        for k, (env, a) in enumerate(zip(self.envs, actions)):
+            if env.ended or a is None:
+                obs[k], infos[k] = env.last, {"skipped": True}
+                term[k] = env.ended
+                continue
+            obs[k], rew[k], term[k], trunc[k], infos[k] = env.step(a)
+        return obs, rew, term, trunc, infos

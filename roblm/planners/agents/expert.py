@@ -1,0 +1,35 @@
+"""The expert agent: the expert's plan one step at a time (in the alfworld dialect, as ALFWorld commands)."""
+from __future__ import annotations
+
+from roblm.planners.agents.base import Action, Agent, History
+
+
+class ExpertAgent(Agent):
+    name = "expert"
+    inline = True
+
+    @classmethod
+    def needs_world(cls, cfg) -> bool:
+        return getattr(cfg, "dialect", "roblm") == "alfworld"   # ALFWorld's commands name the trajectory's instances
+
+    def __init__(self, cfg, world=None):
+        super().__init__(cfg, world)
+        self.commands: dict[tuple, list[str]] = {}
+
+    def _commands(self, h: History) -> list[str]:
+        if h.key not in self.commands:
+            if h.dialect == "alfworld":
+                from roblm.env.alfworld_dialect import expert_game_commands
+                self.commands[h.key] = expert_game_commands(self.world, h.key)
+            else:
+                self.commands[h.key] = [s.split(".", 1)[1] for s in h.plan.split()]
+            while len(self.commands) > 4096:
+                self.commands.pop(next(iter(self.commands)))
+        return self.commands[h.key]
+
+    def act(self, histories: list[History]) -> list[Action]:
+        out = []
+        for h in histories:
+            steps = self._commands(h)
+            out.append(Action(steps[h.step] if h.step < len(steps) else "done"))
+        return out

@@ -1,0 +1,160 @@
+"""Closed-loop evaluation (`--loop step`): one row per episode with its trace, the expert scoring what plan mode
+scores, and every way an agent can go wrong (raises, hangs, answers garbage or too few) still one row each."""
+from __future__ import annotations
+
+import sys
+
+import pandas as pd
+import pytest
+
+from roblm.eval.config import EvalConfig, OptionError
+from roblm.eval.run import run_local
+from tests.conftest import LAYOUTS, SAMPLE
+
+KEY = ["split", "trial_id", "annotation", "sample"]
+AGENTS = '''
+"""A user's agents, written as docs/agents.md shows."""
+import time
+
+from roblm.planners.agents.base import Action, Agent
+
+
+class FirstAdmissible(Agent):
+    """The first admissible command that is not `done`, with a thought."""
+
+    def act(self, histories):
+        return [Action(next(c for c in h.admissible if c != "done"), thought="the first one") for h in histories]
+
+
+class Raises(Agent):
+    def act(self, histories):
+        if histories[0].key[0] == "valid_unseen" and histories[0].step == 2:
+            raise RuntimeError("my agent broke")
+        return ["GotoLocation(countertop)" for _ in histories]
+
+
+class Hangs(Agent):
+    def act(self, histories):
+        if histories[0].key[0] == "valid_seen":
+            time.sleep(30)
+        return ["done" for _ in histories]
+
+
+class Garbage(Agent):
+    def act(self, histories):
+        return [42 if h.step == 0 and i == 0 else "lorem ipsum dolor" for i, h in enumerate(histories)]
+
+
+class TooFew(Agent):
+    def act(self, histories):
+        return ["done" for _ in histories[:-1]]
+
+
+class BadThenGood(Agent):
+    """--candidates 2: an action that never applies, then the expert's."""
+
+    def propose(self, histories, k):
+        out = []
+        for h in histories:
+            steps = [s.split(".", 1)[1] for s in h.plan.split()]
+            out.append(["PutObject(spaceship,moon)", steps[h.step] if h.step < len(steps) else "done"][:k])
+        return out
+
+    def act(self, histories):
+        return [a[0] for a in self.propose(histories, 1)]
+'''
+
+
+@pytest.fixture(scope="module")
+def user_agents(tmp_path_factory):
+    root = tmp_path_factory.mktemp("agents")
+    (root / "myagents.py").write_text(AGENTS)
+    sys.path.insert(0, str(root))
+    yield "myagents"
+    sys.path.remove(str(root))
+    sys.modules.pop("myagents", None)
+
+
+def cfg_for(prepared, planner, **kw) -> EvalConfig:
+    return EvalConfig(data=str(prepared), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner=planner, loop="step",
+                      shard_size=8, **kw)
+
+
+def rows_of(info) -> pd.DataFrame:
+    return pd.read_parquet(f"{info.out}/samples").sort_values(KEY).reset_index(drop=True)
+
+
+@pytest.mark.parametrize("dialect,reach", [("roblm", "visible"), ("roblm", "location"), ("alfworld", "location")])
+def test_the_expert_agent_scores_what_plan_mode_scores(dialect, reach, prepared_sample, tmp_path):
+    """Every annotation of both validation splits: one row per episode, the success and goal conditions of the
+    expert's plan in plan mode, its trace turn by turn; in the roblm dialect the actions read are the plan."""
+    plan = rows_of(run_local(EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS),
+                                        planner="expert", reach=reach), tmp_path, "plan"))
+    step = rows_of(run_local(cfg_for(prepared_sample, "expert", dialect=dialect, reach=reach), tmp_path, "step"))
+    assert len(step) == len(plan) > 28 and step.error.isna().all() and step.groupby(KEY).size().max() == 1
+    pd.testing.assert_frame_equal(step[KEY + ["success", "goal_satisfied", "goal_total"]],
+                                  plan[KEY + ["success", "goal_satisfied", "goal_total"]])
+    assert set(step.loop) == {"step"} and set(step.dialect) == {dialect} and set(step.reach) == {reach}
+    assert set(step.stop_reason) == {"goal"} and (step.invalid_actions == 0).all()
+    for r in step.itertuples():
+        assert len(r.trace) == r.steps and all(t["ok"] and t["observation"] for t in r.trace)
+        assert r.trace[-1]["goal_satisfied"] == r.goal_satisfied
+    if dialect == "roblm":
+        assert (step.generated == step.target_plan).all() and step.full_acc.all()
+    else:
+        assert step.generated.str.contains("go to ").all() and step.full_acc.isna().all()
+
+
+def test_agents_that_raise_hang_or_answer_garbage_give_a_row_per_episode(user_agents, prepared_sample, tmp_path):
+    n = len(rows_of(run_local(cfg_for(prepared_sample, "expert", max_samples=6), tmp_path, "ref")))
+    got = {}
+    for name in ("FirstAdmissible", "Raises", "Hangs", "Garbage", "TooFew"):
+        cfg = cfg_for(prepared_sample, f"{user_agents}:{name}", max_samples=6, max_steps=5, planner_timeout=2.0)
+        got[name] = rows_of(run_local(cfg, tmp_path, name))
+        assert len(got[name]) == n == 12 and got[name].groupby(KEY).size().max() == 1, name
+    first = got["FirstAdmissible"]
+    assert first.error.isna().all() and set(first.stop_reason) <= {"max_steps", "goal"}
+    assert all(t["thought"] == "the first one" for tr in first.trace for t in tr)
+    raises = got["Raises"]
+    assert (raises[raises.split == "valid_unseen"].error.str.contains("my agent broke")).all()
+    assert (raises[raises.split == "valid_unseen"].stop_reason == "error").all()
+    assert (raises[raises.split == "valid_unseen"].steps == 2).all()   # the turns before it broke are kept
+    assert raises[raises.split == "valid_seen"].error.isna().all()
+    hangs = got["Hangs"]
+    assert (hangs[hangs.split == "valid_seen"].error_kind == "AgentTimeout").all()
+    assert hangs[hangs.split == "valid_unseen"].error.isna().all()
+    assert (hangs[hangs.split == "valid_unseen"].stop_reason == "done").all()
+    garbage = got["Garbage"]
+    bad = garbage[garbage.error_kind == "AgentAnswer"]
+    assert len(bad) == 2 and bad.error.str.contains("answered int 42").all()   # the first episode of each shard
+    rest = garbage[garbage.error.isna()]
+    assert (rest.invalid_actions == rest.steps).all() and (rest.stop_reason == "max_steps").all()
+    assert all(t["reason"] == "unreadable" and t["observation"].startswith("Nothing happens") for tr in rest.trace
+               for t in tr)
+    assert (got["TooFew"].error_kind == "AgentAnswer").all()
+
+
+def test_candidates_keep_the_first_action_that_applies(user_agents, prepared_sample, tmp_path):
+    cfg = cfg_for(prepared_sample, f"{user_agents}:BadThenGood", max_samples=4, num_samples=2)
+    r = rows_of(run_local(cfg, tmp_path, "cands"))
+    assert r.success.all() and (r.invalid_actions == 0).all()
+    assert all(t["candidates"] == 2 for tr in r.trace for t in tr if t["read"] != "done")
+    one = rows_of(run_local(cfg_for(prepared_sample, f"{user_agents}:BadThenGood", max_samples=4), tmp_path, "one"))
+    assert not one.success.any() and (one.invalid_actions == one.steps).all()
+
+
+def test_step_options_are_checked_before_any_work(prepared_sample, user_agents):
+    with pytest.raises(OptionError, match="unknown agent"):
+        cfg_for(prepared_sample, "zork")
+    with pytest.raises(OptionError, match="Agent subclass"):
+        cfg_for(prepared_sample, "roblm.planners.expert:ExpertPlanner")
+    with pytest.raises(OptionError, match="--replan"):
+        cfg_for(prepared_sample, "expert", replan=1)
+    with pytest.raises(OptionError, match="max-steps"):
+        cfg_for(prepared_sample, "expert", max_steps=0)
+    with pytest.raises(OptionError, match="llm-model"):
+        cfg_for(prepared_sample, "llm")
+    assert cfg_for(prepared_sample, "expert", dialect="alfworld").reach == "location"
+    a, b = cfg_for(prepared_sample, "expert"), cfg_for(prepared_sample, "expert", max_steps=20)
+    plan = EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="expert")
+    assert len({a.hash(), b.hash(), plan.hash()}) == 3
