@@ -252,16 +252,16 @@ def test_a_model_retrained_into_the_same_folder_misses_the_cache(prepared_sample
     first = LLMPlanner(cfg)
     row = pd.read_parquet(prepared_sample / "valid_seen.parquet").iloc[0].to_dict()
     item = (first.prompts.build(row), first.sampling(0, row))
-    first.cache.put(cache_key_of(first, item), Answer("0.GotoLocation(countertop)"))
+    first.models.cache.put(cache_key_of(first.models, item), Answer("0.GotoLocation(countertop)"))
     assert isinstance(LLMPlanner(cfg).fetch([item])[0], Answer)            # the same weights: cached
     w = load_file(folder / "model.safetensors")
     save_file({k: v + 0.01 for k, v in w.items()}, folder / "model.safetensors", metadata={"format": "pt"})
     assert isinstance(LLMPlanner(cfg).fetch([item])[0], LLMRequestError)   # retrained: asked again
 
 
-def cache_key_of(planner, item):
+def cache_key_of(models, item):
     from roblm.planners.llm.client import cache_key
-    return cache_key(planner.model_id, *item)
+    return cache_key(models.model_id, *item)
 
 
 def test_an_llm_agent_plays_episodes_through_jobs_eval_on_ray_and_retry_errors_fills_a_stopped_server(
