@@ -67,14 +67,14 @@ demo: model expert
 
 # The Ray modules first, alone (their clusters wait on actors: beside other tests they take twice as long), then
 # the others on two workers (this machine's two cores), each module in one worker (tests/conftest.py); every test
-# runs, and the command fails if any failed.
+# runs, and the command fails if any failed; the slowest tests of each phase are listed at the end.
 RAY_TESTS := tests/eval/test_ray_runner.py tests/eval/test_sweep.py tests/eval/test_multinode.py
 TEST_WORKERS ?= 2
 test: install
 	@status=0; \
-	ROBLM_ALFRED=$(ALFRED) $(PY) -m pytest -q $(RAY_TESTS) || status=1; \
-	ROBLM_ALFRED=$(ALFRED) $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup $(addprefix --ignore=,$(RAY_TESTS)) \
-		|| status=1; \
+	ROBLM_ALFRED=$(ALFRED) $(PY) -m pytest -q --durations=10 $(RAY_TESTS) || status=1; \
+	ROBLM_ALFRED=$(ALFRED) $(PY) -m pytest -q --durations=25 -n $(TEST_WORKERS) --dist loadgroup \
+		$(addprefix --ignore=,$(RAY_TESTS)) || status=1; \
 	exit $$status
 
 # Measurements, not tests (minutes each); the eval and generation benchmarks use the demo's data and model.

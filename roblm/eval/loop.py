@@ -125,6 +125,8 @@ class Episodes:
                     "goal_fraction": sat / total if total else 0.0, "steps": len(trace),
                     "invalid_actions": sum(not t["ok"] for t in trace), "stop_reason": end.get("stop_reason", ""),
                     "failure_reason": "" if won else end.get("stop_reason", "goal_not_reached"),
+                    # (an episode is not a plan: its class is whether the goal was reached)
+                    "failure_class": "none" if won else "goal_unmet",
                     "low_actions": env.game.sim.counters()[0], "path_m": round(env.game.sim.counters()[1], 3),
                     "gen_seconds": self.agent_s[k], "sim_seconds": self.sim_s[k], "trace": trace,
                     "start_pose": self.start[k]}

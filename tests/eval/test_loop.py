@@ -95,7 +95,7 @@ def test_the_expert_agent_scores_what_plan_mode_scores(dialect, reach, prepared_
     pd.testing.assert_frame_equal(step[KEY + ["success", "goal_satisfied", "goal_total"]],
                                   plan[KEY + ["success", "goal_satisfied", "goal_total"]])
     assert set(step.loop) == {"step"} and set(step.dialect) == {dialect} and set(step.reach) == {reach}
-    assert set(step.stop_reason) == {"goal"} and (step.invalid_actions == 0).all()
+    assert set(step.stop_reason) == {"goal"} and (step.invalid_actions == 0).all() and set(step.failure_class) == {"none"}
     for r in step.itertuples():
         assert len(r.trace) == r.steps and all(t["ok"] and t["observation"] for t in r.trace)
         assert r.trace[-1]["goal_satisfied"] == r.goal_satisfied
@@ -114,6 +114,8 @@ def test_agents_that_raise_hang_or_answer_garbage_give_a_row_per_episode(user_ag
         assert len(got[name]) == n == 12 and got[name].groupby(KEY).size().max() == 1, name
     first = got["FirstAdmissible"]
     assert first.error.isna().all() and set(first.stop_reason) <= {"max_steps", "goal"}
+    assert (first.failure_class == first.success.map({True: "none", False: "goal_unmet"})).all()
+    assert set(got["Raises"][got["Raises"].error.notna()].failure_class) == {"error"}
     assert all(t["thought"] == "the first one" for tr in first.trace for t in tr)
     raises = got["Raises"]
     assert (raises[raises.split == "valid_unseen"].error.str.contains("my agent broke")).all()
