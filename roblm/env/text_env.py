@@ -14,7 +14,7 @@ from roblm.dataset.samples import World, context_column
 from roblm.env.alfworld_dialect import AlfworldGame
 from roblm.env.game import Episode, Game
 from roblm.env.roblm_dialect import RoblmGame
-from roblm.errors import UserError
+from roblm.options import OptionError
 from roblm.sim.goals import GOAL_RULES, goal_conditions
 from roblm.sim.grounding import DEFAULT_CANDIDATE_CAP
 from roblm.sim.reach import REACH_MODES
@@ -22,13 +22,7 @@ from roblm.sim.symbolic import SymbolicSimulator
 
 DIALECTS: dict[str, type[Game]] = {"roblm": RoblmGame, "alfworld": AlfworldGame}
 DIALECT_REACH = {"roblm": "visible", "alfworld": "location"}   # alfworld: ALFWorld's PDDL locations only
-STOP_REASONS = ("goal", "done", "max_steps", "error")
 _TEXT = gym.spaces.Text(max_length=1 << 20, charset=string.printable)
-
-
-def register_dialect(cls: type[Game]) -> type[Game]:
-    DIALECTS[cls.dialect] = cls
-    return cls
 
 
 @dataclass
@@ -50,11 +44,11 @@ class EnvOptions:
                                      ("context", self.context, CONTEXT_MODES), ("goal_rules", self.goal_rules,
                                                                                 GOAL_RULES)):
             if value not in allowed:
-                raise UserError(f"--{name.replace('_', '-')} must be one of {', '.join(allowed)}, not {value!r}")
+                raise OptionError(f"--{name.replace('_', '-')} must be one of {', '.join(allowed)}, not {value!r}")
         if self.dialect == "alfworld" and self.reach != "location":
-            raise UserError("the alfworld dialect acts where ALFWorld does, at PDDL locations: --reach location")
+            raise OptionError("the alfworld dialect acts where ALFWorld does, at PDDL locations: --reach location")
         if self.max_steps < 1:
-            raise UserError(f"--max-steps must be at least 1, not {self.max_steps}")
+            raise OptionError(f"--max-steps must be at least 1, not {self.max_steps}")
 
 
 def episode_of(row: dict, opts: EnvOptions) -> Episode:

@@ -10,7 +10,7 @@ import pytest
 from roblm.dataset.samples import World, load_samples
 from roblm.env.alfworld_dialect import expert_commands
 from roblm.env.text_env import EnvOptions, TextEnv, VectorTextEnv
-from roblm.errors import UserError
+from roblm.options import OptionError
 from roblm.eval.scoring import SymbolicBackend, simulate_sample
 from roblm.sim.goals import env_marks, thor_metadata
 from tests.conftest import ALFRED, LAYOUTS, SAMPLE
@@ -123,11 +123,11 @@ def test_actions_that_do_not_apply_and_garbage_say_so(world, rows):
 
 
 def test_bad_options_stop_before_any_episode(world, rows):
-    with pytest.raises(UserError, match="dialect"):
+    with pytest.raises(OptionError, match="dialect"):
         EnvOptions(dialect="zork")
-    with pytest.raises(UserError, match="reach location"):
+    with pytest.raises(OptionError, match="reach location"):
         EnvOptions(dialect="alfworld", reach="visible")
-    with pytest.raises(UserError, match="max-steps"):
+    with pytest.raises(OptionError, match="max-steps"):
         EnvOptions(max_steps=0)
     assert EnvOptions(dialect="alfworld").reach == "location" and EnvOptions().reach == "visible"
 
