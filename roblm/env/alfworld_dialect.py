@@ -147,7 +147,7 @@ class AlfworldGame(Game):
                 said, reason = getattr(self, "_" + kind)(*m.groups())
                 if reason:
                     return Outcome(text, False, reason, NOTHING)
-                return Outcome(text, True, "", said)
+                return Outcome(text, True, "", said, moved_only=kind in ("goto", "look", "inventory", "examine"))
         return Outcome("", False, "unreadable", NOTHING)
 
     def _goto(self, name: str):

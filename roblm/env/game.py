@@ -37,6 +37,7 @@ class Outcome:
     reason: str               # "" when ok; unreadable, not_admissible, not_holding, no_such_object, ...
     observation: str
     done: bool = False        # the agent said it is done
+    moved_only: bool = False  # only where the agent stands changed (a walk, a look): no object's state
 
 
 class Game(ABC):

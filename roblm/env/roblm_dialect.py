@@ -70,7 +70,8 @@ class RoblmGame(Game):
                            "plan grammar (Action(argument), PutObject(object, receptacle), or done).")
         turn = self.stepwise.act(step)
         said = f"{step}: done." if turn.ok else f"{step}: failed, {REASONS.get(turn.reason, turn.reason)}."
-        return Outcome(str(step), turn.ok, turn.reason, f"{said} {self.view()}")
+        return Outcome(str(step), turn.ok, turn.reason, f"{said} {self.view()}",
+                       moved_only=step.action == "GotoLocation")
 
     def _state(self):
         return self.stepwise.state()

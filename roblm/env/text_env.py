@@ -97,7 +97,10 @@ class TextEnv(gym.Env):
         return g.satisfied, g.total
 
     def _info(self, outcome) -> dict:
-        if outcome is None or outcome.ok:   # an action that did not apply left the state as it was
+        # an action that did not apply left the state as it was, and a walk moves no object: the goal conditions
+        # stay (but for a look-at goal, whose lamp must be in view from where the agent stands)
+        if outcome is None or outcome.ok and (not outcome.moved_only or
+                                              self.episode.task_type == "look_at_obj_in_light"):
             self.goal = self._goal()
         sat, total = self.goal
         info = {"admissible_commands": self.game.admissible(), "goal_conditions": (sat, total),
