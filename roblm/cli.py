@@ -65,16 +65,14 @@ def cmd_prepare(args: argparse.Namespace) -> int:
     return 0
 
 
-def main(argv: list[str] | None = None, prog: str | None = None) -> int:
-    """The roblm command; `prog` names it in messages where another entry point runs it (jobs/train.py)."""
+def build_parser() -> argparse.ArgumentParser:
+    """Every roblm command's parser."""
     from roblm.alfred import fetch as fetch_mod
     from roblm.eval import commands, compare, report
     from roblm.planners.llm import cli as llm_cli
     from roblm.planners.lm import cli as lm_cli
     from roblm.sim import check_simulator
     from roblm.eval.config import version_string
-    from roblm.errors import run_command
-    from roblm.progress import setup_logging
     ap = argparse.ArgumentParser(prog="roblm", description="RobLM: GPT-2 robot task planning on ALFRED")
     ap.add_argument("--version", action="version", version=version_string())
     _manners(ap, top=True)
@@ -107,7 +105,14 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     for name, p in sub.choices.items():
         if name != "data":
             _manners(p)
-    args = ap.parse_args(argv)
+    return ap
+
+
+def main(argv: list[str] | None = None, prog: str | None = None) -> int:
+    """The roblm command; `prog` names it in messages where another entry point runs it (jobs/train.py)."""
+    from roblm.errors import run_command
+    from roblm.progress import setup_logging
+    args = build_parser().parse_args(argv)
     setup_logging(args.verbosity)
     prog = prog or f"roblm {args.command}" + (f" {args.data_command}" if args.command == "data" else "")
     return run_command(prog, lambda: args.func(args), args.debug)

@@ -59,6 +59,7 @@ def register_simulate(sub, common) -> None:
     p = sub.add_parser("simulate", help="execute every ground-truth plan in the symbolic simulator (one row each)")
     common(p)
     add_options(p, ConfigOptions, only=(*PRESET, "use_ids"), defaults={"data": None})
+    p.add_argument("--planner", default="expert", choices=["expert"], help="whose plans to execute: the expert's")
     _run_options(p, os.cpu_count() or 1)
 
     def run(args) -> int:

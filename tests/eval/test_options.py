@@ -131,3 +131,27 @@ def test_one_scheduler_and_a_thin_job():
     waits = {str(f.relative_to(ROOT)): _calls(f, "ray.wait") for f in files}
     assert {f: c for f, c in waits.items() if c} == {"roblm/eval/ray_runner.py": ["schedule"]}
     assert len((ROOT / "jobs" / "eval.py").read_text().splitlines()) <= 120
+
+
+# Every flag each command took at 80780c0, before issue 35 rebuilt the parsers: the public interface keeps them
+# all (`roblm simulate --planner expert` was lost once, and `make demo` stopped there).
+BEFORE = {
+    "simulate": "--alfred --candidate-cap --data --debug --goal-rules --help --layouts --max-samples --no-progress --object-types --out --planner --quiet --reach --resume --retry-errors --splits --summary-json --use-ids --verbose --workers",
+    "baseline": "--alfred --candidate-cap --data --debug --domain --goal-rules --help --layouts --max-samples --no-progress --no-validate --object-types --out --quiet --reach --resume --retry-errors --search --splits --summary-json --time-limit --validate-per-type --verbose --workers",
+    "evaluate": "--alfred --answer-format --api-key-env --batch-size --candidate-cap --candidates --checkpoint --concurrency --constrained --context --data --debug --decoder --decoding --endpoint --ensemble --force-context --goal-rules --greedy-first --help --instructions --layouts --llm-api --llm-backend --llm-cache --llm-model --max-new-tokens --max-retries --max-samples --no-progress --num-beams --num-samples --object-types --out --planner --planner-args --planner-timeout --plans --prompt-template --quiet --reach --replan --request-timeout --resume --retry-errors --schema-field --seed --select --shots --simulate --splits --summary-json --symbols --temperature --top-k --top-p --verbose",
+    "train": "--batch-size --card-samples --context --data --debug --device --epochs --help --instructions --loss --lr --max-length --max-minutes --max-steps --max-train-samples --model --model-config --no-progress --out --quiet --seed --symbol-tokens --symbols --threads --verbose --vocab-size",
+    "prompts": "--context --data --debug --help --instructions --llm-api --max-samples --out --prompt-template --quiet --shots --splits --symbols --verbose",
+    "jobs/eval.py": "--actor-start-timeout --alfred --answer-format --api-key-env --batch-size --candidate-cap --candidates --checkpoint --concurrency --constrained --context --data --debug --decoder --decoding --endpoint --ensemble --fd-time-limit --fd-validate --force-context --generation-threads --git-commit --goal-rules --gpus-per-actor --greedy-first --help --instructions --keep-actors --layouts --llm-api --llm-backend --llm-cache --llm-model --local --max-error-rate --max-in-flight --max-new-tokens --max-retries --max-samples --no-progress --num-beams --num-samples --out --per-trajectory --planner --planner-actors --planner-args --planner-timeout --plans --prompt-template --quiet --ray-num-cpus --reach --replan --request-timeout --resume --retry-errors --run-id --schema-field --seed --select --shard-size --shots --simulator --simulator-actors --splits --sweep --symbols --temperature --thor-api --thor-controller --thor-gpus --thor-local-executable --thor-memory-gb --thor-navigation --thor-platform --thor-x-display --top-k --top-p --use-ids --verbose",
+}
+
+
+@pytest.mark.parametrize("command", sorted(BEFORE))
+def test_every_flag_a_command_took_before_the_new_parser_is_still_taken(command):
+    if command == "jobs/eval.py":
+        ap = _job().build_parser()
+    else:
+        from roblm.cli import build_parser
+        sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+        ap = sub.choices[command]
+    have = {s for a in ap._actions for s in a.option_strings}
+    assert not [f for f in BEFORE[command].split() if f not in have]
