@@ -50,7 +50,7 @@ def memory_per_episode(world: World, rows: list[dict], dialect: str, n: int = 20
         obs, _, _, _, infos = vec.step(acts)
     held = tracemalloc.get_traced_memory()[0] - base
     tracemalloc.stop()
-    return {"episodes": n, "kib_per_episode": round(held / n / 1024, 1)}
+    return {"episodes_held": n, "kib_per_episode": round(held / n / 1024, 1)}
 
 
 def main() -> None:
