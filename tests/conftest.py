@@ -9,6 +9,11 @@ import pytest
 # resolved here: a Ray job runs in a copy of the working dir, where a relative path means nothing
 ALFRED = Path(os.environ.get("ROBLM_ALFRED", Path(__file__).resolve().parents[1].parent / "shared" / "alfred")).resolve()
 SAMPLE = ALFRED / "sample"
+# Under pytest-xdist (`make test`: two workers on two cores) each worker's torch, and what it starts, keeps to one
+# thread: two workers each wanting both cores made training and decoding two to three times slower
+TORCH_THREADS = 1 if os.environ.get("PYTEST_XDIST_WORKER") else 2
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
 LAYOUTS = ALFRED / "layouts"
 TYPES = ALFRED / "ai2thor_object_types.csv"
 PLATE_TRIAL = "valid_seen/pick_cool_then_place_in_recep-Plate-None-Cabinet-7/trial_T20190907_231206_512424"
@@ -79,5 +84,5 @@ def tiny_checkpoint(prepared_sample, tmp_path_factory):
     from roblm.planners.lm.train import TrainOptions, train
     out = tmp_path_factory.mktemp("ckpt") / "tiny-none"
     train(TrainOptions(str(prepared_sample), str(out), model_config="tiny", vocab_size=500, epochs=3, lr=3e-3,
-                       batch_size=8, progress=False, threads=2))
+                       batch_size=8, progress=False, threads=TORCH_THREADS))
     return out

@@ -15,7 +15,7 @@ import pytest
 
 from roblm.eval.config import EvalConfig, OptionError
 from roblm.eval.run import run_local
-from tests.conftest import LAYOUTS, SAMPLE
+from tests.conftest import LAYOUTS, SAMPLE, TORCH_THREADS
 from roblm.planners.answers import FORMS
 from tests.planners.servers import FaultProxy, Served
 
@@ -30,7 +30,7 @@ def served_checkpoint(prepared_sample, tmp_path_factory):
     from roblm.planners.lm.train import TrainOptions, train
     out = tmp_path_factory.mktemp("served") / "ckpt"
     train(TrainOptions(str(prepared_sample), str(out), model_config="tiny", vocab_size=500, epochs=30, lr=3e-3,
-                       batch_size=8, progress=False, threads=2, card_samples=0))
+                       batch_size=8, progress=False, threads=TORCH_THREADS, card_samples=0))
     return out
 
 

@@ -11,6 +11,7 @@ from roblm.planners.lm.grammar import PlanGrammar
 from roblm.planners.lm.model import SYMBOLS, encode_sample, load_checkpoint, train_tokenizer
 from roblm.dataset.plan import parse_plan
 from roblm.planners.lm.train import TrainOptions, train
+from tests.conftest import TORCH_THREADS
 
 
 @pytest.fixture(scope="session")
@@ -22,7 +23,7 @@ def prepared(prepared_sample):
 def checkpoint(prepared, tmp_path_factory):
     out = tmp_path_factory.mktemp("ckpt") / "tiny"
     rec = train(TrainOptions(str(prepared), str(out), context="scene_graph", symbols=True, model_config="tiny",
-                             vocab_size=600, epochs=6, lr=3e-3, batch_size=8, progress=False, threads=2))
+                             vocab_size=600, epochs=6, lr=3e-3, batch_size=8, progress=False, threads=TORCH_THREADS))
     return out, rec
 
 
