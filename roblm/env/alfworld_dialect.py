@@ -133,10 +133,6 @@ class AlfworldGame(Game):
         o = self.id.get(name.strip().removeprefix("the ").strip())
         return o if o is not None and self.sim.present(o) else None
 
-    def _open_here(self) -> bool:
-        r = self.here
-        return r is not None and (not self.openable(r) or self.sim.is_("open", r))
-
     def step(self, action: str) -> Outcome:
         if said_done(action):
             return Outcome("done", True, "", "You stop.", done=True)

@@ -15,14 +15,12 @@ class Turn:
     ok: bool
     reason: str = ""
     instance: str = ""
-    regrounded: bool = False     # an earlier walk of this segment now stands at another instance
 
 
 @dataclass
 class _Walk:
     before: object                 # the simulator's snapshot before the walk
     step: PlanStep
-    instance: str                  # where it stands now
     done: list[PlanStep] = field(default_factory=list)   # the steps carried out since, in order
 
 
@@ -43,17 +41,17 @@ class Stepwise:
 
     def state(self) -> _Walk | None:
         w = self.walk
-        return None if w is None else _Walk(w.before, w.step, w.instance, list(w.done))
+        return None if w is None else _Walk(w.before, w.step, list(w.done))
 
     def set_state(self, walk: _Walk | None) -> None:
-        self.walk = None if walk is None else _Walk(walk.before, walk.step, walk.instance, list(walk.done))
+        self.walk = None if walk is None else _Walk(walk.before, walk.step, list(walk.done))
 
     def act(self, step: PlanStep) -> Turn:
         if step.action == "GotoLocation":
             snap = self.sim.save()
             first = self.ex._goto(0, step, None, [])[0]
             if first.ok:
-                self.walk = _Walk(snap, step, first.instance)
+                self.walk = _Walk(snap, step)
             return Turn(first.ok, first.reason, first.instance)
         if self.walk is not None and (turn := self._reground(step)) is not None:
             return turn
@@ -79,9 +77,8 @@ class Stepwise:
                         continue
                     out = ex._segment(seg, stop_on_fail=True)
                     if len(out) == len(seg) and all(o.ok for o in out):
-                        moved, w.instance = inst != w.instance, inst
                         w.done.append(step)
-                        return Turn(True, "", out[-1].instance, regrounded=moved)
+                        return Turn(True, "", out[-1].instance)
         finally:
             ex.fresh = False
         sim.restore(now)
