@@ -65,17 +65,27 @@ demo: model expert
 	$(EVAL) --planner expert --run-id $(RUN)-expert
 	roblm report results/$(RUN)-roblm results/$(RUN)-fd results/$(RUN)-expert --out $(OUT)
 
-# The Ray modules first, alone (their clusters wait on actors: beside other tests they take twice as long), then
-# the others on two workers (this machine's two cores), each module in one worker (tests/conftest.py); every test
-# runs, and the command fails if any failed; the slowest tests of each phase are listed at the end.
+# The tests on Ray clusters first, alone (beside other tests their clusters wait on actors twice as long). Their
+# drivers and actors leave a third of the two cores idle: meanwhile tests that start no cluster, no server and time
+# nothing run at the lowest priority (`nice`), one torch thread. Then the others on two workers (this machine's two
+# cores), each module in one worker (tests/conftest.py). Every test runs, and the command fails if any failed; the
+# slowest tests of each part are listed. All share one folder for what many read (the sample prepared, a tiny model
+# trained), made once.
 RAY_TESTS := tests/eval/test_ray_runner.py tests/eval/test_sweep.py tests/eval/test_multinode.py
+NICE_TESTS := tests/alfred tests/dataset/test_graph2nl.py tests/dataset/test_plan.py tests/sim/test_alfred_judge.py \
+	tests/sim/test_check_simulator.py tests/sim/test_goals.py tests/sim/test_navigation.py tests/sim/test_reach.py \
+	tests/sim/test_symbolic.py tests/env tests/eval/test_compare.py tests/test_digest.py tests/planners/test_lm.py \
+	tests/planners/test_structured.py
 TEST_WORKERS ?= 2
 test: install
-	@status=0; \
-	ROBLM_ALFRED=$(ALFRED) $(PY) -m pytest -q --durations=10 $(RAY_TESTS) || status=1; \
-	ROBLM_ALFRED=$(ALFRED) $(PY) -m pytest -q --durations=25 -n $(TEST_WORKERS) --dist loadgroup \
-		$(addprefix --ignore=,$(RAY_TESTS)) || status=1; \
-	exit $$status
+	@status=0; shared=$$(mktemp -d); export ROBLM_TEST_SHARED=$$shared ROBLM_ALFRED=$(ALFRED); \
+	ROBLM_TEST_THREADS=1 nice -n 19 $(PY) -m pytest -q -p no:cacheprovider --durations=5 -m "not ray" $(NICE_TESTS) \
+		> $$shared/nice.log 2>&1 & nice=$$!; trap 'kill $$nice 2>/dev/null; rm -rf $$shared' INT TERM; \
+	$(PY) -m pytest -q --durations=10 -m ray $(RAY_TESTS) || status=1; \
+	wait $$nice || status=1; echo "--- beside them, niced: $(NICE_TESTS)"; cat $$shared/nice.log; \
+	$(PY) -m pytest -q --durations=25 -n $(TEST_WORKERS) --dist loadgroup -m "not ray" \
+		$(addprefix --ignore=,$(NICE_TESTS)) || status=1; \
+	rm -rf $$shared; exit $$status
 
 # Measurements, not tests (minutes each); the eval and generation benchmarks use the demo's data and model.
 bench: install

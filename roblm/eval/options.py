@@ -115,7 +115,7 @@ class RayOptions:
     keep_actors: float = opt(0.0, "leave this job's actors alive (detached, named by what they loaded) for this many "
                              "minutes without a call: a later job with the same planner settings, checkpoint and data "
                              "content reuses them instead of loading again (needs a running cluster: ray job submit, "
-                             "or RAY_ADDRESS); 0: they end with the job")
+                             "or RAY_ADDRESS); a reused actor keeps the latest job's figure; 0: they end with the job")
     ray_num_cpus: int = opt(0, "CPUs of the Ray instance this job starts when RAY_ADDRESS is unset (0: all cores)")
     local: bool = opt(False, "no Ray: the same per-shard work in this process")
     cpus_per_planner_actor: float = 1.0

@@ -93,7 +93,8 @@ def warm_key(kind: str, cfg: EvalConfig, res: dict, threads: int | None, commit:
 def kept_actors(kind: str, cfgs: dict, plan: RayOptions, res: dict, n: int, commit: str) -> tuple[list, int]:
     """`--keep-actors`: n actors of `kind` for these configurations that outlive the job, named by warm_key: those
     an earlier job left are reused (their model and trajectories loaded), the others are started detached; each
-    exits after plan.keep_actors minutes without a call. Returns them and how many were reused."""
+    exits after plan.keep_actors minutes without a call (the latest job's figure). Returns them and how many were
+    reused."""
     import ray
     first = next(iter(cfgs.values()))
     threads = plan.generation_threads if kind == "planner" else None
@@ -109,7 +110,7 @@ def kept_actors(kind: str, cfgs: dict, plan: RayOptions, res: dict, n: int, comm
             actors.append(Actor.options(name=name, namespace=WARM_NAMESPACE, lifetime="detached", get_if_exists=True,
                                         max_restarts=0, **res).remote(kind, {}, threads, plan.keep_actors * 60))
     for a in actors:   # held until the job ends (release_kept): the idle clock starts then
-        a.hold.remote()
+        a.hold.remote(plan.keep_actors * 60)
     return actors, reused
 
 

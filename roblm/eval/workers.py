@@ -283,13 +283,13 @@ class SweepWorker(_Memory):
     def __init__(self, kind: str, cfgs: dict, threads: int | None = None, idle_s: float = 0.0):
         self.started = time.time()
         self.kind, self.threads, self.worlds, self.workers = kind, threads, {}, {}
-        self.last_call, self.busy, self.held = time.time(), 0, 0
+        self.last_call, self.busy, self.held, self.idle_s = time.time(), 0, 0, idle_s
         for key, cfg in cfgs.items():
             self.ensure(key, cfg)
         self.init_seconds = time.time() - self.started
         if idle_s > 0:
             import threading
-            threading.Thread(target=self._exit_when_idle, args=(idle_s,), daemon=True).start()
+            threading.Thread(target=self._exit_when_idle, daemon=True).start()
 
     def _world(self, cfg) -> World:
         key = (cfg.alfred, cfg.layouts, cfg.data, tuple(cfg.splits), cfg.object_types)
@@ -297,12 +297,12 @@ class SweepWorker(_Memory):
             self.worlds[key] = world_for(cfg)
         return self.worlds[key]
 
-    def _exit_when_idle(self, idle_s: float) -> None:
+    def _exit_when_idle(self) -> None:
         import os
         # a call that takes long is no idleness, nor is a job holding the actor (up to an hour without a call:
-        # a driver that died holding it)
-        while self.busy or time.time() - self.last_call < (idle_s if not self.held else max(idle_s, 3600.0)):
-            time.sleep(min(5.0, idle_s / 4))
+        # a driver that died holding it); the idle time is the last job's (hold)
+        while self.busy or time.time() - self.last_call < (self.idle_s if not self.held else max(self.idle_s, 3600.0)):
+            time.sleep(min(1.0, self.idle_s / 4))
         os._exit(0)   # a detached actor's process: Ray sees it gone, and does not restart it
 
     def ensure(self, key: str, cfg) -> float:
@@ -327,9 +327,12 @@ class SweepWorker(_Memory):
     def kind_name(self) -> str:
         return self.kind
 
-    def hold(self) -> None:
-        """A job uses this actor: it does not exit for idleness until the job lets it go."""
+    def hold(self, idle_s: float | None = None) -> None:
+        """A job uses this actor: it does not exit for idleness until the job lets it go, then after this job's
+        idle time (its --keep-actors)."""
         self.held += 1
+        if idle_s:
+            self.idle_s = idle_s
         self.last_call = time.time()
 
     def release(self) -> None:

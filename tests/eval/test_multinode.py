@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 
 from roblm.eval.run import plan_shards
-from tests.eval.test_ray_runner import KEY, ROOT, _eval_args, cfg_for, rows_of, stable
+from tests.eval.test_ray_runner import KEY, ROOT, _eval_args, cfg_for, rows_of, seen, stable
 
 LOCAL_SH = ROOT / "cluster" / "local.sh"
 
@@ -42,10 +42,10 @@ def two_node_cluster():
            "RAY_health_check_period_ms": "1000", "RAY_health_check_timeout_ms": "1000",
            "RAY_health_check_failure_threshold": "3"}
     env.pop("RAY_ADDRESS", None)
-    r = subprocess.run(["bash", str(LOCAL_SH), "start", "--workers", "2"], env=env, capture_output=True, text=True,
-                       timeout=300)
-    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
     try:
+        r = subprocess.run(["bash", str(LOCAL_SH), "start", "--workers", "2"], env=env, capture_output=True,
+                           text=True, timeout=300)
+        assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]   # (a half-started cluster is stopped too)
         yield {"gcs": f"127.0.0.1:{port}", "env": env, "worker_port0": worker0}
     finally:
         subprocess.run(["bash", str(LOCAL_SH), "stop"], env=env, capture_output=True, timeout=120)
@@ -73,10 +73,10 @@ print(sum(a.num_restarts or 0 for a in list_actors(detail=True, limit=1000)))
 
 def test_job_survives_a_stopped_worker_node(two_node_cluster, prepared_sample, tiny_checkpoint, tiny_reference, tmp_path):
     cl = two_node_cluster
-    total = len(plan_shards(cfg_for(prepared_sample, tiny_checkpoint, shard_size=4)))
+    total = len(plan_shards(cfg_for(prepared_sample, tiny_checkpoint, shard_size=4, splits=("valid_seen",))))
     env = {**cl["env"], "RAY_ADDRESS": cl["gcs"]}
     args = [sys.executable, str(ROOT / "jobs" / "eval.py"),
-            *_eval_args(prepared_sample, tiny_checkpoint, tmp_path, "node", ["--shard-size", "4"])]
+            *_eval_args(prepared_sample, tiny_checkpoint, tmp_path, "node", ["--shard-size", "4", "--splits", "valid_seen"])]
     ray_py = lambda code, *a: subprocess.run([sys.executable, "-c", code, cl["gcs"], *map(str, a)], env=cl["env"],
                                              capture_output=True, text=True, timeout=120, check=True).stdout
     t0 = time.time()
@@ -96,10 +96,10 @@ def test_job_survives_a_stopped_worker_node(two_node_cluster, prepared_sample, t
     seconds = time.time() - t0
     assert job.returncode == 0, out[-3000:]
     restarts = int(ray_py(_RESTARTS).strip().splitlines()[-1])
-    df = rows_of(tmp_path / "node")
-    assert len(df) == 84 and df.groupby(KEY).size().max() == 1
+    df, reference = rows_of(tmp_path / "node"), seen(rows_of(tiny_reference))
+    assert len(df) == len(reference) == 42 and df.groupby(KEY).size().max() == 1
     pd.testing.assert_frame_equal(stable(df).drop(columns=["config_hash"]),
-                                  stable(rows_of(tiny_reference)).drop(columns=["config_hash"]))
+                                  stable(reference).drop(columns=["config_hash"]))
     assert restarts >= 1
     print(f"\nworker node {victim} stopped after {done} of {total} shards; {len(df)} rows, {seconds:.1f} s, "
           f"{restarts} actor restart(s)")

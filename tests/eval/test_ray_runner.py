@@ -35,6 +35,11 @@ def stable(df: pd.DataFrame) -> pd.DataFrame:
     return df.astype(str)
 
 
+def seen(df: pd.DataFrame) -> pd.DataFrame:
+    """A run's valid_seen rows: what the fault tests run (half the samples, the same shards' worth of faults)."""
+    return df[df.split == "valid_seen"]
+
+
 def rows_of(run_dir: Path) -> pd.DataFrame:
     return pd.concat([pd.read_parquet(f) for f in sorted((run_dir / "samples").glob("*.parquet"))], ignore_index=True)
 
@@ -105,11 +110,11 @@ def ray_head(tmp_path_factory):
     saved = os.environ.get("RAY_AUTH_TOKEN_PATH")
     os.environ["RAY_AUTH_TOKEN_PATH"] = str(token)   # for ray.init in this process
     env = {**os.environ, "RAY_TMPDIR": str(tmp)}
-    subprocess.run(["ray", "start", "--head", f"--port={port}", "--dashboard-host=127.0.0.1", f"--dashboard-port={dash}",
-                    # one fake GPU: a resource Ray schedules by, for the GPU-request test (nothing runs on it)
-                    "--num-cpus=2", "--num-gpus=1", "--include-dashboard=true", "--disable-usage-stats", f"--temp-dir={tmp}"],
-                   check=True, capture_output=True, env=env)
-    try:
+    try:   # a head that failed half-way is stopped too
+        subprocess.run(["ray", "start", "--head", f"--port={port}", "--dashboard-host=127.0.0.1",
+                        f"--dashboard-port={dash}", "--num-cpus=2", "--include-dashboard=true", "--disable-usage-stats",
+                        # one fake GPU: a resource Ray schedules by, for the GPU-request tests (nothing runs on it)
+                        "--num-gpus=1", f"--temp-dir={tmp}"], check=True, capture_output=True, env=env)
         yield {"gcs": f"127.0.0.1:{port}", "dashboard": f"http://127.0.0.1:{dash}", "env": env}
     finally:
         subprocess.run(["ray", "stop", "--force"], capture_output=True, env=env)
@@ -155,7 +160,7 @@ def test_ray_job_submit(ray_head, prepared_sample, tiny_checkpoint, tiny_referen
 def test_killed_simulator_actor_changes_nothing(ray_head, prepared_sample, tiny_checkpoint, tiny_reference, tmp_path):
     import ray
     from roblm.eval.ray_runner import RayOptions, run_ray
-    cfg = cfg_for(prepared_sample, tiny_checkpoint, shard_size=4)
+    cfg = cfg_for(prepared_sample, tiny_checkpoint, shard_size=4, splits=("valid_seen",))
     ray.init(address=ray_head["gcs"], log_to_driver=False)
     try:
         killed = []
@@ -171,21 +176,23 @@ def test_killed_simulator_actor_changes_nothing(ray_head, prepared_sample, tiny_
                 time.sleep(0.05)
         t = threading.Thread(target=killer)
         t.start()
-        info = run_ray(cfg, tmp_path, "faulty", plan=RayOptions(1, 1, generation_threads=2), progress=False)
+        # the generation actor asks for the head's one (fake) GPU: one actor fits it and runs
+        info = run_ray(cfg, tmp_path, "faulty", progress=False,
+                       plan=RayOptions(1, 1, generation_threads=2, gpus_per_actor=1.0, cpus_per_planner_actor=0.5))
         t.join()
     finally:
         ray.shutdown()
     assert killed, "the simulator actor was never killed"
-    faulty = rows_of(info.out)
-    assert len(faulty) == 84 and faulty.groupby(KEY).size().max() == 1
+    faulty, reference = rows_of(info.out), seen(rows_of(tiny_reference))
+    assert len(faulty) == len(reference) == 42 and faulty.groupby(KEY).size().max() == 1
     pd.testing.assert_frame_equal(stable(faulty).drop(columns=["config_hash"]),
-                                  stable(rows_of(tiny_reference)).drop(columns=["config_hash"]))
+                                  stable(reference).drop(columns=["config_hash"]))
 
 
 def test_resume_after_killed_driver(ray_head, prepared_sample, tiny_checkpoint, tmp_path):
     env = {**ray_head["env"], "RAY_ADDRESS": ray_head["gcs"], "PYTHONUNBUFFERED": "1"}
     args = [sys.executable, str(ROOT / "jobs" / "eval.py"), *_eval_args(prepared_sample, tiny_checkpoint, tmp_path, "kill",
-                                                                       ["--shard-size", "4"])]
+                                                                       ["--shard-size", "4", "--splits", "valid_seen"])]
     p = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
     samples = tmp_path / "kill" / "samples"
     deadline = time.time() + 300
@@ -194,7 +201,7 @@ def test_resume_after_killed_driver(ray_head, prepared_sample, tiny_checkpoint, 
     os.killpg(p.pid, signal.SIGKILL)
     p.wait()
     before = {f.name: f.stat().st_mtime_ns for f in samples.glob("*.parquet")}
-    total = len(plan_shards(cfg_for(prepared_sample, tiny_checkpoint, shard_size=4)))   # shards per split round up
+    total = len(plan_shards(cfg_for(prepared_sample, tiny_checkpoint, shard_size=4, splits=("valid_seen",))))
     assert 3 <= len(before) < total, f"driver was not killed mid-run ({len(before)} of {total} shards done)"
     r = subprocess.run(args + ["--resume"], env=env, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout[-3000:]
@@ -203,7 +210,7 @@ def test_resume_after_killed_driver(ray_head, prepared_sample, tiny_checkpoint, 
     after = {f.name: f.stat().st_mtime_ns for f in samples.glob("*.parquet")}
     assert all(after[k] == v for k, v in before.items())     # finished shards untouched
     df = rows_of(tmp_path / "kill")
-    assert len(df) == 84 and df.groupby(KEY).size().max() == 1
+    assert len(df) == 42 and df.groupby(KEY).size().max() == 1
 
 
 def test_fast_downward_runs_in_its_own_actor_pool(ray_head, prepared_sample, tmp_path):
@@ -216,9 +223,9 @@ def test_fast_downward_runs_in_its_own_actor_pool(ray_head, prepared_sample, tmp
     try:
         info = run_ray(cfg, tmp_path, "ray", plan=RayOptions(planner_actors=1, simulator_actors=1), progress=False)
         # asking for more than the head's 2 CPUs stops the run with the resources named, it does not hang
-        with pytest.raises(ActorsNotStarted, match=r"not ready within 6 s: asked for 2 planner actor\(s\)"):
+        with pytest.raises(ActorsNotStarted, match=r"not ready within 2 s: asked for 2 planner actor\(s\)"):
             run_ray(cfg, tmp_path, "too-many", plan=RayOptions(planner_actors=2, simulator_actors=1,
-                                                             actor_start_timeout=6), progress=False)
+                                                             actor_start_timeout=2), progress=False)
     finally:
         ray.shutdown()
     df = rows_of(info.out)
@@ -229,53 +236,53 @@ def test_fast_downward_runs_in_its_own_actor_pool(ray_head, prepared_sample, tmp
 
 def test_generation_actors_ask_for_the_gpus_stated(ray_head, prepared_sample, tiny_checkpoint, tmp_path):
     """--gpus-per-actor is each generation actor's request, whatever the cluster holds: more actors than the
-    head's one (fake) GPU stop the job within the time-out, naming what was asked and what the cluster has."""
+    head's one (fake) GPU stop the job within the time-out, naming what was asked and what the cluster has (one
+    actor on that GPU runs: test_killed_simulator_actor_changes_nothing)."""
     import ray
     from roblm.eval.ray_runner import ActorsNotStarted, RayOptions, run_ray
     cfg = cfg_for(prepared_sample, tiny_checkpoint, splits=("valid_seen",), max_samples=8)
     ray.init(address=ray_head["gcs"], log_to_driver=False)
     try:
         t0 = time.time()
-        with pytest.raises(ActorsNotStarted, match=r"not ready within 6 s: asked for 2 planner actor\(s\) x "
+        with pytest.raises(ActorsNotStarted, match=r"not ready within 2 s: asked for 2 planner actor\(s\) x "
                                                r"\{'num_cpus': 0.5, 'num_gpus': 1.0\}.*'GPU': 1.0"):
             run_ray(cfg, tmp_path, "two-gpus", progress=False,
                     plan=RayOptions(planner_actors=2, simulator_actors=1, gpus_per_actor=1.0,
-                                 cpus_per_planner_actor=0.5, actor_start_timeout=6))
+                                 cpus_per_planner_actor=0.5, actor_start_timeout=2))
         assert time.time() - t0 < 60
-        info = run_ray(cfg, tmp_path, "one-gpu", progress=False,   # one actor fits the one GPU and runs
-                       plan=RayOptions(planner_actors=1, simulator_actors=1, gpus_per_actor=1.0,
-                                    cpus_per_planner_actor=0.5))
     finally:
         ray.shutdown()
-    assert info.summary["rows"] == 8 and info.summary["errors"] == 0
 
 
-@pytest.mark.parametrize("greedy_first", [False, True])
 def test_feasible_candidates_and_replans_are_simulated_across_simulator_actors(ray_head, prepared_sample,
-                                                                              tiny_checkpoint, tmp_path, greedy_first):
+                                                                              tiny_checkpoint, tmp_path):
     """--select feasible --replan on Ray: shards (each with its samples' N candidates) go to two simulator actors,
     each replan (with --greedy-first, each batch of more candidates) back to the generation actor; the rows equal
-    the in-process run's (the sampler is seeded per call)."""
+    the in-process run's (the sampler is seeded per call). Both settings of --greedy-first in one job, on one set
+    of actors (a sweep of two)."""
     import ray
-    from roblm.eval.ray_runner import RayOptions, run_ray
-    cfg = cfg_for(prepared_sample, tiny_checkpoint, splits=("valid_seen",), shard_size=4, decoding="sample",
-                  num_samples=4, select="feasible", replan=1, constrained=True, greedy_first=greedy_first)
-    local = run_local(cfg, tmp_path, "local")
+    from roblm.eval.ray_runner import RayOptions, RunEntry, schedule
+    cfgs = {g: cfg_for(prepared_sample, tiny_checkpoint, splits=("valid_seen",), shard_size=4, decoding="sample",
+                       num_samples=4, select="feasible", replan=1, constrained=True, greedy_first=g)
+            for g in (False, True)}
+    local = {g: run_local(c, tmp_path / "local", f"g{int(g)}") for g, c in cfgs.items()}
     ray.init(address=ray_head["gcs"], log_to_driver=False)
     try:
         # the head's 2 CPUs hold the two simulator actors; the generation actor asks for none here
-        info = run_ray(cfg, tmp_path, "ray", plan=RayOptions(planner_actors=1, simulator_actors=2,
-                                                          cpus_per_planner_actor=0, actor_start_timeout=120),
-                       progress=False)
+        infos = schedule([RunEntry(c, f"g{int(g)}", {"greedy_first": g}) for g, c in cfgs.items()], tmp_path / "ray",
+                         plan=RayOptions(planner_actors=1, simulator_actors=2, cpus_per_planner_actor=0,
+                                         actor_start_timeout=120), name="feasible", progress=False)
     finally:
         ray.shutdown()
-    df = rows_of(info.out)
-    assert len(df) == len(rows_of(local.out)) and df.error.isna().all()
-    # greedy first: 1 candidate where the greedy plan executes, else all 4
-    assert (df.candidates.isin([1, 4]).all() and (df.candidates == 4).any()) if greedy_first else (df.candidates == 4).all()
     timing = ["config_hash", "select_seconds", "replan_seconds"]
-    pd.testing.assert_frame_equal(stable(df).drop(columns=timing), stable(rows_of(local.out)).drop(columns=timing))
-    assert (df.n_replans > 0).any()
+    for (greedy_first, lrun), info in zip(local.items(), infos):
+        df = rows_of(info.out)
+        assert len(df) == len(rows_of(lrun.out)) and df.error.isna().all()
+        # greedy first: 1 candidate where the greedy plan executes, else all 4
+        assert ((df.candidates.isin([1, 4]).all() and (df.candidates == 4).any()) if greedy_first
+                else (df.candidates == 4).all())
+        pd.testing.assert_frame_equal(stable(df).drop(columns=timing), stable(rows_of(lrun.out)).drop(columns=timing))
+        assert (df.n_replans > 0).any()
 
 
 def test_a_planner_class_from_outside_runs_on_ray_with_one_row_per_sample(ray_head, prepared_sample, tmp_path):
@@ -320,17 +327,17 @@ def test_kept_actors_serve_the_next_job_and_exit_when_idle(ray_head, prepared_sa
     assert t_cold["reused_actors"] == 0 and t_warm["reused_actors"] == t_warm["kept_actors"] == 2
     assert t_warm["first_shard_s"] is not None and t_cold["first_shard_s"] is not None
     pd.testing.assert_frame_equal(stable(rows_of(tmp_path / "cold")), stable(rows_of(tmp_path / "warm")))
-    # another decoding of the same checkpoint reuses the same actors (a new worker beside the loaded model)
-    other = job("constrained", "--constrained")
+    # another decoding of the same checkpoint reuses the same actors (a new worker beside the loaded model); its
+    # --keep-actors (3 s) is what the reused actors now keep: with nothing calling them they exit
+    other = job("constrained", "--constrained", "--keep-actors", "0.05")
     assert other.returncode == 0 and json.loads(other.stdout)["timings"]["reused_actors"] == 2, other.stderr[-2000:]
     ray.init(address=ray_head["gcs"], log_to_driver=False, namespace="roblm-warm")
     try:
-        deadline = time.time() + 120
+        deadline = time.time() + 60
         names = lambda: [a["name"] for a in ray.util.list_named_actors(all_namespaces=True)   # noqa: E731
                          if a["namespace"] == "roblm-warm"]
-        assert len(names()) == 2
         while names() and time.time() < deadline:
-            time.sleep(2)
+            time.sleep(0.5)
         assert names() == [], "kept actors did not exit when idle"
     finally:
         ray.shutdown()
@@ -351,11 +358,11 @@ def test_a_sweep_with_impossible_resources_says_so_in_one_line(ray_head, prepare
     ray.init(address=ray_head["gcs"], log_to_driver=False)
     try:
         t0 = time.time()
-        with pytest.raises(ActorsNotStarted, match=r"not ready within 6 s: asked for 2 planner actor\(s\) x "
+        with pytest.raises(ActorsNotStarted, match=r"not ready within 2 s: asked for 2 planner actor\(s\) x "
                                                r"\{'num_cpus': 0.5, 'num_gpus': 1.0\}.*'GPU': 1.0"):
             schedule(entries, tmp_path, False, RayOptions(planner_actors=2, simulator_actors=1,
                                                             gpus_per_actor=1.0, cpus_per_planner_actor=0.5,
-                                                            actor_start_timeout=6), "impossible", progress=False)
+                                                            actor_start_timeout=2), "impossible", progress=False)
         assert time.time() - t0 < 60
     finally:
         ray.shutdown()

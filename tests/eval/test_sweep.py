@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pandas as pd
+import pytest
 import yaml
 
 from roblm.eval.run import run_local
@@ -32,6 +33,7 @@ def _job(*args, timeout=900):
                           cwd=ROOT, timeout=timeout)
 
 
+@pytest.mark.ray   # the job starts a local Ray
 def test_sweep_rows_equal_separate_runs(prepared_sample, tiny_checkpoint, tmp_path):
     f = _sweep_file(tmp_path / "decodings.yaml", prepared_sample, tiny_checkpoint,
                     runs=[{"decoding": "greedy"}, {"decoding": "greedy", "constrained": True},

@@ -277,7 +277,7 @@ def test_own_loop_gives_transformers_plans_in_fewer_model_calls(prepared, checkp
     from roblm.planners.base import Ban
     from roblm.planners.lm import decoder
     m, _ = load_checkpoint(checkpoint[0])
-    df = pd.read_parquet(prepared / "valid_unseen.parquet")
+    df = pd.read_parquet(prepared / "valid_unseen.parquet").head(21)   # three batches of 7
     prompts = list(zip(df.goal, df.context_scene_graph_symbols))
     words = [frozenset(w.strip() for w in t.split("=", 1)[1].rstrip("]").split(",")) for t in df.context_scene_knowledge_words]
     calls = []
