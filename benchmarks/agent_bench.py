@@ -47,6 +47,9 @@ def main() -> None:
                    "annotations"}
     for dialect in ("roblm", "alfworld"):
         out[f"expert_{dialect}"] = job(f"expert-{dialect}", data, ["--planner", "expert", "--dialect", dialect])
+    # the tiny model reads 768 tokens, prompt and answer: short instructions, the last turn of the history
+    rules = WORK / "agent-rules.txt"
+    rules.write_text("Act. think: first, then the step.\n")
     server = Served(ckpt, WORK / "serve-agent.log")
     server.start()
     try:
@@ -54,6 +57,7 @@ def main() -> None:
             out[f"llm_roblm_concurrency{concurrency}"] = job(f"llm-{concurrency}", data, [
                 "--planner", "llm", "--endpoint", server.endpoint, "--llm-model", str(ckpt), "--llm-api",
                 "completions", "--llm-cache", "off", "--max-new-tokens", "24", "--max-steps", "10",
+                "--agent-template", str(rules), "--agent-turns", "1",
                 "--concurrency", str(concurrency), "--planner-actors", "1", "--simulator-actors", "1"])
     finally:
         server.stop()

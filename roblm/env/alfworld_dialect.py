@@ -12,6 +12,18 @@ from roblm.sim.base import KNIVES, Simulator, closed_holder
 from roblm.sim.grounding import APPLIANCE, interaction_pose, primitives, sharing_pose
 
 NOTHING = "Nothing happens."
+HELP = ("Available commands:\n  look:                             look around your current location\n"
+        "  inventory:                        check your current inventory\n"
+        "  go to (receptacle):               move to a receptacle\n  open (receptacle):                open a receptacle\n"
+        "  close (receptacle):               close a receptacle\n"
+        "  take (object) from (receptacle):  take an object from a receptacle\n"
+        "  move (object) to (receptacle):  place an object in or on a receptacle\n"
+        "  examine (something):              examine a receptacle or an object\n"
+        "  use (object):                     use an object\n"
+        "  heat (object) with (receptacle):  heat an object using a receptacle\n"
+        "  clean (object) with (receptacle): clean an object using a receptacle\n"
+        "  cool (object) with (receptacle):  cool an object using a receptacle\n"
+        "  slice (object) with (object):     slice an object using a sharp object")   # ALFWorld's, alfred.twl2
 WELCOME = "-= Welcome to TextWorld, ALFRED! =-"
 LAMPS = ("DeskLamp", "FloorLamp")
 OPENABLE = ("Fridge", "Cabinet", "Microwave", "Drawer", "Safe", "Box")   # what ALFWorld opens and closes
@@ -20,7 +32,7 @@ _PATTERNS = [(name, re.compile(p)) for name, p in (
     ("put", r"move (.+) to (.+)"), ("put", r"put (.+?) (?:in/on|in|on|into|onto) (.+)"),
     ("heat", r"heat (.+) with (.+)"), ("cool", r"cool (.+) with (.+)"), ("clean", r"clean (.+) with (.+)"),
     ("slice", r"slice (.+) with (.+)"), ("use", r"(?:use|toggle|turn on) (.+)"), ("look", r"look"),
-    ("inventory", r"(?:inventory|inv|i)"), ("examine", r"(?:examine|x) (.+)"))]
+    ("inventory", r"(?:inventory|inv|i)"), ("examine", r"(?:examine|x) (.+)"), ("help", r"help"))]
 TASKS = {   # ALFWorld's task sentences (its goal library's templates), by ALFRED task type
     "pick_and_place_simple": "put {a} {obj} in {recep}.",
     "look_at_obj_in_light": "look at {obj} under the {lamp}.",
@@ -53,6 +65,43 @@ def listing(names: list[str]) -> str:
     return ", ".join(items[:-1]) + ", and " + items[-1]
 
 
+def pddl_name(oid: str) -> str:
+    """An id as ALFRED's PDDL problems spell it: `Cabinet|+00.68|-02.20` -> `Cabinet_bar__plus_00_dot_68_bar_...`."""
+    for a, b in (("-", "_minus_"), ("|", "_bar_"), ("+", "_plus_"), (".", "_dot_"), (",", "_comma_")):
+        oid = oid.replace(a, b)
+    return oid
+
+
+def alfworld_word(sim: Simulator, oid: str) -> str:
+    """The word ALFWorld's demangler names an object by: its id's type part, lowercased, `basin` added where the
+    id says basin (`Sink|...|SinkBasin` -> sinkbasin); the type's word for an id of another form, and for the
+    slices a simulator makes (ALFWorld's games have none)."""
+    word = sim.object(oid).word
+    if "|" not in oid or word.endswith(("sliced", "cracked")):
+        return word
+    return oid.split("|", 1)[0].lower() + ("basin" if "basin" in oid.lower() else "")
+
+
+def numbered(sim: Simulator, ids) -> dict[str, str]:
+    """Each instance's name, `cabinet 4`, as ALFWorld's demangler names a game's PDDL objects: per word, in the
+    order of their (lowercased) PDDL names, the first getting the highest number."""
+    order = sorted(ids, key=lambda o: pddl_name(o).lower())
+    words = {o: alfworld_word(sim, o) for o in order}
+    left: dict[str, int] = defaultdict(int)
+    for o in order:
+        left[words[o]] += 1
+    out = {}
+    for o in order:
+        out[o] = f"{words[o]} {left[words[o]]}"
+        left[words[o]] -= 1
+    return out
+
+
+def loc_key(pose) -> tuple[int, int, int, int]:
+    """A pose as ALFRED's PDDL location (`loc|x|z|rotation|horizon`: 0.25 m grid, quarter turns)."""
+    return round(pose.x / 0.25), round(pose.z / 0.25), (pose.rotation // 90) % 4, int(pose.horizon)
+
+
 def _by_number(name: str) -> tuple[str, int]:
     """ALFWorld's order of the room's receptacles: by type, the highest number first."""
     word, _, k = name.rpartition(" ")
@@ -71,18 +120,33 @@ class AlfworldGame(Game):
 
     def __init__(self, sim: Simulator, *a, **k):
         super().__init__(sim, *a, **k)
-        counts: dict[str, int] = defaultdict(int)
-        self.name: dict[str, str] = {}
-        # instances numbered per type in the order of their ids, as ALFWorld numbers a type's PDDL objects
-        for oid in sorted(sim.objects if hasattr(sim, "objects") else sim.object_ids()):
-            word = sim.object(oid).word
-            counts[word] += 1
-            self.name[oid] = f"{word} {counts[word]}"
+        self.name = numbered(sim, sim.objects if hasattr(sim, "objects") else sim.object_ids())
         self.id = {n: o for o, n in self.name.items()}
         self.receptacles = [o for o in sim.object_ids() if (ob := sim.object(o)).receptacle and not ob.movable
                             and interaction_pose(sim, o) is not None]
         self.host = self._lamp_hosts()
-        self.here: str | None = None   # the receptacle the agent went to (None: the middle of the room)
+        self.loc = self._locations()
+        # where the agent is: the receptacle it went to (None: the middle of the room); it may start at one, as an
+        # ALFWorld game starts at the PDDL location of the start pose
+        start = [r for r in sorted(self.receptacles, key=lambda r: _by_name(self.name[r]))
+                 if self.loc[r] == loc_key(sim.agent_pose())]
+        self.here: str | None = None
+        if start:
+            self.here = start[0]
+            sim.navigate(sim.agent_pose(), self._reach(start[0]))
+        # ALFRED's movable-receptacle tasks, which ALFWorld skips: only there can objects go into (and come out of)
+        # a bowl, a plate, a pot (ALFWorld's PDDL has them in no receptacle)
+        self.movable_task = "movable" in self.episode.task_type
+
+    def _locations(self) -> dict[str, tuple[int, int, int, int]]:
+        """Each receptacle's PDDL location: its interaction pose's, or (receptacles sharing a pose: a sink's two
+        basins, ALFRED's PDDL has them at one location) that of the first of them by id."""
+        sim, out = self.sim, {}
+        for r in self.receptacles:
+            pose = interaction_pose(sim, r)
+            first = min({r} | (sharing_pose(sim, pose) & set(self.receptacles)))
+            out[r] = loc_key(interaction_pose(sim, first))
+        return out
 
     def _lamp_hosts(self) -> dict[str, list[str]]:
         """Fixed lamps that lie in no receptacle, by the receptacle they are used from (ALFWorld has a desk lamp on
@@ -104,12 +168,28 @@ class AlfworldGame(Game):
 
     # --- what the agent is told --------------------------------------------------------------------------------
     def intro(self) -> str:
-        return f"{WELCOME}\n\n{self._middle()}\n\nYour task is to: {task_text(self.episode.task_type, self.episode.pddl)}"
+        where = self._look()[0] if self.here is not None else self._middle()
+        return f"{WELCOME}\n\n{where}\n\nYour task is to: {task_text(self.episode.task_type, self.episode.pddl)}"
+
+    def here_all(self) -> list[str]:
+        """The receptacles at the agent's PDDL location: the one it went to first, then those sharing that exact
+        location (rotation and horizon too)."""
+        if self.here is None:
+            return []
+        k = self.loc[self.here]
+        return [self.here] + sorted((r for r in self.receptacles if r != self.here and self.loc[r] == k),
+                                    key=lambda r: _by_name(self.name[r]))
+
+    def _reach(self, r: str) -> tuple[str, ...]:
+        """What the simulator may act on from r's pose: r, what shares that pose, the lamps used from them."""
+        sim, pose = self.sim, interaction_pose(self.sim, r)
+        near = {r} | sharing_pose(sim, pose)
+        return tuple(sorted(near | {lamp for h in near for lamp in self.host.get(h, ())}))
 
     def contents(self, r: str) -> list[str]:
         sim = self.sim
         inside = [o for o in sim.object_ids() if sim.container(o) == r and o != sim.holding()]
-        return sorted((self.name[o] for o in inside + self.host.get(r, [])), key=_by_name)
+        return sorted((self.name[o] for o in inside + self.host.get(r, [])), key=_by_number)
 
     def openable(self, r: str) -> bool:
         """Opened and closed by the agent: ALFWorld's openable types (a toilet's lid, a laptop: always open)."""
@@ -143,17 +223,17 @@ class AlfworldGame(Game):
                 said, reason = getattr(self, "_" + kind)(*m.groups())
                 if reason:
                     return Outcome(text, False, reason, NOTHING)
-                return Outcome(text, True, "", said, moved_only=kind in ("goto", "look", "inventory", "examine"))
+                return Outcome(text, True, "", said,
+                               moved_only=kind in ("goto", "look", "inventory", "examine", "help"))
         return Outcome("", False, "unreadable", NOTHING)
 
     def _goto(self, name: str):
         r = self._obj(name)
         if r is None or r not in self.receptacles:
             return "", "no_such_receptacle"
-        if r == self.here:
+        if r in self.here_all():
             return "", "already_there"
-        sim, pose = self.sim, interaction_pose(self.sim, r)
-        res = sim.navigate(pose, tuple(sorted({r} | sharing_pose(sim, pose) | set(self.host.get(r, ())))))
+        res = self.sim.navigate(interaction_pose(self.sim, r), self._reach(r))
         if not res.ok:
             return "", res.reason
         self.here = r
@@ -168,12 +248,14 @@ class AlfworldGame(Game):
         return r, ""
 
     def _here(self, oid: str) -> bool:
-        """At the agent's PDDL location: the receptacle gone to, one sharing its pose, or in or on one of those."""
-        at = self.sim.located_at()
-        return oid == self.here or oid in at or self.sim.top(oid) in at
+        """At the agent's PDDL location: a receptacle there, a lamp used from one, or in or on one of those."""
+        at = set(self.here_all())
+        at |= {lamp for h in at for lamp in self.host.get(h, ())}
+        return oid in at or self.sim.top(oid) in at
 
-    def _movables_in(self, r: str) -> set[str]:
-        return {o for o in self.sim.object_ids() if self.sim.container(o) == r and self.sim.object(o).receptacle}
+    def _fixed(self, r: str) -> bool:
+        """A receptacle ALFWorld's PDDL has as one (not a bowl or a plate), or any in a movable-receptacle task."""
+        return r in self.loc or self.movable_task
 
     def _open(self, name: str):
         r, why = self._at(name)
@@ -192,7 +274,7 @@ class AlfworldGame(Game):
     def _take(self, obj: str, rec: str):
         r, why = self._at(rec)
         o = self._obj(obj)
-        if why or o is None or self.sim.container(o) != r and self.sim.container(o) not in self._movables_in(r):
+        if why or o is None or self.sim.container(o) != r or not self._fixed(r):
             return "", why or "not_there"
         self._lid(self.sim.top(o))
         res = self.sim.pickup(o)
@@ -201,8 +283,8 @@ class AlfworldGame(Game):
     def _put(self, obj: str, rec: str):
         r, why = self._at(rec)
         o = self._obj(obj)
-        if why or o is None or o != self.sim.holding():
-            return "", why or "not_holding"
+        if why or o is None or o != self.sim.holding() or not self._fixed(r):
+            return "", why or ("not_holding" if o != self.sim.holding() else "not_a_receptacle")
         self._lid(r)
         res = self.sim.put(r)
         return (f"You move the {self.name[o]} to the {self.name[r]}.", "") if res.ok else ("", res.reason)
@@ -242,18 +324,16 @@ class AlfworldGame(Game):
 
     def _use(self, name: str):
         o = self._obj(name)
-        if o is None or not self.sim.object(o).toggleable or not self._here(o):
+        if o is None or self.sim.object(o).type not in LAMPS or not self._here(o):   # ALFWorld toggles only lamps
             return "", "not_here"
         on = self.sim.is_("on", o)   # ALFWorld's `use` switches: on, or off again
         res = self.sim.toggle_off(o) if on else self.sim.toggle_on(o)
         return (f"You turn {'off' if on else 'on'} the {self.name[o]}.", "") if res.ok else ("", res.reason)
 
     def _look(self):
-        if self.here is None:
-            return self._middle(), ""
-        at = [self.here] + sorted((r for r in self.sim.located_at() if r != self.here and r in self.receptacles),
-                                  key=lambda r: _by_name(self.name[r]))
-        names = [self.name[r] for r in at]
+        if self.here is None:   # ALFWorld's look from the start: no receptacle stands there (the intro lists them)
+            return "You are in the middle of a room. Looking quickly around you, you see nothing.", ""
+        names = sorted((self.name[r] for r in self.here_all()), key=_by_number)   # ALFWorld's order, not the walk's
         # (objects on the floor at a location, which ALFWorld lists after "Next to it", are none in ALFRED's scenes)
         return f"You are facing the {names[0] if len(names) == 1 else ', '.join(names[:-1]) + ', and ' + names[-1]}" \
                f". Next to it, you see nothing.", ""
@@ -261,6 +341,9 @@ class AlfworldGame(Game):
     def _middle(self) -> str:
         rec = sorted((self.name[r] for r in self.receptacles), key=_by_number)
         return f"You are in the middle of a room. Looking quickly around you, you see {listing(rec)}."
+
+    def _help(self):
+        return HELP, ""
 
     def _inventory(self):
         held = self.sim.holding()
@@ -270,7 +353,7 @@ class AlfworldGame(Game):
         o = self._obj(name)
         if o is None:
             return "", "no_such_object"
-        if o == self.here:
+        if o in self.here_all():
             return self.describe(o), ""
         if o == self.sim.holding() or self._here(o):
             return self._about(o), ""
@@ -302,34 +385,33 @@ class AlfworldGame(Game):
         self.here = state
 
     def admissible(self) -> list[str]:
-        sim, here, held = self.sim, self.here, self.sim.holding()
-        out = [f"go to {self.name[r]}" for r in self.receptacles if r != here] + ["inventory", "look"]
+        """ALFWorld's admissible commands: the actions of its PDDL domain whose preconditions hold here."""
+        sim, held, here = self.sim, self.sim.holding(), self.here_all()
+        out = [f"go to {self.name[r]}" for r in self.receptacles if r not in here] + ["help", "inventory", "look"]
         if held is not None:
             out.append(f"examine {self.name[held]}")
-        if here is not None:
-            n = self.name[here]
-            out.append(f"examine {n}")
-            if self.openable(here):
-                out.append(f"close {n}" if sim.is_("open", here) else f"open {n}")
-            # the receptacle gone to, those sharing its place (a sink's two basins), what stands open in them
-            places = [here] + sorted(r for r in sim.located_at() if r != here and r in self.receptacles)
-            places = [p for p in places if not self.openable(p) or sim.is_("open", p)]
-            things = [o for o in sim.object_ids() if sim.container(o) in places and o != held]
-            places += [o for o in things if sim.object(o).receptacle]   # a bowl, a cup: in or on them too
-            if held is None:
-                out += [f"take {self.name[o]} from {self.name[sim.container(o)]}" for o in sim.object_ids()
-                        if sim.container(o) in places and o != held]
-            elif places and places[0] == here:
-                out += [f"move {self.name[held]} to {self.name[r]}" for r in places if r != held]
-            if held is not None:
-                for action, t in APPLIANCE.items():
-                    if sim.object(here).type == t:
-                        out.append(f"{action.removesuffix('Object').lower()} {self.name[held]} with {n}")
-                if sim.object(held).type in KNIVES:
-                    out += [f"slice {self.name[o]} with {self.name[held]}" for o in things if sim.object(o).sliceable]
-            out += [f"use {self.name[o]}" for o in self.host.get(here, [])]
-            out += [f"use {self.name[o]}" for o in sim.object_ids() if sim.object(o).toggleable
-                    and sim.container(o) in places]
+        for r in here:
+            out.append(f"examine {self.name[r]}")
+            if self.openable(r):
+                out.append(f"close {self.name[r]}" if sim.is_("open", r) else f"open {self.name[r]}")
+        # the receptacles here that are open or have no door, and (a movable-receptacle task) what stands in them
+        places = [r for r in here if not self.openable(r) or sim.is_("open", r)]
+        things = [o for o in sim.object_ids() if sim.container(o) in places and o != held]
+        if self.movable_task:
+            places += [o for o in things if sim.object(o).receptacle]
+        if held is None:
+            out += [f"take {self.name[o]} from {self.name[sim.container(o)]}" for o in sim.object_ids()
+                    if sim.container(o) in places]
+        else:
+            out += [f"move {self.name[held]} to {self.name[r]}" for r in places if r != held]
+            for action, t in APPLIANCE.items():
+                out += [f"{action.removesuffix('Object').lower()} {self.name[held]} with {self.name[r]}"
+                        for r in here if sim.object(r).type == t]
+            if sim.object(held).type in KNIVES:
+                out += [f"slice {self.name[o]} with {self.name[held]}" for o in things if sim.object(o).sliceable]
+        lamps = [lamp for r in here for lamp in self.host.get(r, [])]
+        lamps += [o for o in sim.object_ids() if sim.object(o).type in LAMPS and sim.container(o) in places]
+        out += [f"use {self.name[o]}" for o in lamps]
         return sorted(set(out))
 
 

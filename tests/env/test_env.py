@@ -84,8 +84,10 @@ def test_alfworld_expert_commands_are_admissible_and_win_as_often(world, rows):
         cmds = expert_commands(env.game)
         assert any(c.startswith("open ") for c in cmds) or "Fridge" not in json.dumps(r["pddl_params"])
         obs, info = env.reset(options={"episode": i})
-        assert obs.startswith("-= Welcome to TextWorld, ALFRED! =-\n\nYou are in the middle of a room. Looking "
-                              "quickly around you, you see a ") and "\n\nYour task is to: " in obs
+        # in the middle of the room, or (a start pose at a receptacle's PDDL location, as in ALFWorld) at it
+        assert obs.startswith(("-= Welcome to TextWorld, ALFRED! =-\n\nYou are in the middle of a room. Looking "
+                               "quickly around you, you see a ", "-= Welcome to TextWorld, ALFRED! =-\n\nYou are "
+                               "facing the ")) and "\n\nYour task is to: " in obs
         for c in cmds:
             assert c in info["admissible_commands"], (r["trial_id"], c, info["admissible_commands"])
             obs, reward, term, trunc, info = env.step(c)
