@@ -172,8 +172,7 @@ class AlfworldGame(Game):
         return f"{WELCOME}\n\n{where}\n\nYour task is to: {task_text(self.episode.task_type, self.episode.pddl)}"
 
     def here_all(self) -> list[str]:
-        """The receptacles at the agent's PDDL location: the one it went to first, then those sharing that exact
-        location (rotation and horizon too)."""
+        """The receptacles at the agent's PDDL location (`loc`): the one it went to first, then the others there."""
         if self.here is None:
             return []
         k = self.loc[self.here]
