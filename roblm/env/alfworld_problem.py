@@ -9,7 +9,6 @@ from roblm.env.alfworld_dialect import LAMPS, OPENABLE, AlfworldGame, loc_key, p
 GOAL = ";; the goal: ALFWorld's goal library's, for the task type (benchmarks/alfworld_games.py fills it in)"
 # ALFWorld's action-object sets where they differ from ALFRED's (alfworld/gen/constants.py: a bowl cools)
 COOLABLE_TOO = frozenset({"Bowl"})
-SLICEABLE = frozenset({"Apple", "Bread", "Egg", "Lettuce", "Potato", "Tomato"})
 
 
 def location(key: tuple[int, int, int, int]) -> str:
@@ -23,7 +22,8 @@ def problem(game: AlfworldGame, types: ObjectTypes, goal: str = GOAL) -> str:
     used from; `goal`: the `(:goal ...)` section and the problem's closing parenthesis (ALFWorld's goal library)."""
     sim = game.sim
     recs = list(game.receptacles)
-    objects = [o for o in sim.object_ids() if o not in set(recs) and sim.present(o)]
+    fixed = set(recs)
+    objects = [o for o in sim.object_ids() if o not in fixed and sim.present(o)]
     kind = lambda o: sim.object(o).type   # noqa: E731
     where = {r: location(game.loc[r]) for r in recs}
     start = location(loc_key(sim.scene.agent))
@@ -51,7 +51,7 @@ def problem(game: AlfworldGame, types: ObjectTypes, goal: str = GOAL) -> str:
     init += [f"(coolable {n(o)})" for o in objects if has(o, "Coolable") or kind(o) in COOLABLE_TOO]
     init += [f"(toggleable {n(o)})" for o in objects if kind(o) in LAMPS]
     init += [f"(isOn {n(o)})" for o in objects if kind(o) in LAMPS and sim.is_("on", o)]
-    init += [f"(sliceable {n(o)})" for o in objects if kind(o) in SLICEABLE]
+    init += [f"(sliceable {n(o)})" for o in objects if sim.object(o).sliceable]   # what the dialect slices
     for o in objects:
         c = sim.container(o) or host.get(o)
         if c is None:
@@ -62,6 +62,5 @@ def problem(game: AlfworldGame, types: ObjectTypes, goal: str = GOAL) -> str:
         if top in where:
             init.append(f"(objectAtLocation {n(o)} {where[top]})")
     init += sorted(f"(receptacleAtLocation {n(r)} {where[r]})" for r in recs)
-    name = n(f"{game.episode.trial_id}")
-    return "\n".join([f"(define (problem plan_{name})", "(:domain alfred)", "(:objects", *head, ")", "(:init",
+    return "\n".join([f"(define (problem plan_{n(game.episode.trial_id)})", "(:domain alfred)", "(:objects", *head, ")", "(:init",
                       *init, ")", goal, ""])
