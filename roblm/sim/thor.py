@@ -393,7 +393,8 @@ class ThorSimulator(Simulator):
             args = dict(objectId=self._tid(held), receptacleObjectId=rid)
         else:
             args = dict(objectId=rid)
-        return self._do("PutObject", forceAction=self._force, placeStationary=True, **args)
+        # ALFRED's env always forces a put (thor_env.py), which lifts THOR's default receptacle-type restrictions
+        return self._do("PutObject", forceAction=True, placeStationary=True, **args)
 
     def _inside(self, oid: str) -> frozenset[str]:
         return frozenset(self.to_scene.get(t, t) for t in (self._obj(oid).get("receptacleObjectIds") or []))

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from roblm.alfred.trajectories import Pose, object_id
@@ -44,9 +45,11 @@ def _thor_object(oid: str, type_: str, pos: tuple[float, float, float], **flags)
 class StandInController:
     """ai2thor.controller.Controller's `reset` and `step`, over a staged roblm Scene."""
 
-    def __init__(self, visibility_distance: float = 1.5, grid_size: float = 0.25):
+    def __init__(self, visibility_distance: float = 1.5, grid_size: float = 0.25,
+                 fits: Callable[[str, str], bool] | None = None):
         self.visibility = visibility_distance
         self.grid = grid_size
+        self.fits = fits   # (object type, receptacle type) -> THOR's default placement rule; forceAction lifts it
         self.staged: Scene | None = None
         self.requests: list[dict] = []   # every request, as THOR would receive it
         self.steps = 0
@@ -276,6 +279,8 @@ class StandInController:
             return f"{rid} is not a receptacle"
         if r["openable"] and not r["isOpen"]:
             return f"{rid} is closed"
+        if not forceAction and self.fits and not self.fits(self.objects[self.held]["objectType"], r["objectType"]):
+            return f"{self.held} cannot be placed in {rid}"
         held, self.held = self.held, None
         self._put_into(held, rid)
         return None

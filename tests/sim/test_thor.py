@@ -73,6 +73,23 @@ def test_location_reach_forces_interactions_as_alfreds_env(plate_traj, builder):
     assert acts and all(r["forceAction"] is True for r in acts)
 
 
+def test_puts_are_forced_as_in_alfreds_env(plate_traj, builder):
+    # THOR refuses a put its default receptacle types do not allow unless forced; ALFRED's env forces every put
+    c = StandInController(fits=lambda obj, recep: False)
+    sim = ThorBackend(ThorOptions(reach="visible"), controller=c)(builder.build(plate_traj), plate_traj)
+    assert Executor(sim).run(Plan.of(plate_traj), None, plate_traj.task_type, plate_traj.pddl_params).success
+    puts = [r for r in c.requests if r["action"] == "PutObject"]
+    assert puts and all(r["forceAction"] is True for r in puts)
+    # and the stand-in does apply THOR's rule to a put that is not forced
+    last = puts[-1]["objectId"]   # the receptacle the plan put its object in last, in view from where it ends
+    held = next(o for o in c.objects if o.startswith(plate_traj.pddl_params["object_target"]))
+    assert c.step(action="PickupObject", objectId=held, forceAction=True).metadata["lastActionSuccess"]
+    c.objects[last]["isOpen"] = True
+    ev = c.step(action="PutObject", objectId=last, forceAction=False)
+    assert not ev.metadata["lastActionSuccess"] and "cannot be placed" in ev.metadata["errorMessage"]
+    assert c.step(action="PutObject", objectId=last, forceAction=True).metadata["lastActionSuccess"]
+
+
 def test_alfred_thor_api_names_the_receptacle_separately(plate_traj, builder):
     c = StandInController()
     sim = ThorBackend(ThorOptions(api="2.1"), controller=c)(builder.build(plate_traj), plate_traj)
