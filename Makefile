@@ -75,7 +75,9 @@ RAY_TESTS := tests/eval/test_ray_runner.py tests/eval/test_sweep.py tests/eval/t
 NICE_TESTS := tests/alfred tests/dataset/test_graph2nl.py tests/dataset/test_plan.py tests/sim/test_alfred_judge.py \
 	tests/sim/test_check_simulator.py tests/sim/test_goals.py tests/sim/test_navigation.py tests/sim/test_reach.py \
 	tests/sim/test_symbolic.py tests/env tests/eval/test_compare.py tests/test_digest.py tests/planners/test_lm.py \
-	tests/planners/test_structured.py
+	tests/planners/test_structured.py tests/test_cli.py tests/sim/test_failures.py tests/planners/test_file.py \
+	tests/planners/test_answers.py tests/test_layout.py tests/dataset/test_prepare.py tests/eval/test_options.py \
+	tests/test_cluster_files.py
 TEST_WORKERS ?= 2
 test: install
 	@status=0; shared=$$(mktemp -d); export ROBLM_TEST_SHARED=$$shared ROBLM_ALFRED=$(ALFRED); \
