@@ -24,7 +24,12 @@ install: $(OWN_VENV)
 	$(PY) -m pip install -q torch==2.13.0
 	@# llama-cpp-python (the JSON-schema server of the tests) builds from source once (pip caches the wheel)
 	CMAKE_ARGS="$(LLAMA_CMAKE)" CMAKE_BUILD_PARALLEL_LEVEL=$$(nproc) \
-		$(PY) -m pip install -q -c cluster/constraints.txt -e '.[test]'
+		$(PY) -m pip install -q -c cluster/constraints.txt 'llama-cpp-python[server]'
+	@# the rest (2 GB of wheels) with uv, which unpacks and compiles in parallel: the same pinned versions in under a
+	@# minute where pip takes two; pip where uv cannot (uv reads no pip.conf: an index only pip knows of)
+	$(PY) -m pip install -q -c cluster/constraints.txt uv && $(PY) -m uv pip install -q --compile-bytecode \
+		--python "$$($(PY) -c 'import sys; print(sys.executable)')" -c cluster/constraints.txt -e '.[test]' \
+		|| $(PY) -m pip install -q -c cluster/constraints.txt -e '.[test]'
 	@# xgrammar without its triton requirement (a 1 GB GPU compiler its CPU path never imports)
 	$(PY) -m pip install -q --no-deps -c cluster/constraints.txt xgrammar apache-tvm-ffi
 
