@@ -237,18 +237,23 @@ def test_fast_downward_runs_in_its_own_actor_pool(ray_head, prepared_sample, tmp
 def test_generation_actors_ask_for_the_gpus_stated(ray_head, prepared_sample, tiny_checkpoint, tmp_path):
     """--gpus-per-actor is each generation actor's request, whatever the cluster holds: more actors than the
     head's one (fake) GPU stop the job within the time-out, naming what was asked and what the cluster has (one
-    actor on that GPU runs: test_killed_simulator_actor_changes_nothing)."""
+    actor on that GPU runs: test_killed_simulator_actor_changes_nothing); a sweep of two stops the same way, in one
+    line (before issue 35's fix, Ray's GetTimeoutError came through the sweep as a traceback)."""
     import ray
-    from roblm.eval.ray_runner import ActorsNotStarted, RayOptions, run_ray
+    from roblm.eval.ray_runner import ActorsNotStarted, RayOptions, RunEntry, run_ray, schedule
+    plan = RayOptions(planner_actors=2, simulator_actors=1, gpus_per_actor=1.0, cpus_per_planner_actor=0.5,
+                      actor_start_timeout=2)
+    says = r"not ready within 2 s: asked for 2 planner actor\(s\) x \{'num_cpus': 0.5, 'num_gpus': 1.0\}.*'GPU': 1.0"
     cfg = cfg_for(prepared_sample, tiny_checkpoint, splits=("valid_seen",), max_samples=8)
+    entries = [RunEntry(cfg_for(prepared_sample, tiny_checkpoint, splits=("valid_seen",), max_samples=4, seed=s),
+                        f"s{s}", {"seed": s}) for s in (0, 1)]
     ray.init(address=ray_head["gcs"], log_to_driver=False)
     try:
         t0 = time.time()
-        with pytest.raises(ActorsNotStarted, match=r"not ready within 2 s: asked for 2 planner actor\(s\) x "
-                                               r"\{'num_cpus': 0.5, 'num_gpus': 1.0\}.*'GPU': 1.0"):
-            run_ray(cfg, tmp_path, "two-gpus", progress=False,
-                    plan=RayOptions(planner_actors=2, simulator_actors=1, gpus_per_actor=1.0,
-                                 cpus_per_planner_actor=0.5, actor_start_timeout=2))
+        with pytest.raises(ActorsNotStarted, match=says):
+            run_ray(cfg, tmp_path, "two-gpus", progress=False, plan=plan)
+        with pytest.raises(ActorsNotStarted, match=says):
+            schedule(entries, tmp_path, False, plan, "impossible", progress=False)
         assert time.time() - t0 < 60
     finally:
         ray.shutdown()
@@ -347,22 +352,3 @@ def test_kept_actors_serve_the_next_job_and_exit_when_idle(ray_head, prepared_sa
     assert bad.returncode == 2 and "--keep-actors" in bad.stderr
 
 
-def test_a_sweep_with_impossible_resources_says_so_in_one_line(ray_head, prepared_sample, tiny_checkpoint, tmp_path):
-    """As a single run does: the sweep's actors not placeable within the time-out stop it with what each pool asked
-    for and what the cluster has (before issue 35's fix, Ray's GetTimeoutError came through as a traceback)."""
-    import ray
-    from roblm.eval.ray_runner import RayOptions
-    from roblm.eval.ray_runner import ActorsNotStarted, RunEntry, schedule
-    entries = [RunEntry(cfg_for(prepared_sample, tiny_checkpoint, splits=("valid_seen",), max_samples=4, seed=s),
-                          f"s{s}", {"seed": s}) for s in (0, 1)]
-    ray.init(address=ray_head["gcs"], log_to_driver=False)
-    try:
-        t0 = time.time()
-        with pytest.raises(ActorsNotStarted, match=r"not ready within 2 s: asked for 2 planner actor\(s\) x "
-                                               r"\{'num_cpus': 0.5, 'num_gpus': 1.0\}.*'GPU': 1.0"):
-            schedule(entries, tmp_path, False, RayOptions(planner_actors=2, simulator_actors=1,
-                                                            gpus_per_actor=1.0, cpus_per_planner_actor=0.5,
-                                                            actor_start_timeout=2), "impossible", progress=False)
-        assert time.time() - t0 < 60
-    finally:
-        ray.shutdown()
