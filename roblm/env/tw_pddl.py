@@ -1,0 +1,509 @@
+"""TextWorld's PDDL games (`game.tw-pddl`: domain, grammar, problem) interpreted as TextWorld 1.7's PddlEnv plays them.
+
+The game file is the game: the domain's actions decide what applies (PDDL semantics, as Fast Downward grounds them),
+the grammar's templates and rules say every word, and the problem is the house. Nothing here knows ALFRED; the
+ALFWorld naming (`AlfredDemangler`) lives in `alfworld_files.py`. What TextWorld does that PDDL does not say, and is
+kept here on purpose (docs/agents.md, "ALFWorld's own games"):
+- the grammar's queries read TextWorld's fact set, which holds `not_p(...)` facts only where an effect deleted p;
+- a query never binds two placeholders to one object; a rule's first applicable alternative is taken;
+- admissible commands are the applicable actions' texts, sorted, without duplicates; a command that is not one of
+  them changes nothing and is answered "Nothing happens.".
+"""
+from __future__ import annotations
+
+import json
+import re
+from collections import defaultdict
+from dataclasses import dataclass, field
+from itertools import product
+
+NOTHING = "Nothing happens."
+
+
+class GameFileError(ValueError):
+    """A game file this interpreter cannot read (the message names the part)."""
+
+
+# --- PDDL ----------------------------------------------------------------------------------------------------------
+def sexprs(text: str) -> list:
+    """PDDL text as nested lists, lowercased, `;` comments dropped (Fast Downward's reader)."""
+    tokens = re.findall(r"\(|\)|[^\s()]+", "\n".join(line.split(";", 1)[0] for line in text.lower().splitlines()))
+    stack: list[list] = [[]]
+    for t in tokens:
+        if t == "(":
+            stack.append([])
+        elif t == ")":
+            if len(stack) == 1:
+                raise GameFileError("unbalanced ')' in PDDL")
+            done = stack.pop()
+            stack[-1].append(done)
+        else:
+            stack[-1].append(t)
+    if len(stack) != 1 or len(stack[0]) != 1:
+        raise GameFileError("unbalanced '(' in PDDL" if len(stack) != 1 else "PDDL text is not one expression")
+    return stack[0][0]
+
+
+def typed(items: list) -> list[tuple[str, str]]:
+    """`?a ?b - t ?c - u` -> [(a, t), (b, t), (c, u)] (untyped: object); `?` dropped."""
+    out, names = [], []
+    it = iter(items)
+    for x in it:
+        if x == "-":
+            t = next(it)
+            out += [(n, t) for n in names]
+            names = []
+        else:
+            names.append(x.lstrip("?"))
+    return out + [(n, "object") for n in names]
+
+
+@dataclass
+class Clause:
+    """One disjunct of a formula in DNF: atoms that must hold, atoms that must not, (in)equalities, extra variables
+    (hoisted `exists`)."""
+
+    pos: list[tuple] = field(default_factory=list)
+    neg: list[tuple] = field(default_factory=list)
+    eq: list[tuple] = field(default_factory=list)
+    neq: list[tuple] = field(default_factory=list)
+    extra: list[tuple[str, str]] = field(default_factory=list)
+
+    def __add__(self, other: "Clause") -> "Clause":
+        return Clause(self.pos + other.pos, self.neg + other.neg, self.eq + other.eq, self.neq + other.neq,
+                      self.extra + other.extra)
+
+
+class _Fresh:
+    def __init__(self):
+        self.n = 0
+
+    def __call__(self, name: str) -> str:
+        self.n += 1
+        return f"{name}#{self.n}"
+
+
+def dnf(f, rename: dict | None = None, negated: bool = False, fresh: _Fresh | None = None) -> list[Clause]:
+    """A precondition or goal as clauses (or of ands), `exists` hoisted with fresh names, negation pushed to atoms."""
+    rename, fresh = rename or {}, fresh or _Fresh()
+    if not f:
+        return [Clause()]
+    head = f[0] if isinstance(f[0], str) else None
+
+    def arg(x):
+        return ("?", rename.get(x[1:], x[1:])) if x.startswith("?") else ("c", x)
+
+    if head == "and" or head == "or":
+        parts = [dnf(g, rename, negated, fresh) for g in f[1:]]
+        if (head == "and") != negated:
+            out = [Clause()]
+            for p in parts:
+                out = [a + b for a in out for b in p]
+            return out
+        return [c for p in parts for c in p]
+    if head == "not":
+        return dnf(f[1], rename, not negated, fresh)
+    if head in ("exists", "forall"):
+        if (head == "forall") != negated:
+            raise GameFileError(f"'{head}' under {'not' if negated else 'a positive context'} is not supported")
+        vs = typed(f[1])
+        inner = dict(rename, **{n: fresh(n) for n, _ in vs})
+        clauses = dnf(f[2], inner, negated, fresh)
+        return [Clause(c.pos, c.neg, c.eq, c.neq, [(inner[n], t) for n, t in vs] + c.extra) for c in clauses]
+    if head == "imply":
+        return dnf(["or", ["not", f[1]], f[2]], rename, negated, fresh)
+    if head == "=":
+        lit = (arg(f[1]), arg(f[2]))
+        return [Clause(neq=[lit])] if negated else [Clause(eq=[lit])]
+    if head is None:
+        raise GameFileError(f"not a formula: {f!r}")
+    atom = (head,) + tuple(arg(x) for x in f[1:])
+    return [Clause(neg=[atom])] if negated else [Clause(pos=[atom])]
+
+
+@dataclass
+class Effect:
+    """`(when cond (and lits))` or an unconditional literal set: atoms set true, atoms set false."""
+
+    cond: list[Clause] | None
+    add: list[tuple]
+    delete: list[tuple]
+
+
+def effects(f, rename=None) -> list[Effect]:
+    rename = rename or {}
+
+    def arg(x):
+        return ("?", x[1:]) if x.startswith("?") else ("c", x)
+
+    out: list[Effect] = []
+    base = Effect(None, [], [])
+
+    def walk(g, into: Effect):
+        if not g:
+            return
+        h = g[0]
+        if h == "and":
+            for x in g[1:]:
+                walk(x, into)
+        elif h == "when":
+            e = Effect(dnf(g[1]), [], [])
+            walk(g[2], e)
+            out.append(e)
+        elif h == "not":
+            into.delete.append((g[1][0],) + tuple(arg(x) for x in g[1][1:]))
+        elif h in ("increase", "decrease", "assign"):
+            pass     # action costs: no state of the game
+        elif h == "forall":
+            raise GameFileError("'forall' effects are not supported")
+        else:
+            into.add.append((h,) + tuple(arg(x) for x in g[1:]))
+
+    walk(f, base)
+    return [base] + out
+
+
+@dataclass
+class Schema:
+    name: str
+    params: list[tuple[str, str]]
+    pre: list[Clause]
+    effects: list[Effect]
+
+
+class Domain:
+    """A PDDL domain: its types and action schemas."""
+
+    def __init__(self, text: str):
+        d = sexprs(text)
+        if not d or d[0] != "define":
+            raise GameFileError("the PDDL domain does not start with (define ...)")
+        self.types: dict[str, str] = {}
+        self.schemas: dict[str, Schema] = {}
+        self.constants: dict[str, str] = {}
+        for part in d[1:]:
+            if part[0] == ":types":
+                self.types.update({n: t for n, t in typed(part[1:])})
+            elif part[0] == ":constants":
+                self.constants.update(dict(typed(part[1:])))
+            elif part[0] == ":action":
+                k = {part[i]: part[i + 1] for i in range(2, len(part) - 1, 2)}
+                self.schemas[part[1]] = Schema(part[1], typed(k.get(":parameters", [])),
+                                               dnf(k.get(":precondition", [])), effects(k.get(":effect", [])))
+        # every type descends from `object` (Fast Downward's root type)
+        self.types.pop("object", None)
+        self._subtypes: dict[str, set[str]] = {}
+
+    def subtypes(self, t: str) -> set[str]:
+        if t in self._subtypes:
+            return self._subtypes[t]
+        self._subtypes[t] = out = self._descendants(t)
+        return out
+
+    def _descendants(self, t: str) -> set[str]:
+        if t == "object":
+            return {"object", *self.types}
+        out, frontier = {t}, [t]
+        while frontier:
+            x = frontier.pop()
+            for n, sup in self.types.items():
+                if sup == x and n not in out:
+                    out.add(n)
+                    frontier.append(n)
+        return out
+
+
+class Problem:
+    """A PDDL problem: objects with their types, the initial facts, the goal."""
+
+    def __init__(self, text: str, domain: Domain):
+        p = sexprs(text)
+        if not p or p[0] != "define":
+            raise GameFileError("the PDDL problem does not start with (define ...)")
+        self.objects: dict[str, str] = dict(domain.constants)
+        self.init: set[tuple] = set()
+        self.goal: list[Clause] = [Clause()]
+        for part in p[1:]:
+            if part[0] == ":objects":
+                self.objects.update(dict(typed(part[1:])))
+            elif part[0] == ":init":
+                for fact in part[1:]:
+                    if fact[0] == "=" or fact[0] == "not":   # numeric fluents (distances), explicit negatives
+                        continue
+                    self.init.add(tuple(fact))
+            elif part[0] == ":goal":
+                self.goal = dnf(part[1])
+        for fact in self.init:
+            for x in fact[1:]:
+                if x not in self.objects:
+                    raise GameFileError(f"the PDDL problem's :init names {x!r}, which is not one of its :objects")
+
+
+# --- the state: facts with an index per argument -------------------------------------------------------------------
+class Facts:
+    """A set of ground atoms with lookups by predicate and by (predicate, position, object)."""
+
+    __slots__ = ("by_pred", "by_arg")
+
+    def __init__(self, atoms=()):
+        self.by_pred: dict[str, set] = defaultdict(set)
+        self.by_arg: dict[tuple, set] = defaultdict(set)
+        for a in atoms:
+            self.add(a)
+
+    def add(self, atom: tuple) -> None:
+        s = self.by_pred[atom[0]]
+        if atom[1:] in s:
+            return
+        s.add(atom[1:])
+        for i, x in enumerate(atom[1:]):
+            self.by_arg[(atom[0], i, x)].add(atom[1:])
+
+    def discard(self, atom: tuple) -> None:
+        s = self.by_pred.get(atom[0])
+        if not s or atom[1:] not in s:
+            return
+        s.discard(atom[1:])
+        for i, x in enumerate(atom[1:]):
+            self.by_arg[(atom[0], i, x)].discard(atom[1:])
+
+    def __contains__(self, atom: tuple) -> bool:
+        s = self.by_pred.get(atom[0])
+        return bool(s) and atom[1:] in s
+
+    def copy(self) -> "Facts":
+        f = Facts()
+        f.by_pred = defaultdict(set, {k: set(v) for k, v in self.by_pred.items() if v})
+        f.by_arg = defaultdict(set, {k: set(v) for k, v in self.by_arg.items() if v})
+        return f
+
+    def atoms(self):
+        for p, s in self.by_pred.items():
+            for args in s:
+                yield (p,) + args
+
+
+def bindings(clause: Clause, facts: Facts, type_ok, objects_of, binding: dict):
+    """Every assignment of the clause's variables (its `extra` ones) under which it holds, extending `binding`:
+    a join over the positive atoms, smallest candidate set first; then the unbound variables over their types."""
+
+    def value(a, b):
+        return a[1] if a[0] == "c" else b.get(a[1])
+
+    def ground(atom, b):
+        return (atom[0],) + tuple(a[1] if a[0] == "c" else b[a[1]] for a in atom[1:])
+
+    def rec(b: dict, todo: list):
+        if not todo:
+            yield from finish(b)
+            return
+        best, best_set = 0, None
+        for k, atom in enumerate(todo):
+            cands = None
+            for i, a in enumerate(atom[1:]):
+                v = value(a, b)
+                if v is not None:
+                    s = facts.by_arg.get((atom[0], i, v), ())
+                    if cands is None or len(s) < len(cands):
+                        cands = s
+            if cands is None:
+                cands = facts.by_pred.get(atom[0], ())
+            if best_set is None or len(cands) < len(best_set):
+                best, best_set = k, cands
+            if not best_set:
+                return
+        atom, rest = todo[best], todo[:best] + todo[best + 1:]
+        for args in tuple(best_set):
+            if len(args) != len(atom) - 1:
+                continue
+            nb = b
+            for a, x in zip(atom[1:], args):
+                if a[0] == "c":
+                    if a[1] != x:
+                        break
+                    continue
+                have = nb.get(a[1])
+                if have is None:
+                    if nb is b:
+                        nb = dict(b)
+                    nb[a[1]] = x
+                elif have != x:
+                    break
+            else:
+                yield from rec(nb, rest)
+
+    def finish(b: dict):
+        free = [(n, t) for n, t in clause.extra if n not in b]
+        for combo in product(*(objects_of(t) for _, t in free)):
+            nb = dict(b, **{n: x for (n, _), x in zip(free, combo)}) if free else b
+            if all(type_ok(nb[n], t) for n, t in clause.extra) and check(nb):
+                yield nb
+
+    def check(b):
+        if any(ground(a, b) in facts for a in clause.neg):
+            return False
+        return (all(value(x, b) == value(y, b) for x, y in clause.eq)
+                and all(value(x, b) != value(y, b) for x, y in clause.neq))
+
+    yield from rec(binding, list(clause.pos))
+
+
+class Game:
+    """One TextWorld PDDL game: `reset()`, `step(command)`, `admissible`, `won`, as TextWorld's PddlEnv plays it."""
+
+    def __init__(self, data: dict, naming=None, source: str = "game"):
+        """`data`: a game file's JSON (`pddl_domain`, `grammar`, `pddl_problem`); `naming(ids) -> {id: name}`:
+        the names the text uses (TextWorld's own: the ids)."""
+        for key in ("pddl_domain", "grammar", "pddl_problem"):
+            if not isinstance(data.get(key), str):
+                raise GameFileError(f"{source}: no {key!r} text")
+        self.source = source
+        self.domain = Domain(data["pddl_domain"])
+        self.problem = Problem(data["pddl_problem"], self.domain)
+        from roblm.env.tw_grammar import Grammar   # the text half
+        self.grammar = Grammar(data["grammar"], source)
+        # a domain action with no template in the grammar: TextWorld fails once it applies; here, at once
+        missing = [a for a in self.domain.schemas if a not in self.grammar.actions]
+        if missing:
+            raise GameFileError(f"{source}: the grammar has no template for the domain's {', '.join(missing)}")
+        self.types = self.problem.objects
+        self._by_type: dict[str, list[str]] = {}
+        # the entities TextWorld knows: whatever some initial fact names
+        ids = sorted({x for f in self.problem.init for x in f[1:]})
+        self.names = naming(ids) if naming else {i: i for i in ids}
+        self._entities: dict = {}
+        self.reset()
+
+    def entity(self, x: str):
+        from roblm.env.tw_grammar import Entity
+        e = self._entities.get(x)
+        if e is None:
+            e = self._entities[x] = Entity(x, self.names.get(x, x))
+        return e
+
+    def objects_of(self, t: str) -> list[str]:
+        if t not in self._by_type:
+            sub = self.domain.subtypes(t)
+            self._by_type[t] = sorted(o for o, ot in self.types.items() if ot in sub)
+        return self._by_type[t]
+
+    # --- state ------------------------------------------------------------------------------------------------
+    def reset(self) -> str:
+        self.facts = Facts(self.problem.init)          # what PDDL holds true
+        self.negs: set[tuple] = set()                  # TextWorld's `not_p` facts, added by deleting effects
+        self.moves = 0
+        self._actions = None
+        self.feedback = self.grammar.derive("#intro#", self, {})
+        return self.feedback
+
+    def save(self):
+        return self.facts.copy(), set(self.negs), self.moves, self.feedback
+
+    def restore(self, snap) -> None:
+        facts, negs, self.moves, self.feedback = snap
+        self.facts, self.negs, self._actions = facts.copy(), set(negs), None
+
+    def type_ok(self, obj: str, t: str) -> bool:
+        return t == "object" or self.types.get(obj) in self.domain.subtypes(t)
+
+    def holds(self, clauses: list[Clause], binding: dict | None = None) -> bool:
+        return any(next(bindings(c, self.facts, self.type_ok, self.objects_of, dict(binding or {})), None)
+                   is not None for c in clauses)
+
+    @property
+    def won(self) -> bool:
+        return self.holds(self.problem.goal)
+
+    # --- actions ----------------------------------------------------------------------------------------------
+    def applicable(self) -> list[tuple[str, dict]]:
+        """(schema, binding) of every applicable ground action, each binding once, in schema order."""
+        out = []
+        for s in self.domain.schemas.values():
+            seen = set()
+            params = [n for n, _ in s.params]
+            for clause in s.pre:
+                c = Clause(clause.pos, clause.neg, clause.eq, clause.neq, s.params + clause.extra)
+                for b in bindings(c, self.facts, self.type_ok, self.objects_of, {}):
+                    key = tuple(b[p] for p in params)
+                    if key not in seen and self._changes(s, clause, b):
+                        seen.add(key)
+                        out.append((s.name, dict(zip(params, key))))
+        return out
+
+    def commands(self) -> list[tuple[str, str, dict]]:
+        """(command, schema, binding) for every applicable action, in the order the engine finds them."""
+        if self._actions is None:
+            self._actions = [(self.grammar.command(name, b, self), name, b) for name, b in self.applicable()]
+        return self._actions
+
+    @property
+    def admissible(self) -> list[str]:
+        return sorted({c for c, _, _ in self.commands()})
+
+    def step(self, command: str) -> str:
+        command = command.strip()
+        act = next(((n, b) for c, n, b in self.commands() if c == command), None)
+        if act is None:
+            self.feedback = NOTHING
+            return self.feedback
+        self.apply(*act)
+        self.moves += 1
+        self.feedback = self.grammar.derive(self.grammar.actions[act[0]].feedback, self, act[1], act[0])
+        return self.feedback
+
+    @staticmethod
+    def _changes(s: Schema, clause: Clause, b: dict) -> bool:
+        """Whether Fast Downward keeps the ground action as an operator: some effect left once an atom both added
+        and deleted is added, and an effect its precondition already fixes (a walk to where the agent stands) is
+        dropped. A conditional effect always stays."""
+        if len(s.effects) > 1:
+            return True
+
+        def ground(atom):
+            return (atom[0],) + tuple(x[1] if x[0] == "c" else b[x[1]] for x in atom[1:])
+
+        adds = {ground(a) for a in s.effects[0].add}
+        if adds - {ground(a) for a in clause.pos}:
+            return True
+        return bool({ground(a) for a in s.effects[0].delete} - adds - {ground(a) for a in clause.neg})
+
+    def apply(self, name: str, b: dict) -> None:
+        """PDDL semantics: every effect's condition read before any change; an atom both added and deleted stays."""
+        s = self.domain.schemas[name]
+
+        def ground(atom):
+            return (atom[0],) + tuple(x[1] if x[0] == "c" else b[x[1]] for x in atom[1:])
+
+        adds, dels = [], []
+        for e in s.effects:
+            if e.cond is None or self.holds(e.cond, b):
+                adds += [ground(a) for a in e.add]
+                dels += [ground(a) for a in e.delete]
+        added = set(adds)
+        for a in dels:
+            if a not in added:
+                self.facts.discard(a)
+                self.negs.add(a)
+        for a in adds:
+            self.facts.add(a)
+            self.negs.discard(a)
+        self._actions = None
+
+    # --- TextWorld's fact set, as its grammar's queries read it -----------------------------------------------
+    def tw_facts(self, pred: str) -> set:
+        if pred.startswith("not_"):
+            p = pred[4:]
+            return {a[1:] for a in self.negs if a[0] == p}
+        return self.facts.by_pred.get(pred, set())
+
+
+def load_game(path, naming=None) -> Game:
+    """A `game.tw-pddl` file as a Game (a file that is not one: GameFileError naming it)."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            data = json.load(f)
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise GameFileError(f"{path}: not a readable game file ({type(e).__name__}: {e})") from None
+    if not isinstance(data, dict):
+        raise GameFileError(f"{path}: not a game file (a JSON {type(data).__name__}, not an object)")
+    return Game(data, naming, str(path))
