@@ -1,7 +1,9 @@
 """ALFWorld 0.4.2's own engine on ALFWorld's own game files: transcripts to hold roblm's interpreter to, and speed.
 
   ALFWORLD_PY benchmarks/alfworld_files.py record --data DIR [--walks 20 --steps 30] [--out FILE]
-  ALFWORLD_PY benchmarks/alfworld_files.py speed --data DIR [--steps 500]
+  ALFWORLD_PY benchmarks/alfworld_files.py collect --data DIR        # its AlfredTWEnv's game lists, order of play
+  ALFWORLD_PY benchmarks/alfworld_files.py speed --data DIR          # its engine along the transcripts' commands
+  python benchmarks/alfworld_replay.py --data DIR [--alfworld-py ALFWORLD_PY]   # roblm's side: counts, speed
 
 DIR holds `json_2.1.1/<split>/<task>/<trial>/game.tw-pddl` (what `alfworld-download` installs; the shared sample:
 `tar xJf ../shared/alfworld/json_2.1.1_valid_train.tar.xz -C DIR`). Every game is played in both logics:
@@ -54,8 +56,30 @@ def gamedata(path: Path, logic: str) -> dict:
     return data
 
 
-def engine():
+def _memoize_translation() -> None:
+    """Fast Downward's PDDL-to-SAS translation, a pure function of the domain and problem texts, made once per game:
+    TextWorld repeats it at every reset (two translations, most of a reset's time). What the engine plays is the
+    same; the speed figures below time the engine unpatched."""
+    import fast_downward
+    if getattr(fast_downward.pddl2sas, "memoized", False):
+        return
+    plain, cache = fast_downward.pddl2sas, {}
+
+    def pddl2sas(domain, problem, verbose=False, optimize=False):
+        key = (domain, problem, optimize)
+        if key not in cache:
+            cache.clear() if len(cache) > 8 else None
+            cache[key] = plain(domain, problem, verbose=verbose, optimize=optimize)
+        return cache[key]
+
+    pddl2sas.memoized = True
+    fast_downward.pddl2sas = pddl2sas
+
+
+def engine(memoize: bool = False):
     """TextWorld's PDDL env as ALFWorld's AlfredTWEnv wraps it, with the planner's walkthrough asked for."""
+    if memoize:
+        _memoize_translation()
     import textworld
     from textworld.envs import PddlEnv
     from textworld.envs.wrappers import Filter
@@ -87,7 +111,7 @@ def walk(env, commands, table: dict, rng: random.Random | None = None, steps: in
 def record_game(args) -> dict:
     path, data_root, logic, walks, steps = args
     rel = str(path.relative_to(data_root))
-    env = engine()
+    env = engine(memoize=True)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         game = Path(tmp) / "game.tw-pddl"
@@ -108,52 +132,102 @@ def record_game(args) -> dict:
 
 
 def record(data: Path, walks: int, steps: int, out: Path, jobs: int) -> None:
+    """Every game in both logics, in parallel; each record appended to <out>/<logic>.partial.jsonl as it is made (a
+    stopped run resumes there), then the transcripts written whole, in the games' order."""
     import alfworld
     found = games_under(data)
     out.mkdir(parents=True, exist_ok=True)
+    done: dict[str, dict] = {logic: {} for logic in LOGICS}
     for logic in LOGICS:
-        t0 = time.perf_counter()
-        with Pool(jobs) as pool:
-            recs = []
-            for i, rec in enumerate(pool.imap(record_game, [(p, data, logic, walks, steps) for p in found])):
-                recs.append(rec)
-                if i % 10 == 0 or "error" in rec:
-                    print(f"[{logic}] {i + 1}/{len(found)} {rec['game']} {rec.get('error', '')} ({rec['seconds']} s)",
-                          flush=True)
-        doc = {"alfworld": alfworld.__version__ if hasattr(alfworld, "__version__") else "0.4.2", "logic": logic,
-               "walks": walks, "steps": steps, "games": recs, "seconds": round(time.perf_counter() - t0, 1)}
+        part = out / f"{logic}.partial.jsonl"
+        if part.exists():
+            for line in part.read_text().splitlines():
+                rec = json.loads(line)
+                done[logic][rec["game"]] = rec
+    todo = [(p, data, logic, walks, steps) for p in found for logic in LOGICS
+            if str(p.relative_to(data)) not in done[logic]]
+    t0 = time.perf_counter()
+    with Pool(jobs) as pool:
+        for i, rec in enumerate(pool.imap_unordered(record_game, todo), 1):
+            done[rec["logic"]][rec["game"]] = rec
+            with open(out / f"{rec['logic']}.partial.jsonl", "a") as f:
+                f.write(json.dumps(rec, separators=(",", ":"), ensure_ascii=False) + "\n")
+            if i % 20 == 0 or "error" in rec:
+                print(f"{i}/{len(todo)} {rec['logic']} {rec['game']} {rec.get('error', '')} "
+                      f"({time.perf_counter() - t0:.0f} s)", flush=True)
+    for logic in LOGICS:
+        recs = [done[logic][str(p.relative_to(data))] for p in found]
+        doc = {"alfworld": getattr(alfworld, "__version__", "0.4.2"), "logic": logic, "walks": walks, "steps": steps,
+               "games": recs}
         path = out / f"{logic}.json.xz"
         with lzma.open(path, "wt", preset=9 | lzma.PRESET_EXTREME) as f:
             json.dump(doc, f, separators=(",", ":"), ensure_ascii=False)
+        (out / f"{logic}.partial.jsonl").unlink()
         print(f"[{logic}] {len(recs)} games, {sum('error' in r for r in recs)} errors -> {path} "
-              f"({path.stat().st_size / 1e6:.2f} MB, {doc['seconds']} s)")
+              f"({path.stat().st_size / 1e6:.2f} MB)")
 
 
-def speed(data: Path, steps: int, max_steps: int = 50, seed: int = 0, logic: str = "file") -> dict:
-    """ALFWorld's engine on random admissible commands over the games, a new game whenever one ends: steps/s (not
-    counting resets) and ms per reset (load not counted: reset alone, as a runner resets a loaded game)."""
-    found = games_under(data)
-    env, rng = engine(), random.Random(seed)
-    n = resets = 0
-    t_reset = t_step = 0.0
-    with tempfile.TemporaryDirectory() as tmp:
-        while n < steps:
-            game = Path(tmp) / f"g{resets}.tw-pddl"
-            game.write_text(json.dumps(gamedata(found[resets % len(found)], logic)))
-            env.load(str(game))
-            t = time.perf_counter()
+def collect(data: Path, out: Path) -> None:
+    """ALFWorld's own `AlfredTWEnv.collect_game_files` over the tree (each split name pointing at the tree's one
+    folder), and the games its gym env resets to, in order, for batch sizes 1 and 3: what roblm's drop-in must give."""
+    from alfworld.agents.environment.alfred_tw_env import AlfredDemangler, AlfredInfos, AlfredTWEnv
+    import textworld
+    import textworld.gym
+    folder = str(next((data / "json_2.1.1").iterdir()))
+    config = {"env": {"type": "AlfredTWEnv", "goal_desc_human_anns_prob": 0.0, "domain_randomization": False,
+                      "task_types": [1, 2, 3, 4, 5, 6], "expert_type": "handcoded"},
+              "general": {"training_method": "dagger"}, "dagger": {"training": {"max_nb_steps_per_episode": 50}},
+              "dataset": {"data_path": folder, "eval_id_data_path": folder, "eval_ood_data_path": folder,
+                          "num_train_games": -1, "num_eval_games": -1},
+              "logic": {"domain": "unused", "grammar": "unused"}}
+    rel = lambda p: str(Path(p).relative_to(data))   # noqa: E731
+    doc = {"config": config, "data_root": str(data)}
+    for task_types in ([1, 2, 3, 4, 5, 6], [2, 6]):
+        config["env"]["task_types"] = task_types
+        env = AlfredTWEnv(config, train_eval="eval_out_of_distribution")
+        doc[f"game_files_{''.join(map(str, task_types))}"] = [rel(p) for p in env.game_files]
+    files = doc["game_files_123456"]
+    for batch in (1, 3):
+        request = textworld.EnvInfos(won=True, admissible_commands=True, extras=["gamefile"])
+        env = textworld.gym.make(textworld.gym.register_games([str(data / f) for f in files], request,
+                                                              batch_size=batch, asynchronous=False,
+                                                              max_episode_steps=50,
+                                                              wrappers=[AlfredDemangler(shuffle=False), AlfredInfos]))
+        order = []
+        for _ in range(max(3, (len(files) + 4) // batch)):
             _, infos = env.reset()
-            t_reset += time.perf_counter() - t
-            resets += 1
-            for _ in range(max_steps):
+            order += [rel(g) for g in infos["extra.gamefile"]]
+        doc[f"reset_order_batch{batch}"] = order
+        env.close()
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "collect.json").write_text(json.dumps(doc, indent=1) + "\n")
+    print(f"{len(files)} games collected; reset orders recorded -> {out / 'collect.json'}")
+
+
+def speed(data: Path, transcripts: Path, walks: int, games: int) -> dict:
+    """ALFWorld's engine, unpatched, stepping the commands of the transcripts' first `walks` walks of the first
+    `games` games: steps/s (the step calls alone) and ms per reset (a loaded game reset, as a runner resets it)."""
+    doc = json.load(lzma.open(transcripts, "rt"))
+    env = engine()
+    n, t_step, t_reset, resets = 0, 0.0, 0.0, 0
+    with tempfile.TemporaryDirectory() as tmp:
+        for k, rec in enumerate(doc["games"][:games]):
+            game = Path(tmp) / f"g{k}.tw-pddl"
+            game.write_text(json.dumps(gamedata(data / rec["game"], doc["logic"])))
+            env.load(str(game))
+            for walk in rec["walks"][:walks]:
                 t = time.perf_counter()
-                _, _, done, infos = env.step(rng.choice(infos["admissible_commands"]))
+                env.reset()
+                t_reset += time.perf_counter() - t
+                resets += 1
+                t = time.perf_counter()
+                for row in walk[1:]:
+                    env.step(row[0])
                 t_step += time.perf_counter() - t
-                n += 1
-                if done or n >= steps:
-                    break
-    res = {"engine": "ALFWorld 0.4.2 (TextWorld 1.7 PddlEnv)", "logic": logic, "games": len(found), "steps": n,
-           "episodes": resets, "steps_per_s": round(n / t_step, 2), "reset_ms": round(1000 * t_reset / resets, 1)}
+                n += len(walk) - 1
+    res = {"engine": "ALFWorld 0.4.2 (TextWorld 1.7 PddlEnv)", "logic": doc["logic"], "games": min(games, len(
+        doc["games"])), "walks_per_game": walks, "steps": n, "steps_per_s": round(n / t_step, 2),
+        "reset_ms": round(1000 * t_reset / resets, 1)}
     print(json.dumps(res))
     return res
 
@@ -167,15 +241,21 @@ def main() -> None:
     r.add_argument("--steps", type=int, default=30, help="commands per random walk")
     r.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     r.add_argument("--out", type=Path, default=OUT)
-    s = sub.add_parser("speed", help="ALFWorld's engine: random admissible steps per second, ms per reset")
+    c = sub.add_parser("collect", help="ALFWorld's AlfredTWEnv: the games it collects and the order it plays them")
+    c.add_argument("--data", type=Path, required=True)
+    c.add_argument("--out", type=Path, default=OUT)
+    s = sub.add_parser("speed", help="ALFWorld's engine along the transcripts' commands: steps/s, ms per reset")
     s.add_argument("--data", type=Path, required=True)
-    s.add_argument("--steps", type=int, default=500)
-    s.add_argument("--logic", choices=LOGICS, default="file")
+    s.add_argument("--transcripts", type=Path, default=OUT / "file.json.xz")
+    s.add_argument("--walks", type=int, default=3)
+    s.add_argument("--games", type=int, default=40)
     a = ap.parse_args()
     if a.what == "record":
         record(a.data, a.walks, a.steps, a.out, a.jobs)
+    elif a.what == "collect":
+        collect(a.data, a.out)
     else:
-        speed(a.data, a.steps, logic=a.logic)
+        speed(a.data, a.transcripts, a.walks, a.games)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,10 @@ import re
 import textwrap
 from dataclasses import dataclass
 
-from roblm.env.tw_pddl import GameFileError
+
+
+class GameFileError(ValueError):
+    """A game file this interpreter cannot read (the message names the file and the part)."""
 
 _STRING = r'"(?:[^"\\]|\\.)*"'
 _BLOCK = r'"""(.*?)"""'
@@ -200,7 +203,10 @@ def assignments(q: tuple, mapping: dict, game) -> list[dict]:
             return
         pred, phs = q[depth]
         subs = [game.domain.subtypes(t) for _, t in phs]
-        for args in sorted(game.tw_facts(pred)):
+        # the facts with a bound argument (an index), else all of them: sorted, the order TextWorld reads them in
+        bound = next(((k, m[ph][0]) for k, ph in enumerate(phs) if ph in m), None)
+        facts = game.tw_facts(pred) if bound is None else game.tw_facts(pred, *bound)
+        for args in sorted(facts):
             if len(args) != len(phs) or any(types.get(x) not in s for x, s in zip(args, subs)):
                 continue
             new = []
@@ -279,8 +285,34 @@ class Grammar:
             self._parsed[start] = symbols(start, f"{self.source}: {start!r}")
         return self._parsed[start]
 
+    def reads(self, start: str) -> set[str]:
+        """Every predicate the derivation of `start` may query (its rules' conditions, lists, nested rules)."""
+        seen, preds = set(), set()
+
+        def walk(syms):
+            for sym in syms:
+                if sym[0] == "N" and sym[1] not in seen:
+                    seen.add(sym[1])
+                    for cond, rhs in self.rules.get(sym[1], ()):
+                        preds.update(p for p, _ in cond or ())
+                        walk(rhs)
+                elif sym[0] == "C":
+                    preds.update(p for p, _ in sym[2] or ())
+                    walk([sym[1]])
+                elif sym[0] == "L":
+                    walk([sym[1]])
+                    walk([("N", "list_empty"), ("N", "list_separator"), ("N", "list_last_separator")])
+
+        walk(self.parsed(start))
+        return preds
+
     def command(self, name: str, binding: dict, game) -> str:
-        """An applicable action's command: its template derived with the action's binding."""
+        """An applicable action's command: its template derived with the action's binding (a template of text and
+        `{expressions}` alone, as most are, read straight off its symbols: the same text)."""
+        syms = self.parsed(self.actions[name].template)
+        if all(x[0] == "T" or x[0] == "C" and x[1][0] == "E" and x[2] is None for x in syms):
+            variables = {p: game.entity(x) for p, x in binding.items()}
+            return "".join(x[1] if x[0] == "T" else str(evaluate(x[1][1], variables)) for x in syms)
         return self.derive(self.actions[name].template, game, binding, name)
 
     def derive(self, start: str, game, binding: dict, schema: str | None = None) -> str:

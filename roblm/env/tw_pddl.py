@@ -17,11 +17,9 @@ from collections import defaultdict
 from dataclasses import dataclass, field
 from itertools import product
 
+from roblm.env.tw_grammar import Entity, GameFileError, Grammar
+
 NOTHING = "Nothing happens."
-
-
-class GameFileError(ValueError):
-    """A game file this interpreter cannot read (the message names the part)."""
 
 
 # --- PDDL ----------------------------------------------------------------------------------------------------------
@@ -181,11 +179,14 @@ class Domain:
         self.types: dict[str, str] = {}
         self.schemas: dict[str, Schema] = {}
         self.constants: dict[str, str] = {}
+        self.predicates: dict[str, list[str]] = {}
         for part in d[1:]:
             if part[0] == ":types":
                 self.types.update({n: t for n, t in typed(part[1:])})
             elif part[0] == ":constants":
                 self.constants.update(dict(typed(part[1:])))
+            elif part[0] == ":predicates":
+                self.predicates.update({p[0]: [t for _, t in typed(p[1:])] for p in part[1:] if p})
             elif part[0] == ":action":
                 k = {part[i]: part[i + 1] for i in range(2, len(part) - 1, 2)}
                 self.schemas[part[1]] = Schema(part[1], typed(k.get(":parameters", [])),
@@ -193,6 +194,22 @@ class Domain:
         # every type descends from `object` (Fast Downward's root type)
         self.types.pop("object", None)
         self._subtypes: dict[str, set[str]] = {}
+
+    def named_objects(self) -> dict[str, str]:
+        """The objects the actions name (`SinkType` in a precondition), with the type their predicate gives them."""
+        out: dict[str, str] = {}
+
+        def atoms(clauses):
+            for c in clauses:
+                yield from c.pos + c.neg
+
+        for s in self.schemas.values():
+            for atom in [*atoms(s.pre), *(a for e in s.effects for a in e.add + e.delete + list(atoms(e.cond or [])))]:
+                types = self.predicates.get(atom[0], [])
+                for k, (kind, x) in enumerate(atom[1:]):
+                    if kind == "c":
+                        out.setdefault(x, types[k] if k < len(types) else "object")
+        return out
 
     def subtypes(self, t: str) -> set[str]:
         if t in self._subtypes:
@@ -348,6 +365,100 @@ def bindings(clause: Clause, facts: Facts, type_ok, objects_of, binding: dict):
     yield from rec(binding, list(clause.pos))
 
 
+class JoinPlan:
+    """A clause's join over the facts, ordered once (the action schemas' hot path): each step a lookup of one atom's
+    facts by an argument already bound, or a membership test once all are; variables held by index."""
+
+    def __init__(self, clause: Clause, params: list[tuple[str, str]], facts: Facts, objects_of, typed_set):
+        self.names = names = [n for n, _ in params] + [n for n, _ in clause.extra if n not in dict(params)]
+        types = dict(params) | dict(clause.extra)
+        self.n_params, self.n = len(params), len(names)
+        idx = {v: i for i, v in enumerate(names)}
+
+        def src(a):
+            return ("c", a[1]) if a[0] == "c" else ("v", idx[a[1]])
+
+        def size(pred, pos=None):
+            n = len(facts.by_pred.get(pred, ()))
+            if pos is None:
+                return n
+            distinct = len({args[pos] for args in facts.by_pred.get(pred, ()) if pos < len(args)}) or 1
+            return n / distinct
+
+        bound: set[int] = set()
+        todo, self.steps = list(clause.pos), []
+        while todo:
+            def cost(atom):
+                srcs = [src(a) for a in atom[1:]]
+                free = [k for k, (kind, v) in enumerate(srcs) if kind == "v" and v not in bound]
+                if not free:
+                    return (-1, 0)
+                keyed = [k for k, (kind, v) in enumerate(srcs) if kind == "c" or v in bound]
+                return (0, min((size(atom[0], k) for k in keyed), default=size(atom[0])))
+            atom = min(todo, key=cost)
+            todo.remove(atom)
+            srcs = [src(a) for a in atom[1:]]
+            known = [(k, sv) for k, sv in enumerate(srcs) if sv[0] == "c" or sv[1] in bound]
+            new = []
+            for k, (kind, v) in enumerate(srcs):
+                if kind == "v" and v not in bound and v not in [x for _, x in new]:
+                    new.append((k, v))
+                elif kind == "v" and v in [x for _, x in new]:
+                    known.append((k, ("v", v)))     # a variable twice in one atom: the second must agree
+            if not new:
+                self.steps.append(("test", atom[0], tuple(srcs)))
+            else:
+                key = known[0] if known and known[0][1][0] == "c" or (known and known[0][1][1] in bound) else None
+                checks = tuple(kv for kv in known if kv is not key)
+                self.steps.append(("join", atom[0], len(srcs), key, checks, tuple(new)))
+                bound.update(v for _, v in new)
+        self.free = [(i, objects_of(types[n])) for n, i in idx.items() if i not in bound]
+        # typed variables bound by a join are checked against their type's objects
+        self.typed = [(idx[n], typed_set(t)) for n, t in types.items() if t != "object" and idx[n] in bound]
+        self.neg = [(a[0], tuple(src(x) for x in a[1:])) for a in clause.neg]
+        self.eq = [(src(x), src(y)) for x, y in clause.eq]
+        self.neq = [(src(x), src(y)) for x, y in clause.neq]
+
+    def run(self, facts: Facts):
+        """The values of every binding (`names`, the parameters first) under which the clause holds."""
+        vals = [None] * self.n
+        steps, by_pred, by_arg = self.steps, facts.by_pred, facts.by_arg
+
+        def val(sv):
+            return sv[1] if sv[0] == "c" else vals[sv[1]]
+
+        def rec(k):
+            if k == len(steps):
+                yield from self._finish(vals, facts, val)
+                return
+            step = steps[k]
+            if step[0] == "test":
+                if tuple(val(sv) for sv in step[2]) in by_pred.get(step[1], ()):
+                    yield from rec(k + 1)
+                return
+            _, pred, arity, key, checks, new = step
+            cands = by_pred.get(pred, ()) if key is None else by_arg.get((pred, key[0], val(key[1])), ())
+            for args in tuple(cands):
+                if len(args) != arity or any(args[p] != val(sv) for p, sv in checks):
+                    continue
+                for p, i in new:
+                    vals[i] = args[p]
+                yield from rec(k + 1)
+
+        yield from rec(0)
+
+    def _finish(self, vals, facts, val):
+        for combo in product(*(objs for _, objs in self.free)):
+            for (i, _), x in zip(self.free, combo):
+                vals[i] = x
+            if any(vals[i] not in objs for i, objs in self.typed):
+                continue
+            if any((p,) + tuple(val(sv) for sv in srcs) in facts for p, srcs in self.neg):
+                continue
+            if all(val(x) == val(y) for x, y in self.eq) and all(val(x) != val(y) for x, y in self.neq):
+                yield tuple(vals)
+
+
 class Game:
     """One TextWorld PDDL game: `reset()`, `step(command)`, `admissible`, `won`, as TextWorld's PddlEnv plays it."""
 
@@ -358,9 +469,14 @@ class Game:
             if not isinstance(data.get(key), str):
                 raise GameFileError(f"{source}: no {key!r} text")
         self.source = source
-        self.domain = Domain(data["pddl_domain"])
-        self.problem = Problem(data["pddl_problem"], self.domain)
-        from roblm.env.tw_grammar import Grammar   # the text half
+        try:
+            self.domain = Domain(data["pddl_domain"])
+        except GameFileError as e:
+            raise GameFileError(f"{source}: pddl_domain: {e}") from None
+        try:
+            self.problem = Problem(data["pddl_problem"], self.domain)
+        except GameFileError as e:
+            raise GameFileError(f"{source}: pddl_problem: {e}") from None
         self.grammar = Grammar(data["grammar"], source)
         # a domain action with no template in the grammar: TextWorld fails once it applies; here, at once
         missing = [a for a in self.domain.schemas if a not in self.grammar.actions]
@@ -372,10 +488,22 @@ class Game:
         ids = sorted({x for f in self.problem.init for x in f[1:]})
         self.names = naming(ids) if naming else {i: i for i in ids}
         self._entities: dict = {}
+        # what can change (a predicate some effect sets), and what each part of the game reads of it: the caches of
+        # applicable actions, of the goal and of command texts are keyed by exactly that
+        fluent = {a[0] for s in self.domain.schemas.values() for e in s.effects for a in e.add + e.delete}
+        self._reads = {n: sorted({a[0] for c in s.pre for a in c.pos + c.neg} & fluent)
+                       for n, s in self.domain.schemas.items()}
+        self._goal_reads = sorted({a[0] for c in self.problem.goal for a in c.pos + c.neg} & fluent)
+        self._static_templates = {n for n, a in self.grammar.actions.items()
+                                  if not {p.removeprefix("not_") for p in self.grammar.reads(a.template)} & fluent}
+        self._app_cache: dict[str, dict] = {n: {} for n in self.domain.schemas}
+        self._won_cache: dict = {}
+        self._cmd_cache: dict = {}
+        self._plans: dict = {}
+        self._typed: dict = {}
         self.reset()
 
     def entity(self, x: str):
-        from roblm.env.tw_grammar import Entity
         e = self._entities.get(x)
         if e is None:
             e = self._entities[x] = Entity(x, self.names.get(x, x))
@@ -390,18 +518,43 @@ class Game:
     # --- state ------------------------------------------------------------------------------------------------
     def reset(self) -> str:
         self.facts = Facts(self.problem.init)          # what PDDL holds true
-        self.negs: set[tuple] = set()                  # TextWorld's `not_p` facts, added by deleting effects
+        self.negs = Facts()                            # TextWorld's `not_p` facts, added by deleting effects
         self.moves = 0
-        self._actions = None
+        self._changed()
         self.feedback = self.grammar.derive("#intro#", self, {})
         return self.feedback
 
     def save(self):
-        return self.facts.copy(), set(self.negs), self.moves, self.feedback
+        return self.facts.copy(), self.negs.copy(), self.moves, self.feedback
 
     def restore(self, snap) -> None:
         facts, negs, self.moves, self.feedback = snap
-        self.facts, self.negs, self._actions = facts.copy(), set(negs), None
+        self.facts, self.negs = facts.copy(), negs.copy()
+        self._changed()
+
+    def _changed(self, preds=None) -> None:
+        """Forget what was read of these predicates (all: None); caches keyed by their content stay."""
+        self._actions = None
+        if preds is None:
+            self._frozen = {}
+        else:
+            for p in preds:
+                self._frozen.pop(p, None)
+
+    def frozen(self, preds) -> tuple:
+        """The current facts of these predicates, as a key (what an action's applicability or the goal reads)."""
+        out = []
+        for p in preds:
+            f = self._frozen.get(p)
+            if f is None:
+                f = self._frozen[p] = frozenset(self.facts.by_pred.get(p, ()))
+            out.append(f)
+        return tuple(out)
+
+    def typed_set(self, t: str) -> frozenset:
+        if t not in self._typed:
+            self._typed[t] = frozenset(self.objects_of(t))
+        return self._typed[t]
 
     def type_ok(self, obj: str, t: str) -> bool:
         return t == "object" or self.types.get(obj) in self.domain.subtypes(t)
@@ -412,28 +565,58 @@ class Game:
 
     @property
     def won(self) -> bool:
-        return self.holds(self.problem.goal)
+        key = self.frozen(self._goal_reads)
+        if key not in self._won_cache:
+            if len(self._won_cache) > 4096:
+                self._won_cache.clear()
+            self._won_cache[key] = self.holds(self.problem.goal)
+        return self._won_cache[key]
 
     # --- actions ----------------------------------------------------------------------------------------------
     def applicable(self) -> list[tuple[str, dict]]:
         """(schema, binding) of every applicable ground action, each binding once, in schema order."""
         out = []
         for s in self.domain.schemas.values():
-            seen = set()
-            params = [n for n, _ in s.params]
-            for clause in s.pre:
-                c = Clause(clause.pos, clause.neg, clause.eq, clause.neq, s.params + clause.extra)
-                for b in bindings(c, self.facts, self.type_ok, self.objects_of, {}):
-                    key = tuple(b[p] for p in params)
-                    if key not in seen and self._changes(s, clause, b):
-                        seen.add(key)
-                        out.append((s.name, dict(zip(params, key))))
+            cache = self._app_cache[s.name]
+            key = self.frozen(self._reads[s.name])
+            found = cache.get(key)
+            if found is None:
+                if len(cache) > 4096:
+                    cache.clear()
+                found = cache[key] = self._ground(s)
+            out += found
         return out
+
+    def _ground(self, s: Schema) -> list[tuple[str, dict]]:
+        out, seen = [], set()
+        params = [n for n, _ in s.params]
+        plans = self._plans.get(s.name)
+        if plans is None:
+            plans = self._plans[s.name] = [(c, JoinPlan(c, s.params, self.facts, self.objects_of, self.typed_set))
+                                           for c in s.pre]
+        n = len(params)
+        for clause, plan in plans:
+            for vals in plan.run(self.facts):
+                key = vals[:n]
+                if key not in seen and self._changes(s, clause, dict(zip(plan.names, vals))):
+                    seen.add(key)
+                    out.append((s.name, dict(zip(params, key))))
+        return out
+
+    def command(self, name: str, b: dict) -> str:
+        """An applicable action's command (its template's text; kept where the template reads no fluent)."""
+        if name not in self._static_templates:
+            return self.grammar.command(name, b, self)
+        key = (name, tuple(b.values()))
+        text = self._cmd_cache.get(key)
+        if text is None:
+            text = self._cmd_cache[key] = self.grammar.command(name, b, self)
+        return text
 
     def commands(self) -> list[tuple[str, str, dict]]:
         """(command, schema, binding) for every applicable action, in the order the engine finds them."""
         if self._actions is None:
-            self._actions = [(self.grammar.command(name, b, self), name, b) for name, b in self.applicable()]
+            self._actions = [(self.command(name, b), name, b) for name, b in self.applicable()]
         return self._actions
 
     @property
@@ -487,14 +670,15 @@ class Game:
         for a in adds:
             self.facts.add(a)
             self.negs.discard(a)
-        self._actions = None
+        self._changed({a[0] for a in adds} | {a[0] for a in dels})
 
     # --- TextWorld's fact set, as its grammar's queries read it -----------------------------------------------
-    def tw_facts(self, pred: str) -> set:
-        if pred.startswith("not_"):
-            p = pred[4:]
-            return {a[1:] for a in self.negs if a[0] == p}
-        return self.facts.by_pred.get(pred, set())
+    def tw_facts(self, pred: str, pos: int | None = None, value: str | None = None):
+        """The facts of a predicate (`not_p`: p's deleted ones), or those with `value` at argument `pos`."""
+        facts, p = (self.negs, pred[4:]) if pred.startswith("not_") else (self.facts, pred)
+        if pos is None:
+            return facts.by_pred.get(p, ())
+        return facts.by_arg.get((p, pos, value), ())
 
 
 def load_game(path, naming=None) -> Game:

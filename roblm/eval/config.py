@@ -86,6 +86,8 @@ class EvalConfig:
     max_steps: int = 50                   # --loop step: actions per episode
     agent_template: str = "plain"         # --loop step --planner llm: plain or react
     agent_turns: int = 0                  # --loop step --planner llm: the last N turns in the prompt (0: all)
+    alfworld_data: str | None = None      # --loop step --dialect alfworld: ALFWorld's game files (json_2.1.1/)
+    alfworld_logic: str = "file"          # --alfworld-data: the file's own logic or ALFWorld 0.4.2's
 
     def __post_init__(self):
         """Choices, ranges and paths (made absolute, so a Ray job's copy of the working dir finds them)."""
@@ -127,6 +129,10 @@ class EvalConfig:
         self.splits = tuple(self.splits)
         self.alfred = absolute(self.alfred, "--alfred") if self.alfred else None
         self.layouts = absolute(self.layouts, "--layouts") if self.layouts else None
+        if self.alfworld_data:
+            self._check_alfworld()
+            self._check_planner()
+            return
         if not self.layouts and (self.simulate or self.planner == "fd" or self.use_ids or self.per_trajectory):
             raise OptionError("--layouts: the scenes need ALFRED's layouts folder (default: <alfred>/layouts)")
         self.data = absolute(self.data, "--data") if self.data else None
@@ -184,6 +190,21 @@ class EvalConfig:
             raise OptionError("--loop step: an agent chooses each action itself (--candidates K proposes K actions a "
                               "turn, the first that applies is kept); --select, --replan, --greedy-first and "
                               "--use-ids are for --loop plan")
+
+    def _check_alfworld(self) -> None:
+        """--alfworld-data: ALFWorld's own games, each split a folder of json_2.1.1/ holding game files."""
+        if self.loop != "step" or self.dialect != "alfworld":
+            raise OptionError("--alfworld-data: ALFWorld's games are played step by step: --loop step --dialect alfworld")
+        if self.alfworld_logic not in ("file", "0.4.2"):
+            raise OptionError(f"--alfworld-logic {self.alfworld_logic!r}: one of file, 0.4.2")
+        self.alfworld_data = absolute(self.alfworld_data, "--alfworld-data")
+        for split in self.splits:
+            folder = Path(self.alfworld_data) / "json_2.1.1" / split
+            if not folder.is_dir():
+                have = sorted(p.name for p in (Path(self.alfworld_data) / "json_2.1.1").glob("*") if p.is_dir())
+                raise OptionError(f"--alfworld-data: {folder} is not a folder (--splits {split!r}; there: "
+                                  f"{', '.join(have) or 'no json_2.1.1/ folders'})")
+        self.data = self.alfred = self.layouts = None
 
     def _check_planner(self) -> None:
         """The planner exists and accepts its options (a user's class is imported here, before any work)."""
@@ -248,6 +269,8 @@ class EvalConfig:
         for k in ("data", "alfred", "layouts", "checkpoint", "ensemble", "object_types", "fd_domain", "planner_timeout",
                   "plans", "llm"):
             d.pop(k)
+        for k in ("alfworld_data", "alfworld_logic"):   # (absent where unused: earlier hashes stay as they were)
+            d.pop(k)
         if self.loop == "plan":   # (absent for plans: earlier hashes stay as they were)
             for k in ("loop", "dialect", "max_steps", "agent_template", "agent_turns"):
                 d.pop(k)
@@ -266,7 +289,12 @@ class EvalConfig:
         d["checkpoint_digest"] = digest(self.checkpoint) if self.checkpoint else None
         if self.ensemble:   # (absent without one: single-checkpoint hashes stay as they were)
             d["ensemble_digests"] = [digest(c) for c in self.ensemble]
-        if self.data:
+        if self.alfworld_data:   # the games by their files' content, not their folder's path
+            d["alfworld_logic"] = self.alfworld_logic
+            d["data_digest"] = content_digest(self.alfworld_data, [f"json_2.1.1/{s}/*/*/game.tw-pddl" for s in
+                                                                   self.splits] + [f"json_2.1.1/{s}/*/*/traj_data.json"
+                                                                                   for s in self.splits])
+        elif self.data:
             d["data_digest"] = content_digest(storage.local(self.data), [f"{s}.parquet" for s in self.splits] + [
                 "evidence.json"] + [f"trajectories/{s}.jsonl.gz" for s in self.splits])
         else:

@@ -13,6 +13,21 @@ from roblm.sim.grounding import where
 
 COUNTED = ("prompt_tokens", "completion_tokens", "llm_retries", "llm_cache_hits")
 
+def pose(env) -> list | None:
+    """Where the agent stands in roblm's simulator (an ALFWorld game file has no metric pose: None)."""
+    sim = getattr(env.game, "sim", None)
+    return list(where(sim)) if sim is not None else None
+
+
+def counters(env) -> tuple:
+    """Low-level actions and metres walked in roblm's simulator (None, None in an ALFWorld game file)."""
+    sim = getattr(env.game, "sim", None)
+    if sim is None:
+        return None, None
+    low, path = sim.counters()
+    return low, round(path, 3)
+
+
 def env_options(cfg) -> EnvOptions:
     """The environment a run's episodes are played in (its reach, goal rules, context, step limit)."""
     return EnvOptions(cfg.dialect, cfg.reach, cfg.max_steps, cfg.context, cfg.symbols, cfg.goal_rules,
@@ -26,7 +41,11 @@ class Episodes:
         self.cfg, self.rows = cfg, rows
         opts = env_options(cfg)
         eps = [episode_of(r, opts) for r in rows]
-        self.envs = [TextEnv(world, options=opts, episodes=[e]) for e in eps]
+        if cfg.alfworld_data:   # ALFWorld's own game files
+            from roblm.env.alfworld_files import GameEnv
+            self.envs = [GameEnv(r["gamefile"], cfg.alfworld_logic, cfg.max_steps) for r in rows]
+        else:
+            self.envs = [TextEnv(world, options=opts, episodes=[e]) for e in eps]
         self.histories: list[History | None] = []
         self.traces: list[list[dict]] = [[] for _ in rows]
         self.ends: list[dict] = [{} for _ in rows]
@@ -45,7 +64,7 @@ class Episodes:
                 self.histories.append(None)
                 continue
             self.sim_s[k] += time.perf_counter() - t0
-            self.start[k] = list(where(env.game.sim))
+            self.start[k] = pose(env)
             self.histories.append(History(e.key, opts.dialect, e.goal, [obs], admissible=info["admissible_commands"],
                                           plan=e.plan))
 
@@ -80,7 +99,7 @@ class Episodes:
             self.traces[k].append({"action": a.text, "thought": a.thought, "read": info["action_read"],
                                    "ok": info["action_ok"], "reason": info["action_reason"], "observation": obs,
                                    "candidates": tried, "goal_satisfied": info["goal_conditions"][0],
-                                   "pose": list(where(env.game.sim))})
+                                   "pose": pose(env)})
             if term or trunc:
                 self.ends[k] = {"stop_reason": info["stop_reason"], "info": info}
 
@@ -127,7 +146,7 @@ class Episodes:
                     "failure_reason": "" if won else end.get("stop_reason", "goal_not_reached"),
                     # (an episode is not a plan: its class is whether the goal was reached)
                     "failure_class": "none" if won else "goal_unmet",
-                    "low_actions": env.game.sim.counters()[0], "path_m": round(env.game.sim.counters()[1], 3),
+                    "low_actions": counters(env)[0], "path_m": counters(env)[1],
                     "gen_seconds": self.agent_s[k], "sim_seconds": self.sim_s[k], "trace": trace,
                     "start_pose": self.start[k]}
             out.append(row)

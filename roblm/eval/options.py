@@ -92,6 +92,14 @@ class LoopOptions:
                               "carried out), or a text file holding your own instructions (the system message)")
     agent_turns: int = opt(0, "--loop step --planner llm: the prompt holds the first observation and the last N "
                            "turns (a model's context is finite); 0: every turn")
+    alfworld_data: str = opt("", "--loop step --dialect alfworld: a folder holding ALFWorld's json_2.1.1/ (what "
+                             "alfworld-download installs, $ALFWORLD_DATA): its game files are the episodes, one row "
+                             "per game, the games ALFWorld's AlfredTWEnv collects; --splits are folders of json_2.1.1/ "
+                             "(valid_seen: ALFWorld's eval_in_distribution, valid_unseen: eval_out_of_distribution); "
+                             "--data and --alfred are not read")
+    alfworld_logic: str = opt("file", "--alfworld-data: each game in its file's own logic (file: what ALFWorld's "
+                              "AlfredTWEnv plays) or in ALFWorld 0.4.2's (0.4.2: `move X to Y`, `help`)",
+                              choices=("file", "0.4.2"))
 
 
 @dataclass
@@ -269,7 +277,8 @@ def eval_config(o: Options) -> EvalConfig:
         per_trajectory=c.per_trajectory, simulate=c.simulate, seed=d.seed, simulator=c.simulator, reach=c.reach,
         goal_rules=c.goal_rules, thor=o.thor if c.simulator == "thor" else {}, shard_size=c.shard_size,
         max_samples=c.max_samples or None, loop=lp.loop, dialect=lp.dialect, max_steps=lp.max_steps,
-        agent_template=lp.agent_template, agent_turns=lp.agent_turns)
+        agent_template=lp.agent_template, agent_turns=lp.agent_turns, alfworld_data=lp.alfworld_data or None,
+        alfworld_logic=lp.alfworld_logic)
 
 
 def add_option_groups(ap, job: bool = True) -> None:

@@ -53,6 +53,11 @@ def sample_contexts(cfg: EvalConfig) -> tuple[str, ...] | None:
 
 def plan_shards(cfg: EvalConfig, world: World | None = None) -> list[tuple[str, list[dict]]]:
     """Deterministic shards `<split>-<k>` of the samples (annotations, or trajectories with `per_trajectory`)."""
+    if cfg.alfworld_data:   # ALFWorld's game files: a row per game
+        from roblm.env.alfworld_files import game_rows
+        samples = {s: game_rows(cfg.alfworld_data, s)[:cfg.max_samples or None] for s in cfg.splits}
+        return [(f"{split}-{k // cfg.shard_size:04d}", rows[k:k + cfg.shard_size])
+                for split, rows in samples.items() for k in range(0, len(rows), cfg.shard_size)]
     if cfg.per_trajectory and world is None:
         world = world_for(cfg)
     samples = load_samples(cfg.data, cfg.splits, cfg.max_samples, world if cfg.per_trajectory else None,

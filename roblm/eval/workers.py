@@ -26,7 +26,10 @@ class _Memory:
         return peak_rss_mb()
 
 
-def world_for(cfg) -> World:
+def world_for(cfg) -> World | None:
+    """ALFRED's trajectories and scenes of the run (none for ALFWorld's game files, which hold their own)."""
+    if getattr(cfg, "alfworld_data", None):
+        return None
     return World(cfg.alfred, cfg.layouts, cfg.data, cfg.splits, cfg.object_types)
 
 
@@ -40,6 +43,11 @@ def kind_class(cfg):
 
 def needs_world(cfg) -> bool:
     return kind_class(cfg).needs_world(cfg)
+
+
+def wants_world(cfg) -> bool:
+    """A simulation worker reads ALFRED's scenes (`world_for`)."""
+    return cfg.simulate or (inline(cfg) and needs_world(cfg))
 
 
 def inline(cfg) -> bool:
@@ -109,7 +117,7 @@ class SimulationWorker(_Memory):
     def __init__(self, cfg, world: World | None = None):
         self.started = time.time()
         self.cfg = cfg
-        self.world = world or (world_for(cfg) if cfg.simulate or (inline(cfg) and needs_world(cfg)) else None)
+        self.world = world or (world_for(cfg) if wants_world(cfg) else None)
         self.backend = SymbolicBackend(cfg.reach)
         self._planner = None
         if cfg.simulator == "thor":   # starts THOR once per actor; ThorUnavailable names the cause if it cannot
@@ -314,8 +322,7 @@ class SweepWorker(_Memory):
                 if self.kind == "planner":
                     self.workers[key] = PlannerWorker(cfg, self.threads, self._world(cfg) if needs_world(cfg) else None)
                 else:
-                    wants = cfg.simulate or (inline(cfg) and needs_world(cfg))
-                    self.workers[key] = SimulationWorker(cfg, self._world(cfg) if wants else None)
+                    self.workers[key] = SimulationWorker(cfg, self._world(cfg) if wants_world(cfg) else None)
         finally:
             self.busy -= 1
             self.last_call = time.time()

@@ -160,3 +160,56 @@ def test_step_options_are_checked_before_any_work(prepared_sample, user_agents):
     a, b = cfg_for(prepared_sample, "expert"), cfg_for(prepared_sample, "expert", max_steps=20)
     plan = EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="expert")
     assert len({a.hash(), b.hash(), plan.hash()}) == 3
+
+
+@pytest.fixture(scope="module")
+def alfworld_tree(tmp_path_factory):
+    """A json_2.1.1 tree of ALFWorld's own game files from the shared ones: 4 games as valid_seen, 3 as valid_unseen
+    (one of them a movable task ALFWorld does not play), and one game file broken in valid_unseen."""
+    import tarfile
+    from tests.conftest import ALFRED
+    src = tmp_path_factory.mktemp("alfworld_src")
+    with tarfile.open(ALFRED.parent / "alfworld" / "json_2.1.1_valid_train.tar.xz") as tar:
+        tar.extractall(src, filter="data")
+    trials = sorted((src / "json_2.1.1" / "valid_train").glob("*/*/game.tw-pddl"))
+    root = tmp_path_factory.mktemp("alfworld")
+    import shutil
+    picks = {"valid_seen": trials[0:4], "valid_unseen": trials[40:42]}
+    for split, games in picks.items():
+        for g in games:
+            shutil.copytree(g.parent, root / "json_2.1.1" / split / g.parent.parent.name / g.parent.name)
+    moved = root / "json_2.1.1" / "valid_unseen" / "pick_and_place_with_movable_recep-X-Bowl-Y-1"
+    shutil.copytree(trials[5].parent, moved / trials[5].parent.name)
+    broken = root / "json_2.1.1" / "valid_unseen" / trials[50].parent.parent.name / trials[50].parent.name
+    shutil.copytree(trials[50].parent, broken)
+    (broken / "game.tw-pddl").write_text('{"solvable": true, "grammar": "nonsense", "pddl_domain": "(", '
+                                         '"pddl_problem": ""}')
+    return root, broken / "game.tw-pddl"
+
+
+@pytest.mark.parametrize("planner", ["expert", "random"])
+def test_alfworld_game_files_one_row_per_game(alfworld_tree, planner, tmp_path):
+    """--alfworld-data: the games ALFWorld plays (the movable task skipped), one row each, `success` ALFWorld's
+    `won`; the expert (Fast Downward on the game's own PDDL) wins every game, the broken file is an error row
+    naming it; count in = count out."""
+    root, broken = alfworld_tree
+    cfg = EvalConfig(None, None, None, planner=planner, loop="step", dialect="alfworld", alfworld_data=str(root),
+                     splits=("valid_seen", "valid_unseen"), shard_size=2, max_steps=30)
+    rows = rows_of(run_local(cfg, tmp_path, planner))
+    assert rows.groupby("split").size().to_dict() == {"valid_seen": 4, "valid_unseen": 3}
+    bad = rows[rows.error.notna()]
+    assert len(bad) == 1 and str(broken) in bad.error.iloc[0] and bad.source.iloc[0].endswith("game.tw-pddl")
+    good = rows[rows.error.isna()]
+    assert good.trace.map(len).eq(good.steps).all() and good.source.str.startswith("json_2.1.1/").all()
+    if planner == "expert":
+        assert good.success.all() and (good.invalid_actions == 0).all() and set(good.stop_reason) == {"goal"}
+    else:
+        assert (good.steps <= 30).all() and good.goal.str.len().gt(0).all()
+
+
+def test_alfworld_data_options_are_checked_before_any_work(alfworld_tree, tmp_path):
+    root, _ = alfworld_tree
+    with pytest.raises(OptionError, match="--loop step --dialect alfworld"):
+        EvalConfig(None, None, None, planner="expert", loop="step", dialect="roblm", alfworld_data=str(root), splits=("valid_seen",))
+    with pytest.raises(OptionError, match="nosuch.*valid_seen, valid_unseen"):
+        EvalConfig(None, None, None, planner="expert", loop="step", dialect="alfworld", alfworld_data=str(root), splits=("nosuch",))

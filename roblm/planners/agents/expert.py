@@ -10,7 +10,8 @@ class ExpertAgent(Agent):
 
     @classmethod
     def needs_world(cls, cfg) -> bool:
-        return getattr(cfg, "dialect", "roblm") == "alfworld"   # ALFWorld's commands name the trajectory's instances
+        # ALFWorld's commands name the trajectory's instances; an ALFWorld game file names its own
+        return getattr(cfg, "dialect", "roblm") == "alfworld" and not getattr(cfg, "alfworld_data", None)
 
     def __init__(self, cfg, world=None):
         super().__init__(cfg, world)
@@ -18,7 +19,10 @@ class ExpertAgent(Agent):
 
     def _commands(self, h: History) -> list[str]:
         if h.key not in self.commands:
-            if h.dialect == "alfworld":
+            if getattr(self.cfg, "alfworld_data", None):
+                from roblm.planners.agents.game_expert import planned_commands
+                self.commands[h.key] = planned_commands(self.cfg, h.key)
+            elif h.dialect == "alfworld":
                 from roblm.env.alfworld_dialect import expert_game_commands
                 self.commands[h.key] = expert_game_commands(self.world, h.key)
             else:
