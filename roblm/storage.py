@@ -16,6 +16,18 @@ from pathlib import Path
 _SCHEME = re.compile(r"^[a-zA-Z][a-zA-Z0-9+.-]+://")
 
 
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+=@:-]*")
+
+
+def check_name(name: str, what: str) -> str:
+    """A name that becomes one folder inside another (a run's id inside --out): one path part, no `..`, no
+    separator, nothing absolute, so that what is written under it stays inside its parent."""
+    if not isinstance(name, str) or not _NAME.fullmatch(name) or ".." in name or len(name) > 200:
+        raise ValueError(f"{what} {name!r}: a name of letters, digits and . _ + = @ : - (one folder: no '/', no "
+                         f"'..', not absolute)")
+    return name
+
+
 def is_uri(path: str | os.PathLike | None) -> bool:
     """A URI with a scheme other than file:// (s3://bucket/key, gs://bucket/key, ...)."""
     return path is not None and bool(_SCHEME.match(str(path))) and not str(path).startswith("file://")

@@ -20,6 +20,16 @@ ASSETS = Path(__file__).with_name("html_assets")
 NEWER = ("failure_class", "extra_steps", "missing_steps", "start_pose", "sim_steps", "trace")
 
 
+# characters that could end or change the page's <script> block (`</script>`, `<!--<script>`: HTML's script data
+# states), or a JavaScript string's line (U+2028, U+2029): as JSON escapes, which decode to the same text
+_UNSAFE = {ord("<"): "\\u003c", ord(">"): "\\u003e", ord("&"): "\\u0026", 0x2028: "\\u2028", 0x2029: "\\u2029"}
+
+
+def embedded_json(data) -> str:
+    """Data as JSON that no string in it can break out of, inside a page's <script> element."""
+    return json.dumps(data, separators=(",", ":"), default=str, allow_nan=False).translate(_UNSAFE)
+
+
 def _plan(text) -> Plan:
     return parse_plan(text).plan if isinstance(text, str) else Plan(())
 
@@ -127,7 +137,7 @@ def write_html(runs: dict[str, pd.DataFrame], run_dirs: list[str], tables: list[
     data = {"runs": [{"label": label, "dir": d} for label, d in zip(runs, run_dirs)], "samples": samples,
             "contexts": list(contexts), "floor_plans": floor_plans,
             "classes": list(FAILURE_CLASSES) + ["unknown"], "descriptions": DESCRIPTIONS}
-    blob = json.dumps(data, separators=(",", ":"), default=str, allow_nan=False).replace("</", "<\\/")
+    blob = embedded_json(data)
     body = "".join(f"<h3>{html.escape(t)}</h3>" + df.to_html(index=False, float_format=lambda v: f"{v:.3f}",
                                                              na_rep="-", border=0, classes="tbl")
                    for t, df in tables)

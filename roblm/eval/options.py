@@ -161,6 +161,11 @@ class JobOptions:
                      "indexes them (docs/sweeps.md)")
 
     def __post_init__(self):
+        if self.run_id:
+            try:
+                storage.check_name(self.run_id, "--run-id")
+            except ValueError as e:
+                raise OptionError(str(e)) from None
         if not 0 <= self.max_error_rate <= 1:
             raise OptionError(f"--max-error-rate {self.max_error_rate}: a share between 0 and 1")
         if self.retry_errors and not self.resume:

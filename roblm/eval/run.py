@@ -219,6 +219,10 @@ def prepare_run(cfg: EvalConfig, out: str | Path, run_id: str | None, resume: bo
     import yaml
     h = cfg.hash()
     run_id = run_id or f"{cfg.planner}-{h}"
+    try:   # the run's folder stays inside --out whatever the id says (a planner's name can hold a ':' or '/')
+        storage.check_name(run_id, "--run-id")
+    except ValueError as e:
+        raise UserError(str(e)) from None
     run_dir = storage.join(out, run_id)
     samples = storage.join(run_dir, "samples")
     if storage.is_file(storage.join(run_dir, "config.yaml")):

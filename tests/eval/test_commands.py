@@ -166,3 +166,16 @@ def test_evaluate_without_simulation_scores_only(prepared_sample, tiny_checkpoin
     assert len(df) == 6 and not df.simulated.any() and df.success.isna().all() and df.error.isna().all()
     s = json.loads((tmp_path / "s.json").read_text())
     assert s["by_split"]["valid_seen"]["success"] is None and s["by_split"]["valid_seen"]["parsed"] is not None
+
+
+@pytest.mark.parametrize("run_id", ["../../escaped", "/abs/path", "a/b", "..", "x/../../y"])
+def test_a_run_id_cannot_leave_out(run_id, prepared_sample, tmp_path):
+    """--run-id names one folder inside --out: a path that climbs out, an absolute one or a nested one exits 2
+    naming it, and nothing is written anywhere."""
+    out = tmp_path / "deep" / "out"
+    r = subprocess.run([sys.executable, str(ROOT / "jobs" / "eval.py"), "--local", "--planner", "expert", "--data",
+                        str(prepared_sample), "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--splits",
+                        "valid_seen", "--out", str(out), "--run-id", run_id, "--no-progress"], capture_output=True,
+                       text=True, cwd=ROOT, timeout=300)
+    assert r.returncode == 2 and "--run-id" in r.stderr and "Traceback" not in r.stderr, r.stderr[-2000:]
+    assert list(tmp_path.iterdir()) == [] and not Path("/abs/path").exists()

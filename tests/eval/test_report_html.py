@@ -188,3 +188,48 @@ def test_a_step_run_pairs_with_plan_mode_and_its_page_shows_the_episode_turn_by_
         assert len(page.locator("#path").get_attribute("points").split()) >= 2
         browser.close()
     assert not errors, errors
+
+
+PAYLOADS = ("<!--<script>", "</script><script>window.pwned=1</script>", "<img src=x onerror=\"window.pwned=2\">",
+            "javascript:window.pwned=3", "\u2028\u2029&amp;<b>")
+
+
+def test_no_string_in_a_row_changes_how_the_page_parses(runs, prepared_sample, tmp_path):
+    """Answers holding HTML's script-data traps (`<!--<script>` leaves a naively embedded JSON block open to the
+    page's end), tags, handlers and line separators: every sample still listed, each payload shown as text, no
+    script of theirs run, no console error."""
+    if CHROMIUM is None:
+        assert not os.environ.get("ROBLM_REQUIRE_CHROMIUM"), "chromium is not installed"
+        pytest.skip("Debian's chromium is not installed (apt-get install chromium; .ci/run installs it)")
+    from playwright.sync_api import sync_playwright
+    plans = pd.read_json(runs["expert"].parent / "expert.jsonl", lines=True)
+    plans = plans[plans.split == "valid_seen"].reset_index(drop=True)
+    plans.loc[:len(PAYLOADS) - 1, "plan"] = [p + " " + plan for p, plan in zip(PAYLOADS, plans.plan)]
+    f = tmp_path / "hostile.jsonl"
+    plans.to_json(f, orient="records", lines=True)
+    cfg = EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="file",
+                     plans=str(f), splits=("valid_seen",))
+    run = Path(run_local(cfg, tmp_path, "hostile").out)
+    r = _roblm("report", run, "--out", tmp_path / "page", "--html")
+    assert r.returncode == 0, r.stderr
+    n = len(pd.read_parquet(run / "samples"))
+    errors = []
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=["--no-sandbox", "--disable-gpu"])
+        page = browser.new_page()
+        page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.on("dialog", lambda d: (errors.append(f"dialog {d.message}"), d.dismiss()))
+        page.goto((tmp_path / "page" / "report.html").as_uri())
+        assert page.locator("#count").inner_text() == f"{n} of {n} samples"
+        shown = []
+        for k in range(len(PAYLOADS)):
+            page.locator("#list tbody tr").nth(k).click()
+            shown.append(page.locator("#answer pre.raw").inner_text())
+            page.go_back()
+        assert page.evaluate("window.pwned") is None
+        browser.close()
+    assert errors == []
+    for payload in PAYLOADS:
+        assert any(payload.replace("\u2028", "").replace("\u2029", "") in s.replace("\u2028", "").replace(
+            "\u2029", "") for s in shown), payload
