@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from roblm.planners.llm.prompts import Prompt
+from roblm.planners.llm.options import redact_url
 
 BACKOFF_S, BACKOFF_CAP_S = 0.5, 30.0
 RETRY_AFTER_LIMIT_S = 600.0      # a server asking to wait longer than this fails the request instead
@@ -107,6 +108,7 @@ class OpenAIClient:
 
     def __init__(self, endpoint: str, model: str, api_key: str | None, timeout: float, max_retries: int):
         self.endpoint, self.model = endpoint.rstrip("/"), model
+        self.shown = redact_url(self.endpoint)   # what messages name: the URL without its credential
         self.headers = {"Authorization": f"Bearer {api_key}"} if api_key else {}
         self.timeout, self.max_retries = timeout, max_retries
         self.local = threading.local()
@@ -130,11 +132,11 @@ class OpenAIClient:
             except requests.Timeout:
                 why = f"no answer within --request-timeout {self.timeout:g} s"
             except requests.ConnectionError as e:
-                why = f"cannot connect to {self.endpoint} ({type(e).__name__})"
+                why = f"cannot connect to {self.shown} ({type(e).__name__})"
             else:
                 if r.status_code == 200:
                     return self._answer(r, prompt.api, attempt, time.perf_counter() - t0)
-                why = f"HTTP {r.status_code} from {url}: {r.text[:300]!r}"
+                why = f"HTTP {r.status_code} from {redact_url(url)}: {r.text[:300]!r}"
                 if r.status_code not in RETRIED and r.status_code < 500:   # the request is wrong: no retry mends it
                     raise LLMRequestError(why, attempt, time.perf_counter() - t0)
                 wait_for = retry_after(r.headers.get("Retry-After"))

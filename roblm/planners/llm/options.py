@@ -4,6 +4,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from urllib.parse import urlsplit, urlunsplit
 
 from roblm.options import OptionError, opt
 
@@ -14,6 +15,15 @@ APIS = ("auto", "completions", "chat")
 TEMPLATES = ("roblm", "fewshot")      # or the path of a template file
 # Settings that change how answers are fetched, never what they are: left out of the run's hash and of the cache key
 OPERATIONAL = ("endpoint", "api_key_env", "concurrency", "request_timeout", "max_retries", "llm_cache")
+
+
+def redact_url(url: str) -> str:
+    """A URL as it may be written anywhere: a password in it (`http://user:TOKEN@host`) as `***`."""
+    parts = urlsplit(url)
+    if parts.password is None:
+        return url
+    host = parts.netloc.rsplit("@", 1)[1]
+    return urlunsplit(parts._replace(netloc=f"{parts.username}:***@{host}"))
 
 
 def default_cache() -> str:
@@ -53,6 +63,11 @@ class LLMOptions:
                             "\"schema\"}}: OpenAI, vLLM, SGLang) or json_object ({\"type\": \"json_object\", "
                             "\"schema\"}: llama-cpp-python's server, Together)", choices=SCHEMA_FIELDS)
 
+    @property
+    def endpoint_url(self) -> str:
+        """The endpoint to send requests to, with its credential (never written: `endpoint` is what is)."""
+        return getattr(self, "_endpoint_url", self.endpoint)
+
     def __post_init__(self):
         if self.llm_backend not in BACKENDS:
             raise OptionError(f"--llm-backend {self.llm_backend!r}: one of {', '.join(BACKENDS)}")
@@ -69,7 +84,10 @@ class LLMOptions:
             raise OptionError("--llm-model: the model to prompt (its name on the server, or a local folder with "
                              "--llm-backend hf)")
         if self.llm_backend == "openai" and not self.endpoint.startswith(("http://", "https://")):
-            raise OptionError(f"--endpoint {self.endpoint!r}: the server's base URL, http(s)://host:port/v1")
+            raise OptionError(f"--endpoint {redact_url(self.endpoint)!r}: the server's base URL, http(s)://host:port/v1")
+        # a credential in the URL is kept out of the fields (what configs, summaries and rows are written from)
+        if redact_url(self.endpoint) != self.endpoint:
+            self._endpoint_url, self.endpoint = self.endpoint, redact_url(self.endpoint)
         if self.api_key_env and self.api_key_env not in os.environ:
             raise OptionError(f"--api-key-env {self.api_key_env}: that environment variable is not set")
         if self.prompt_template not in TEMPLATES and not Path(self.prompt_template).is_file():
