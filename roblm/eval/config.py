@@ -103,6 +103,12 @@ class EvalConfig:
                      "max_steps"):
             if getattr(self, name) < 1:
                 raise OptionError(f"--{name.replace('_', '-')} {getattr(self, name)}: at least 1")
+        if not 0 < self.top_p <= 1:
+            raise OptionError(f"--top-p {self.top_p}: a probability mass in (0, 1]")
+        if self.top_k < 0:
+            raise OptionError(f"--top-k {self.top_k}: 0 (no top-k cut) or more")
+        if self.max_samples is not None and self.max_samples < 0:
+            raise OptionError(f"--max-samples {self.max_samples}: 0 (all) or more")
         self._typed_groups()
         if self.loop == "step":
             self._check_step()

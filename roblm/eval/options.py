@@ -36,7 +36,8 @@ class ConfigOptions:
                      "optionally sample)")
     planner_args: str = opt("", "a JSON object of settings for a planner class (its cfg.planner_args)")
     planner_timeout: float = opt(-1.0, "seconds a planner may take for one batch before its samples become error "
-                                 "rows (0: no limit; default: 600 for planners from outside, no limit for roblm's own)")
+                                 "rows (0: no limit; -1, the default: 600 for planners from outside, no limit for "
+                                 "roblm's own)")
     checkpoint: str = opt("", "--planner roblm: checkpoint folder from `roblm train`")
     ensemble: tuple = opt((), ENSEMBLE_HELP, metavar="CKPT[,CKPT...]")
     context: str | None = opt(None, "context mode (default: the checkpoint's training setting; none for other "
@@ -271,7 +272,7 @@ def eval_config(o: Options) -> EvalConfig:
     return EvalConfig(
         data=c.data or None, alfred=alfred, layouts=layouts if scenes or os.path.exists(layouts) else None,
         object_types=c.object_types, planner=c.planner, planner_args=planner_args(c.planner_args),
-        planner_timeout=None if c.planner_timeout < 0 else c.planner_timeout, plans=c.plans or None,
+        planner_timeout=None if c.planner_timeout == -1 else c.planner_timeout, plans=c.plans or None,
         llm=llm, checkpoint=checkpoint or None, ensemble=tuple(c.ensemble), splits=tuple(c.splits),
         context=context, symbols=symbols, instructions=instructions, decoding=d.decoding,
         num_samples=c.candidates or d.num_samples, top_k=d.top_k, top_p=d.top_p, num_beams=d.num_beams,

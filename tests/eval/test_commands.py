@@ -179,3 +179,16 @@ def test_a_run_id_cannot_leave_out(run_id, prepared_sample, tmp_path):
                        text=True, cwd=ROOT, timeout=300)
     assert r.returncode == 2 and "--run-id" in r.stderr and "Traceback" not in r.stderr, r.stderr[-2000:]
     assert list(tmp_path.iterdir()) == [] and not Path("/abs/path").exists()
+
+
+@pytest.mark.parametrize("args, says", [
+    (["--top-p", "2"], "--top-p 2"), (["--top-p", "0"], "--top-p 0"), (["--top-k", "-5"], "--top-k -5"),
+    (["--planner-timeout", "-5"], "--planner-timeout -5"), (["--max-samples", "-3"], "--max-samples -3"),
+])
+def test_bad_values_exit_2_and_leave_no_run_folder(args, says, prepared_sample, tmp_path):
+    r = subprocess.run([sys.executable, str(ROOT / "jobs" / "eval.py"), "--local", "--planner", "expert", "--data",
+                        str(prepared_sample), "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--splits",
+                        "valid_seen", "--out", str(tmp_path / "out"), "--no-progress", *args], capture_output=True,
+                       text=True, cwd=ROOT, timeout=300)
+    assert r.returncode == 2 and says in r.stderr and "Traceback" not in r.stderr, r.stderr[-2000:]
+    assert not (tmp_path / "out").exists()
