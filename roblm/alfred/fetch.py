@@ -1,10 +1,14 @@
 """`roblm data fetch`: download the official ALFRED json archive and layouts, check them, unpack safely."""
 from __future__ import annotations
 
+import lzma
+import os
 import shutil
 import tarfile
+import tempfile
 import urllib.request
 import zipfile
+import zlib
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
@@ -59,47 +63,83 @@ def download(url: str, dest: Path, progress: bool = True) -> Path:
     return dest
 
 
-def _safe_name(name: str) -> PurePosixPath:
+def _safe_name(name: str, archive: Path | None = None) -> PurePosixPath:
     p = PurePosixPath(name)
     drive = bool(p.parts) and ":" in p.parts[0]
-    if p.is_absolute() or ".." in p.parts or name.startswith(("/", "\\")) or drive:
-        raise FetchError(f"unsafe path in archive: {name!r}")
+    if not name or p.is_absolute() or ".." in p.parts or name.startswith(("/", "\\")) or drive or "\\" in name:
+        raise FetchError(f"{archive or 'archive'}: unsafe path in archive: {name!r}")
     return p
 
 
+def _move_in(staged: Path, dest: Path) -> None:
+    """What a whole archive unpacked into `staged` (beside `dest`), moved into `dest`, each top-level entry
+    replacing the one of that name."""
+    dest.mkdir(parents=True, exist_ok=True)
+    for entry in staged.iterdir():
+        target = dest / entry.name
+        if target.is_dir() and not target.is_symlink():
+            shutil.rmtree(target)
+        elif target.exists() or target.is_symlink():
+            target.unlink()
+        os.replace(entry, target)
+
+
+def _staging(dest: Path) -> Path:
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    return Path(tempfile.mkdtemp(prefix=f".{dest.name}-unpacking-", dir=dest.parent))
+
+
 def safe_extract_tar(archive: Path, dest: Path) -> int:
-    """Unpack a tar archive, refusing absolute paths, `..`, links and device files."""
-    n = 0
-    with tarfile.open(archive, "r:*") as tf:
-        members = tf.getmembers()
-        for m in members:
-            _safe_name(m.name)
-            if not (m.isfile() or m.isdir()):
-                raise FetchError(f"{archive}: refusing {m.name!r}: not a plain file or folder")
-        # every member was checked above; the stdlib's own filter as well where it has one (Python >= 3.11.4:
-        # Debian 12's 3.11.2 has none)
-        extra = {"filter": "data"} if hasattr(tarfile, "data_filter") else {}
-        tf.extractall(dest, members=members, **extra)
-        n = sum(m.isfile() for m in members)
-    return n
+    """Unpack a tar archive, refusing absolute paths, `..`, links and device files: every member checked before
+    anything is written, the whole archive unpacked beside `dest` and moved in only once it all came out."""
+    try:
+        with tarfile.open(archive, "r:*") as tf:
+            members = tf.getmembers()
+            for m in members:
+                _safe_name(m.name, archive)
+                if not (m.isfile() or m.isdir()):
+                    raise FetchError(f"{archive}: refusing {m.name!r}: not a plain file or folder")
+            staged = _staging(dest)
+            try:
+                # every member was checked above; the stdlib's own filter as well where it has one (Python >=
+                # 3.11.4: Debian 12's 3.11.2 has none)
+                extra = {"filter": "data"} if hasattr(tarfile, "data_filter") else {}
+                tf.extractall(staged, members=members, **extra)
+                _move_in(staged, dest)
+            finally:
+                shutil.rmtree(staged, ignore_errors=True)
+    except (tarfile.TarError, EOFError, zlib.error, lzma.LZMAError, OSError) as e:
+        raise FetchError(f"{archive}: not a readable tar archive ({type(e).__name__}: {e})") from None
+    return sum(m.isfile() for m in members)
 
 
 def safe_extract_zip(archive: Path, dest: Path, prefix: str = "") -> int:
-    """Unpack the members of a zip under `prefix`, refusing absolute paths and `..`."""
-    n = 0
-    with zipfile.ZipFile(archive) as zf:
-        for info in zf.infolist():
-            p = _safe_name(info.filename)
-            if prefix and prefix not in info.filename:
-                continue
-            target = dest / (PurePosixPath(info.filename.split(prefix, 1)[1]) if prefix else p)
-            if info.is_dir():
-                continue
-            target.parent.mkdir(parents=True, exist_ok=True)
-            with zf.open(info) as src, open(target, "wb") as out:
-                shutil.copyfileobj(src, out)
-            n += 1
-    return n
+    """Unpack the members of a zip under `prefix` (the part after it), refusing absolute paths and `..` in the whole
+    name and in that part: every member checked before anything is written, then unpacked beside `dest` and moved in."""
+    try:
+        with zipfile.ZipFile(archive) as zf:
+            plan = []
+            for info in zf.infolist():
+                _safe_name(info.filename, archive)
+                if prefix and prefix not in info.filename:
+                    continue
+                rest = info.filename.split(prefix, 1)[1] if prefix else info.filename
+                if info.is_dir() or not rest:
+                    continue
+                plan.append((info, _safe_name(rest, archive)))
+            staged = _staging(dest)
+            try:
+                for info, rel in plan:
+                    target = staged / rel
+                    target.parent.mkdir(parents=True, exist_ok=True)
+                    with zf.open(info) as src, open(target, "wb") as out:
+                        shutil.copyfileobj(src, out)
+                _move_in(staged, dest)
+            finally:
+                shutil.rmtree(staged, ignore_errors=True)
+    except (zipfile.BadZipFile, zlib.error, EOFError, OSError) as e:
+        raise FetchError(f"{archive}: not a readable zip archive ({type(e).__name__}: {e})") from None
+    return len(plan)
 
 
 OBJECT_TYPES_COLUMNS = ("ObjectType", "Scenes", "Actionable Properties", "Material Properties",

@@ -116,3 +116,32 @@ def test_object_types_from_alfreds_constants_read_without_running_them(tmp_path)
     assert types.get("Fridge").has("Openable") and types.get("Fridge").has("Receptacle")
     assert not types.get("Fridge").has("Pickupable") and types.get("DeskLamp").has("Toggleable")
     assert types.get("Mug").has("Pickupable") and types.get("Mug").has("Receptacle")
+
+
+@pytest.mark.parametrize("evil", ["alfred-master/gen/layouts//ESCAPE/escaped.txt", "alfred-master/gen/layouts/../x.txt",
+                                  "../alfred-master/gen/layouts/x.txt"])
+def test_a_zip_member_outside_the_layouts_is_refused_before_any_write(tmp_path, evil):
+    """The part after the prefix is checked too (`layouts//abs/dir` is absolute once the prefix is cut), and every
+    member before the first write: a refused archive leaves nothing, not even the members before the bad one."""
+    from roblm.alfred.fetch import safe_extract_zip
+    evil = evil.replace("ESCAPE", str(tmp_path / "abs").lstrip("/"))
+    lay = tmp_path / "lay.zip"
+    with zipfile.ZipFile(lay, "w") as zf:
+        zf.write(LAYOUTS / "FloorPlan7-layout.npy", "alfred-master/gen/layouts/FloorPlan7-layout.npy")
+        zf.writestr(evil, "hi")
+    out = tmp_path / "out" / "layouts"
+    with pytest.raises(FetchError, match="unsafe path") as e:
+        safe_extract_zip(lay, out, prefix="gen/layouts/")
+    assert str(lay) in str(e.value)
+    assert not out.exists() and not (tmp_path / "abs").exists() and not (tmp_path / "x.txt").exists()
+    assert [p for p in tmp_path.rglob("*") if p.is_file()] == [lay]   # no staging folder left either
+
+
+@pytest.mark.parametrize("damage", [lambda b: b[: len(b) // 2], lambda b: b"not an archive at all" * 10])
+def test_a_truncated_or_foreign_archive_is_one_error_naming_it(tmp_path, damage):
+    tar, _ = _archives(tmp_path)
+    bad = tmp_path / "bad.tar.xz"
+    bad.write_bytes(damage(tar.read_bytes()))
+    with pytest.raises(FetchError, match="not a readable tar archive") as e:
+        safe_extract_tar(bad, tmp_path / "out")
+    assert str(bad) in str(e.value) and not (tmp_path / "out").exists()
