@@ -107,13 +107,9 @@ def test_react_runner_runs_unchanged_but_for_the_import(root):
     replaced by roblm's drop-in: its prompt handling, `think:` steps and `process_ob`; an "LLM" that answers with
     ALFWorld's expert's walkthrough. It sees ALFWorld's observations and wins where that expert wins."""
     recs = {r["game"]: r for r in read_transcripts(DATA / "file.json.xz")["games"]}
-    folder = str(next((root / "json_2.1.1").iterdir()))
-    config = {"env": {"type": "AlfredTWEnv", "goal_desc_human_anns_prob": 0.0, "domain_randomization": False,
-                      "task_types": [1, 2, 3, 4, 5, 6], "expert_type": "handcoded"},
-              "general": {"training_method": "dagger"}, "dagger": {"training": {"max_nb_steps_per_episode": 50}},
-              "dataset": {"data_path": folder, "eval_id_data_path": folder, "eval_ood_data_path": folder,
-                          "num_train_games": -1, "num_eval_games": -1},
-              "logic": {"domain": "$ALFWORLD_DATA/logic/alfred.pddl", "grammar": "$ALFWORLD_DATA/logic/alfred.twl2"}}
+    doc = json.loads((DATA / "collect.json").read_text())   # ALFWorld's base_config.yaml's parts, as recorded
+    config = json.loads(json.dumps(doc["config"]).replace(doc["data_root"], str(root)))
+    config["env"]["task_types"] = [1, 2, 3, 4, 5, 6]
     split = "eval_out_of_distribution"
     env = getattr(environment, config["env"]["type"])(config, train_eval=split)
     env = env.init_env(batch_size=1)
