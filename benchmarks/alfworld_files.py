@@ -131,7 +131,7 @@ def record_game(args) -> dict:
     return out
 
 
-def record(data: Path, walks: int, steps: int, out: Path, jobs: int) -> None:
+def record(data: Path, walks: int, steps: int, out: Path, jobs: int, finish: bool = False) -> None:
     """Every game in both logics, in parallel; each record appended to <out>/<logic>.partial.jsonl as it is made (a
     stopped run resumes there), then the transcripts written whole, in the games' order."""
     import alfworld
@@ -144,8 +144,12 @@ def record(data: Path, walks: int, steps: int, out: Path, jobs: int) -> None:
             for line in part.read_text().splitlines():
                 rec = json.loads(line)
                 done[logic][rec["game"]] = rec
-    todo = [(p, data, logic, walks, steps) for p in found for logic in LOGICS
+    # the smaller games first (ALFWorld's engine takes up to a second a step in a big kitchen): a run stopped early
+    # (--finish) has recorded the most games it could
+    todo = [(p, data, logic, walks, steps) for p in sorted(found, key=lambda p: p.stat().st_size) for logic in LOGICS
             if str(p.relative_to(data)) not in done[logic]]
+    if finish:
+        todo = []
     t0 = time.perf_counter()
     with Pool(jobs) as pool:
         for i, rec in enumerate(pool.imap_unordered(record_game, todo), 1):
@@ -156,9 +160,10 @@ def record(data: Path, walks: int, steps: int, out: Path, jobs: int) -> None:
                 print(f"{i}/{len(todo)} {rec['logic']} {rec['game']} {rec.get('error', '')} "
                       f"({time.perf_counter() - t0:.0f} s)", flush=True)
     for logic in LOGICS:
-        recs = [done[logic][str(p.relative_to(data))] for p in found]
-        doc = {"alfworld": getattr(alfworld, "__version__", "0.4.2"), "logic": logic, "walks": walks, "steps": steps,
-               "games": recs}
+        recs = [done[logic][str(p.relative_to(data))] for p in found if str(p.relative_to(data)) in done[logic]]
+        doc = {"alfworld": getattr(alfworld, "__version__", "0.4.2"), "logic": logic, "steps": steps,
+               "games_found": len(found), "games": recs,
+               "walks": sorted({len(r.get("walks", [])) - 1 for r in recs})}   # random walks per game, as recorded
         path = out / f"{logic}.json.xz"
         with lzma.open(path, "wt", preset=9 | lzma.PRESET_EXTREME) as f:
             json.dump(doc, f, separators=(",", ":"), ensure_ascii=False)
@@ -241,6 +246,7 @@ def main() -> None:
     r.add_argument("--steps", type=int, default=30, help="commands per random walk")
     r.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     r.add_argument("--out", type=Path, default=OUT)
+    r.add_argument("--finish", action="store_true", help="write the transcripts of the games recorded so far")
     c = sub.add_parser("collect", help="ALFWorld's AlfredTWEnv: the games it collects and the order it plays them")
     c.add_argument("--data", type=Path, required=True)
     c.add_argument("--out", type=Path, default=OUT)
@@ -251,7 +257,7 @@ def main() -> None:
     s.add_argument("--games", type=int, default=40)
     a = ap.parse_args()
     if a.what == "record":
-        record(a.data, a.walks, a.steps, a.out, a.jobs)
+        record(a.data, a.walks, a.steps, a.out, a.jobs, a.finish)
     elif a.what == "collect":
         collect(a.data, a.out)
     else:
