@@ -11,6 +11,7 @@ roblm the same commands here. Writes benchmarks/results/alfworld_files.json."""
 from __future__ import annotations
 
 import argparse
+from collections import Counter
 import json
 import subprocess
 import sys
@@ -31,10 +32,12 @@ def counts(root: Path, logic: str, walks: int | None) -> dict:
     results = [replay(rec, root, walks) for rec in doc["games"]]
     differ = [r for r in results if r["difference"]]
     out = {"games": len(results), "equal_at_every_step": len(results) - len(differ),
-           "walks_per_game": walks or doc["walks"] + 1, "steps_compared": sum(r["steps"] for r in results),
+           "random_walks_per_game": Counter(len(r["walks"]) - 1 for r in doc["games"] if "walks" in r),
+           "walks_replayed": sum(r["walks"] for r in results), "steps_compared": sum(r["steps"] for r in results),
            "engine_errors": sum("engine_error" in r for r in results), "first_differences": differ[:3]}
     print(f"[{logic}] {out['equal_at_every_step']} of {out['games']} games equal at every step "
-          f"({out['steps_compared']} steps, {out['walks_per_game']} walks per game)")
+          f"({out['walks_replayed']} walks, {out['steps_compared']} steps; random walks per game: "
+          f"{dict(out['random_walks_per_game'])}, besides the expert's)")
     return out
 
 
