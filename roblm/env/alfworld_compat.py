@@ -9,7 +9,6 @@ ALFWorld's own game files: agents written for ALFWorld run unchanged but for the
 """
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass, field
 

@@ -300,79 +300,18 @@ class Facts:
                 yield (p,) + args
 
 
-def bindings(clause: Clause, facts: Facts, type_ok, objects_of, binding: dict):
-    """Every assignment of the clause's variables (its `extra` ones) under which it holds, extending `binding`:
-    a join over the positive atoms, smallest candidate set first; then the unbound variables over their types."""
-
-    def value(a, b):
-        return a[1] if a[0] == "c" else b.get(a[1])
-
-    def ground(atom, b):
-        return (atom[0],) + tuple(a[1] if a[0] == "c" else b[a[1]] for a in atom[1:])
-
-    def rec(b: dict, todo: list):
-        if not todo:
-            yield from finish(b)
-            return
-        best, best_set = 0, None
-        for k, atom in enumerate(todo):
-            cands = None
-            for i, a in enumerate(atom[1:]):
-                v = value(a, b)
-                if v is not None:
-                    s = facts.by_arg.get((atom[0], i, v), ())
-                    if cands is None or len(s) < len(cands):
-                        cands = s
-            if cands is None:
-                cands = facts.by_pred.get(atom[0], ())
-            if best_set is None or len(cands) < len(best_set):
-                best, best_set = k, cands
-            if not best_set:
-                return
-        atom, rest = todo[best], todo[:best] + todo[best + 1:]
-        for args in tuple(best_set):
-            if len(args) != len(atom) - 1:
-                continue
-            nb = b
-            for a, x in zip(atom[1:], args):
-                if a[0] == "c":
-                    if a[1] != x:
-                        break
-                    continue
-                have = nb.get(a[1])
-                if have is None:
-                    if nb is b:
-                        nb = dict(b)
-                    nb[a[1]] = x
-                elif have != x:
-                    break
-            else:
-                yield from rec(nb, rest)
-
-    def finish(b: dict):
-        free = [(n, t) for n, t in clause.extra if n not in b]
-        for combo in product(*(objects_of(t) for _, t in free)):
-            nb = dict(b, **{n: x for (n, _), x in zip(free, combo)}) if free else b
-            if all(type_ok(nb[n], t) for n, t in clause.extra) and check(nb):
-                yield nb
-
-    def check(b):
-        if any(ground(a, b) in facts for a in clause.neg):
-            return False
-        return (all(value(x, b) == value(y, b) for x, y in clause.eq)
-                and all(value(x, b) != value(y, b) for x, y in clause.neq))
-
-    yield from rec(binding, list(clause.pos))
-
-
 class JoinPlan:
     """A clause's join over the facts, ordered once (the action schemas' hot path): each step a lookup of one atom's
     facts by an argument already bound, or a membership test once all are; variables held by index."""
 
-    def __init__(self, clause: Clause, params: list[tuple[str, str]], facts: Facts, objects_of, typed_set):
-        self.names = names = [n for n, _ in params] + [n for n, _ in clause.extra if n not in dict(params)]
-        types = dict(params) | dict(clause.extra)
-        self.n_params, self.n = len(params), len(names)
+    def __init__(self, clause: Clause, params: list[tuple[str, str]], facts: Facts, objects_of, typed_set,
+                 given: tuple[str, ...] = ()):
+        """`given`: variables bound before the join (an effect's condition: the action's binding), first in
+        `names`; then `params`, then the clause's own (`exists`) variables."""
+        names = list(given) + [n for n, _ in params if n not in given]
+        self.names = names = names + [n for n, _ in clause.extra if n not in names]
+        types = {n: t for n, t in [*params, *clause.extra] if n not in given}
+        self.n_given, self.n = len(given), len(names)
         idx = {v: i for i, v in enumerate(names)}
 
         def src(a):
@@ -385,7 +324,7 @@ class JoinPlan:
             distinct = len({args[pos] for args in facts.by_pred.get(pred, ()) if pos < len(args)}) or 1
             return n / distinct
 
-        bound: set[int] = set()
+        bound: set[int] = set(range(len(given)))
         todo, self.steps = list(clause.pos), []
         while todo:
             def cost(atom):
@@ -419,9 +358,9 @@ class JoinPlan:
         self.eq = [(src(x), src(y)) for x, y in clause.eq]
         self.neq = [(src(x), src(y)) for x, y in clause.neq]
 
-    def run(self, facts: Facts):
-        """The values of every binding (`names`, the parameters first) under which the clause holds."""
-        vals = [None] * self.n
+    def run(self, facts: Facts, given: tuple = ()):
+        """The values of every binding (`names`, in order) under which the clause holds."""
+        vals = list(given) + [None] * (self.n - self.n_given)
         steps, by_pred, by_arg = self.steps, facts.by_pred, facts.by_arg
 
         def val(sv):
@@ -500,6 +439,7 @@ class Game:
         self._won_cache: dict = {}
         self._cmd_cache: dict = {}
         self._plans: dict = {}
+        self._holds_plans: dict = {}
         self._typed: dict = {}
         self.reset()
 
@@ -556,12 +496,16 @@ class Game:
             self._typed[t] = frozenset(self.objects_of(t))
         return self._typed[t]
 
-    def type_ok(self, obj: str, t: str) -> bool:
-        return t == "object" or self.types.get(obj) in self.domain.subtypes(t)
-
     def holds(self, clauses: list[Clause], binding: dict | None = None) -> bool:
-        return any(next(bindings(c, self.facts, self.type_ok, self.objects_of, dict(binding or {})), None)
-                   is not None for c in clauses)
+        """Whether some clause holds now, its variables bound as `binding` says (a goal; an effect's condition)."""
+        binding = binding or {}
+        key = (id(clauses), tuple(binding))
+        plans = self._holds_plans.get(key)
+        if plans is None:
+            plans = self._holds_plans[key] = [JoinPlan(c, [], self.facts, self.objects_of, self.typed_set,
+                                                       tuple(binding)) for c in clauses]
+        start = tuple(binding.values())
+        return any(next(p.run(self.facts, start), None) is not None for p in plans)
 
     @property
     def won(self) -> bool:
