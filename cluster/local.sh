@@ -40,6 +40,9 @@ case "${1:-}" in
   kill-worker)
     pid="$(pgrep -f -- "raylet.*--node_manager_port=$((WORKER_PORT0 + ${2:?worker index}))( |$)" || true)"
     [[ -n "$pid" ]] || { echo "cluster/local.sh: no worker node $2 (node manager port $((WORKER_PORT0 + $2)))" >&2; exit 2; }
+    # a failing machine takes every process with it: the raylet's workers (its actors, which would otherwise go
+    # on answering direct calls with their raylet gone) and agents first, then the raylet
+    pkill -9 -P "$pid" 2>/dev/null || true
     kill -9 $pid
     ;;
   submit)
