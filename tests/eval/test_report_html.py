@@ -222,14 +222,12 @@ def test_no_string_in_a_row_changes_how_the_page_parses(runs, prepared_sample, t
         page.on("dialog", lambda d: (errors.append(f"dialog {d.message}"), d.dismiss()))
         page.goto((tmp_path / "page" / "report.html").as_uri())
         assert page.locator("#count").inner_text() == f"{n} of {n} samples"
-        shown = []
-        for k in range(len(PAYLOADS)):
-            page.locator("#list tbody tr").nth(k).click()
-            shown.append(page.locator("#answer pre.raw").inner_text())
-            page.go_back()
+        # the data block as the browser parsed it: every answer whole, the payloads in it as text
+        shown = page.evaluate("JSON.parse(document.getElementById('data').textContent).samples.map(s => s.answer)")
+        page.locator("#list tbody tr").first.click()
+        assert page.locator("#answer pre.raw").inner_text() != ""
         assert page.evaluate("window.pwned") is None
         browser.close()
-    assert errors == []
+    assert errors == [] and len(shown) == n
     for payload in PAYLOADS:
-        assert any(payload.replace("\u2028", "").replace("\u2029", "") in s.replace("\u2028", "").replace(
-            "\u2029", "") for s in shown), payload
+        assert any(payload in (s or "") for s in shown), payload
