@@ -11,7 +11,6 @@ kept here on purpose (docs/agents.md, "ALFWorld's own games"):
 """
 from __future__ import annotations
 
-import json
 import re
 from collections import defaultdict
 from dataclasses import dataclass, field
@@ -128,8 +127,7 @@ class Effect:
     delete: list[tuple]
 
 
-def effects(f, rename=None) -> list[Effect]:
-    rename = rename or {}
+def effects(f) -> list[Effect]:
 
     def arg(x):
         return ("?", x[1:]) if x.startswith("?") else ("c", x)
@@ -294,10 +292,10 @@ class Facts:
         f.by_arg = defaultdict(set, {k: set(v) for k, v in self.by_arg.items() if v})
         return f
 
-    def atoms(self):
-        for p, s in self.by_pred.items():
-            for args in s:
-                yield (p,) + args
+
+def ground(atom: tuple, b: dict) -> tuple:
+    """An atom of a schema with its variables bound: (predicate, object, ...)."""
+    return (atom[0],) + tuple(x[1] if x[0] == "c" else b[x[1]] for x in atom[1:])
 
 
 class JoinPlan:
@@ -586,26 +584,20 @@ class Game:
         if len(s.effects) > 1:
             return True
 
-        def ground(atom):
-            return (atom[0],) + tuple(x[1] if x[0] == "c" else b[x[1]] for x in atom[1:])
-
-        adds = {ground(a) for a in s.effects[0].add}
-        if adds - {ground(a) for a in clause.pos}:
+        adds = {ground(a, b) for a in s.effects[0].add}
+        if adds - {ground(a, b) for a in clause.pos}:
             return True
-        return bool({ground(a) for a in s.effects[0].delete} - adds - {ground(a) for a in clause.neg})
+        return bool({ground(a, b) for a in s.effects[0].delete} - adds - {ground(a, b) for a in clause.neg})
 
     def apply(self, name: str, b: dict) -> None:
         """PDDL semantics: every effect's condition read before any change; an atom both added and deleted stays."""
         s = self.domain.schemas[name]
 
-        def ground(atom):
-            return (atom[0],) + tuple(x[1] if x[0] == "c" else b[x[1]] for x in atom[1:])
-
         adds, dels = [], []
         for e in s.effects:
             if e.cond is None or self.holds(e.cond, b):
-                adds += [ground(a) for a in e.add]
-                dels += [ground(a) for a in e.delete]
+                adds += [ground(a, b) for a in e.add]
+                dels += [ground(a, b) for a in e.delete]
         added = set(adds)
         for a in dels:
             if a not in added:
@@ -624,14 +616,3 @@ class Game:
             return facts.by_pred.get(p, ())
         return facts.by_arg.get((p, pos, value), ())
 
-
-def load_game(path, naming=None) -> Game:
-    """A `game.tw-pddl` file as a Game (a file that is not one: GameFileError naming it)."""
-    try:
-        with open(path, encoding="utf-8") as f:
-            data = json.load(f)
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise GameFileError(f"{path}: not a readable game file ({type(e).__name__}: {e})") from None
-    if not isinstance(data, dict):
-        raise GameFileError(f"{path}: not a game file (a JSON {type(data).__name__}, not an object)")
-    return Game(data, naming, str(path))
