@@ -94,7 +94,7 @@ def test_html_report_renders_and_filters_in_headless_chromium(runs, tmp_path):
     if CHROMIUM is None:   # CI (.ci/run) installs it and sets ROBLM_REQUIRE_CHROMIUM: there the test cannot skip
         assert not os.environ.get("ROBLM_REQUIRE_CHROMIUM"), "chromium is not installed"
         pytest.skip("Debian's chromium is not installed (apt-get install chromium; .ci/run installs it)")
-    from playwright.sync_api import sync_playwright
+    from playwright.sync_api import expect, sync_playwright
     r = _roblm("report", runs["expert"], runs["worse"], "--out", tmp_path, "--html")
     assert r.returncode == 0, r.stderr
     page_file = tmp_path / "report.html"
@@ -127,7 +127,9 @@ def test_html_report_renders_and_filters_in_headless_chromium(runs, tmp_path):
         page.select_option("#f-type", "")
         page.select_option("#f-cls", "unreachable")
         listed.first.click()
-        assert page.locator("#sample").is_visible() and not page.locator("#index").is_visible()
+        # the click changes the location's hash; the page renders on hashchange, after click() returns
+        expect(page.locator("#sample")).to_be_visible()
+        expect(page.locator("#index")).to_be_hidden()
         assert page.locator("#sample h2 .cls-unreachable").count() == 1
         assert page.locator("#steps tr.step-bad").count() >= 1
         assert page.locator("#map rect.cell").count() > 50 and page.locator("#map rect.rec").count() > 3
@@ -147,7 +149,8 @@ def test_html_report_renders_and_filters_in_headless_chromium(runs, tmp_path):
         assert page.locator("#step-label").inner_text() == "start"
         assert page.locator("#path").get_attribute("points").count(",") == 1 < points.count(",")
         page.go_back()
-        assert page.locator("#index").is_visible() and page.locator("#list tbody tr").count() == len(want)
+        expect(page.locator("#index")).to_be_visible()
+        assert page.locator("#list tbody tr").count() == len(want)
         browser.close()
     assert errors == []
 
@@ -167,7 +170,7 @@ def test_a_step_run_pairs_with_plan_mode_and_its_page_shows_the_episode_turn_by_
     if CHROMIUM is None:
         assert not os.environ.get("ROBLM_REQUIRE_CHROMIUM"), "chromium is not installed"
         pytest.skip("Debian's chromium is not installed (apt-get install chromium; .ci/run installs it)")
-    from playwright.sync_api import sync_playwright
+    from playwright.sync_api import expect, sync_playwright
     r = _roblm("report", step, "--out", tmp_path / "rep", "--html")
     assert r.returncode == 0, r.stderr
     rows = pd.read_parquet(step / "samples").sort_values(["split", "trial_id", "annotation"])
@@ -178,6 +181,7 @@ def test_a_step_run_pairs_with_plan_mode_and_its_page_shows_the_episode_turn_by_
         page.on("pageerror", lambda e: errors.append(str(e)))
         page.goto((tmp_path / "rep" / "report.html").as_uri())
         page.locator("#list tbody tr").first.click()
+        expect(page.locator("#sample")).to_be_visible()
         words = page.locator("#sample h2").inner_text().split()
         row = rows[(rows.trial_id == words[0]) & (rows.annotation == int(words[words.index("annotation") + 1]))]
         trace = row.iloc[0]["trace"]
@@ -201,7 +205,7 @@ def test_no_string_in_a_row_changes_how_the_page_parses(runs, prepared_sample, t
     if CHROMIUM is None:
         assert not os.environ.get("ROBLM_REQUIRE_CHROMIUM"), "chromium is not installed"
         pytest.skip("Debian's chromium is not installed (apt-get install chromium; .ci/run installs it)")
-    from playwright.sync_api import sync_playwright
+    from playwright.sync_api import expect, sync_playwright
     plans = pd.read_json(runs["expert"].parent / "expert.jsonl", lines=True)
     plans = plans[plans.split == "valid_seen"].reset_index(drop=True)
     plans.loc[:len(PAYLOADS) - 1, "plan"] = [p + " " + plan for p, plan in zip(PAYLOADS, plans.plan)]
@@ -225,6 +229,7 @@ def test_no_string_in_a_row_changes_how_the_page_parses(runs, prepared_sample, t
         # the data block as the browser parsed it: every answer whole, the payloads in it as text
         shown = page.evaluate("JSON.parse(document.getElementById('data').textContent).samples.map(s => s.answer)")
         page.locator("#list tbody tr").first.click()
+        expect(page.locator("#sample")).to_be_visible()
         assert page.locator("#answer pre.raw").inner_text() != ""
         assert page.evaluate("window.pwned") is None
         browser.close()
