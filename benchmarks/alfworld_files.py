@@ -109,7 +109,9 @@ def walk(env, commands, table: dict, rng: random.Random | None = None, steps: in
 
 
 def record_game(args) -> dict:
-    path, data_root, logic, walks, steps = args
+    """One game's record in one logic; with `base` (a record made with fewer walks), the walks it lacks added to it
+    (walk k is seeded by game, logic and k alone: the first ones come out as they did)."""
+    path, data_root, logic, walks, steps, base = args
     rel = str(path.relative_to(data_root))
     env = engine(memoize=True)
     t0 = time.perf_counter()
@@ -118,35 +120,48 @@ def record_game(args) -> dict:
         game.write_text(json.dumps(gamedata(path, logic)))
         try:
             env.load(str(game))
-            table: dict = {}
-            _, infos = env.reset()
-            expert = list(infos.get("extra.walkthrough") or [])
-            out = {"game": rel, "logic": logic, "walkthrough": expert, "walks": [walk(env, expert, table)]}
-            for k in range(walks):
+            if base is None:
+                table: dict = {}
+                _, infos = env.reset()
+                expert = list(infos.get("extra.walkthrough") or [])
+                out = {"game": rel, "logic": logic, "walkthrough": expert, "walks": [walk(env, expert, table)]}
+            else:
+                table = {tuple(a): i for i, a in enumerate(base["admissible"])}
+                out = {k: v for k, v in base.items() if k not in ("admissible", "seconds")}
+            for k in range(len(out["walks"]) - 1, walks):
                 out["walks"].append(walk(env, (), table, random.Random(f"{rel}|{logic}|{k}"), steps))
             out["admissible"] = [list(a) for a, _ in sorted(table.items(), key=lambda kv: kv[1])]
         except Exception as e:   # a game the engine cannot play: a record that says so (count in = count out)
             out = {"game": rel, "logic": logic, "error": f"{type(e).__name__}: {e}"}
-    out["seconds"] = round(time.perf_counter() - t0, 2)
+    out["seconds"] = round(time.perf_counter() - t0 + (base or {}).get("seconds", 0.0), 2)
     return out
 
 
 def record(data: Path, walks: int, steps: int, out: Path, jobs: int, finish: bool = False) -> None:
     """Every game in both logics, in parallel; each record appended to <out>/<logic>.partial.jsonl as it is made (a
-    stopped run resumes there), then the transcripts written whole, in the games' order."""
+    stopped run resumes there), then the transcripts written whole, in the games' order. A game whose record in
+    <out>/<logic>.json.xz has fewer than `walks` random walks gets the walks it lacks."""
     import alfworld
     found = games_under(data)
     out.mkdir(parents=True, exist_ok=True)
     done: dict[str, dict] = {logic: {} for logic in LOGICS}
+    base: dict[str, dict] = {logic: {} for logic in LOGICS}
     for logic in LOGICS:
+        if (out / f"{logic}.json.xz").exists():
+            with lzma.open(out / f"{logic}.json.xz", "rt") as f:
+                base[logic] = {r["game"]: r for r in json.load(f)["games"] if "error" not in r}
         part = out / f"{logic}.partial.jsonl"
         if part.exists():
             for line in part.read_text().splitlines():
                 rec = json.loads(line)
                 done[logic][rec["game"]] = rec
+        for g, r in base[logic].items():   # recorded with enough walks: kept as it is
+            if g not in done[logic] and len(r["walks"]) - 1 >= walks:
+                done[logic][g] = r
     # the smaller games first (ALFWorld's engine takes up to a second a step in a big kitchen): a run stopped early
     # (--finish) has recorded the most games it could
-    todo = [(p, data, logic, walks, steps) for p in sorted(found, key=lambda p: p.stat().st_size) for logic in LOGICS
+    todo = [(p, data, logic, walks, steps, base[logic].get(str(p.relative_to(data))))
+            for p in sorted(found, key=lambda p: p.stat().st_size) for logic in LOGICS
             if str(p.relative_to(data)) not in done[logic]]
     if finish:
         todo = []
@@ -160,6 +175,8 @@ def record(data: Path, walks: int, steps: int, out: Path, jobs: int, finish: boo
                 print(f"{i}/{len(todo)} {rec['logic']} {rec['game']} {rec.get('error', '')} "
                       f"({time.perf_counter() - t0:.0f} s)", flush=True)
     for logic in LOGICS:
+        for g, r in base[logic].items():   # (--finish: a game not extended yet keeps the walks it had)
+            done[logic].setdefault(g, r)
         recs = [done[logic][str(p.relative_to(data))] for p in found if str(p.relative_to(data)) in done[logic]]
         doc = {"alfworld": getattr(alfworld, "__version__", "0.4.2"), "logic": logic, "steps": steps,
                "games_found": len(found), "games": recs,
@@ -167,7 +184,7 @@ def record(data: Path, walks: int, steps: int, out: Path, jobs: int, finish: boo
         path = out / f"{logic}.json.xz"
         with lzma.open(path, "wt", preset=9 | lzma.PRESET_EXTREME) as f:
             json.dump(doc, f, separators=(",", ":"), ensure_ascii=False)
-        (out / f"{logic}.partial.jsonl").unlink()
+        (out / f"{logic}.partial.jsonl").unlink(missing_ok=True)
         print(f"[{logic}] {len(recs)} games, {sum('error' in r for r in recs)} errors -> {path} "
               f"({path.stat().st_size / 1e6:.2f} MB)")
 

@@ -7,6 +7,13 @@ import sys
 import traceback
 
 EXIT_USER, EXIT_BUG = 2, 1
+INTERRUPTED: list = []   # what ends pending work when a command is interrupted (requests in flight: their sockets)
+
+
+def on_interrupt(fn) -> None:
+    """Call fn() when a command is interrupted (SIGINT), before it exits: pending work that a thread waits on ends,
+    so the process does not wait for it at exit."""
+    INTERRUPTED.append(fn)
 
 
 class UserError(ValueError):
@@ -39,6 +46,8 @@ def run_command(prog: str, fn, debug: bool = False) -> int:
     try:
         return fn()
     except KeyboardInterrupt:
+        for fn in INTERRUPTED:
+            fn()
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
     except SystemExit:

@@ -94,6 +94,21 @@ def test_a_corrupt_input_is_one_line_and_exit_2(prepared_sample, tmp_path):
     assert "json_2.1.0.tar.xz" in line
 
 
+def test_prepare_refuses_a_file_as_out_and_splits_it_cannot_write_before_any_work(tmp_path):
+    target = tmp_path / "a_file"
+    target.write_text("mine")
+    base = ("prepare", "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--no-progress")
+    line = one_line(roblm(*base, "--out", str(target)), "roblm prepare")
+    assert f"--out {target}" in line and "is a file" in line and target.read_text() == "mine"
+    line = one_line(roblm(*base, "--out", str(target / "sub")), "roblm prepare")
+    assert "is a file" in line
+    line = one_line(roblm(*base, "--out", str(tmp_path / "p"), "--splits", "valid_seen,nosuchsplit"), "roblm prepare")
+    assert "nosuchsplit" in line and "valid_unseen" in line and not (tmp_path / "p").exists()
+    # a split ALFRED has, which this input does not hold: said, and nothing written
+    line = one_line(roblm(*base, "--out", str(tmp_path / "p"), "--splits", "tests_seen"), "roblm prepare")
+    assert "no trajectories of tests_seen" in line and not (tmp_path / "p").exists()
+
+
 def test_debug_shows_the_traceback_of_a_users_error_and_a_bug_keeps_its_own(tmp_path):
     r = roblm("--debug", "prompts", "--data", MISSING, "--out", str(tmp_path / "p"))
     assert r.returncode == 2 and "Traceback" in r.stderr and r.stderr.strip().splitlines()[-1].startswith("roblm prompts:")

@@ -56,11 +56,25 @@ def download(url: str, dest: Path, progress: bool = True) -> Path:
                     f.write(chunk)
                     bar.update(len(chunk))
     except OSError as e:   # the part stays: the next call resumes from it
-        raise FetchError(f"{url}: download failed: {e} (run again to resume; {part} holds what arrived)") from None
+        kept = part.stat().st_size if part.is_file() else 0
+        if not kept:
+            part.unlink(missing_ok=True)
+        raise FetchError(f"{url}: download failed: {e}" + (f" (run again to resume: {part} holds the {kept} bytes "
+                                                             f"that arrived)" if kept else "")) from None
     if total is not None and part.stat().st_size != total:
         raise FetchError(f"{url}: got {part.stat().st_size} of {total} bytes (run again to resume)")
     part.replace(dest)
     return dest
+
+
+def url_file_name(url: str) -> str:
+    """The file a URL names (its path's last part, unquoted), checked as a file name in the download folder: a URL
+    ending in `/`, `.` or `..`, or whose name holds a path separator, is a FetchError naming it."""
+    from urllib.parse import unquote, urlsplit
+    name = unquote(urlsplit(url).path.rsplit("/", 1)[-1])
+    if name in ("", ".", "..") or "/" in name or "\\" in name or "\0" in name:
+        raise FetchError(f"{url}: names no file (its path ends in {name or '/'!r}); give the archive's own URL")
+    return name
 
 
 def _safe_name(name: str, archive: Path | None = None) -> PurePosixPath:
@@ -209,7 +223,8 @@ def fetch(dest: str | Path, json_url: str = ALFRED_JSON_TAR_URL, layouts_url: st
           expected_sha256: str | None = None, progress: bool = True) -> FetchResult:
     """Download, verify and unpack the trajectories into `dest/json_2.1.0` and the layouts into `dest/layouts`."""
     dest = Path(dest)
-    archive = download(json_url, dest / "downloads" / PurePosixPath(json_url.split("?")[0]).name, progress)
+    names = url_file_name(json_url), url_file_name(layouts_url)   # both checked before anything is written
+    archive = download(json_url, dest / "downloads" / names[0], progress)
     digest = sha256(archive)   # roblm.digest: streamed, cached per size and mtime
     if expected_sha256 and digest != expected_sha256:
         archive.unlink()   # a wrong file is not kept for the next try to trust
@@ -219,7 +234,7 @@ def fetch(dest: str | Path, json_url: str = ALFRED_JSON_TAR_URL, layouts_url: st
     json_root = dest / "json_2.1.0"
     if not json_root.is_dir() or not any(json_root.glob("*/*/*/traj_data.json")):
         raise FetchError(f"{json_url}: archive holds no json_2.1.0/<split>/<task>/<trial>/traj_data.json")
-    lay = download(layouts_url, dest / "downloads" / PurePosixPath(layouts_url.split("?")[0]).name, progress)
+    lay = download(layouts_url, dest / "downloads" / names[1], progress)
     layouts = dest / "layouts"
     if zipfile.is_zipfile(lay):
         safe_extract_zip(lay, layouts, prefix="gen/layouts/")

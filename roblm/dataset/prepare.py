@@ -11,7 +11,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 from roblm.progress import progress
 
-from roblm.alfred.trajectories import SkipReport, Trajectory, iter_trajectories, save_trajectories
+from roblm.alfred.trajectories import SPLITS, SkipReport, Trajectory, iter_trajectories, save_trajectories
 from roblm.dataset.graph2nl import CONTEXT_MODES, graph2nl
 from roblm.dataset.plan import Plan
 from roblm.alfred.scene import ContainmentCheck, SceneBuilder
@@ -35,6 +35,21 @@ class PrepareOptions:
     splits: tuple[str, ...] = ("train", "valid_seen", "valid_unseen")
     summary_json: str | None = None
     progress: bool = True
+
+    def __post_init__(self):
+        """The splits ALFRED has, and an output folder that can be one, checked before any work."""
+        from roblm.errors import UserError
+        self.splits = tuple(self.splits)
+        bad = [s for s in self.splits if s not in SPLITS]
+        if bad or not self.splits:
+            raise UserError(f"--splits {','.join(self.splits)!r}: {', '.join(bad) or 'none given'}: ALFRED's splits "
+                            f"are {', '.join(SPLITS)}")
+        for path, what in ((self.out, "--out"), (self.summary_json and Path(self.summary_json).parent, "--summary-json")):
+            p = Path(path) if path else None
+            while p is not None and not p.exists() and p != p.parent:
+                p = p.parent
+            if p is not None and p.exists() and not p.is_dir():
+                raise UserError(f"{what} {path}: {p} is a file, not a folder")
 
 
 def context_texts(builder: SceneBuilder, traj: Trajectory) -> dict[str, str]:
@@ -66,6 +81,11 @@ def prepare(opts: PrepareOptions) -> dict:
     t0 = time.perf_counter()
     report = SkipReport()
     trajs = list(progress(iter_trajectories(opts.alfred, opts.splits, report), desc="load", enabled=opts.progress))
+    found = {t.split for t in trajs} | {e.source.split("/")[-4] for e in report.errors if e.source.count("/") >= 4}
+    empty = [s for s in opts.splits if s not in found]
+    if empty:   # a split the input does not hold: nothing is written
+        from roblm.errors import UserError
+        raise UserError(f"--splits {','.join(empty)}: no trajectories of {', '.join(empty)} in {opts.alfred}")
     builder = SceneBuilder(opts.layouts, opts.object_types or default_object_types(opts.layouts), trajs)
     rows: dict[str, list[dict]] = defaultdict(list)
     checks: dict[str, ContainmentCheck] = defaultdict(ContainmentCheck)

@@ -463,7 +463,8 @@ def expert_commands(game: AlfworldGame) -> list[str]:
     for k, (st, sid) in enumerate(zip(steps, ids)):
         if st.action == "GotoLocation":
             r = place(k + 1)
-            if r is not None and r != game.here:
+            # (a receptacle at the PDDL location the agent is at needs no `go to`: ALFWorld refuses one there)
+            if r is not None and r not in game.here_all():
                 run(f"go to {game.name[r]}")
         elif st.action == "PickupObject":
             o = sid.object_id
@@ -479,7 +480,8 @@ def expert_commands(game: AlfworldGame) -> list[str]:
             if shut:
                 run(f"close {game.name[sim.top(r)]}")
         elif st.action in APPLIANCE:
-            run(f"{st.action.removesuffix('Object').lower()} {game.name[sim.holding()]} with {game.name[game.here]}")
+            appliance = place(k) or game.here   # (maybe not the receptacle gone to first at this location)
+            run(f"{st.action.removesuffix('Object').lower()} {game.name[sim.holding()]} with {game.name[appliance]}")
         elif st.action == "SliceObject":
             run(f"slice {game.name[sid.object_id]} with {game.name[sim.holding()]}")
         elif st.action == "ToggleObject":

@@ -146,7 +146,7 @@ def _p(mc: dict) -> str:
 def _fmt(g: dict, metric: str) -> str:
     d = g[metric]["difference"]
     if d["value"] is None:
-        return "-"
+        return "–"
     return f"{d['value']:+.3f} [{d['ci95'][0]:+.3f}, {d['ci95'][1]:+.3f}]"
 
 

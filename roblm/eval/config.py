@@ -80,6 +80,7 @@ class EvalConfig:
     thor: ThorOptions | None = None       # --simulator thor's settings (a mapping of its fields is read as one)
     shard_size: int = 64
     max_samples: int | None = None
+    max_plan_steps: int = 1000            # a longer plan is its sample's error row, never simulated
     object_types: str = ""
     loop: str = "plan"                    # plan, or step: an agent acts in roblm.env one action at a time
     dialect: str = "roblm"                # --loop step: roblm (the plan grammar) or alfworld (ALFWorld's commands)
@@ -100,7 +101,7 @@ class EvalConfig:
             if value not in choices:
                 raise OptionError(f"--{name} {value!r}: one of {', '.join(choices)}")
         for name in ("num_samples", "shard_size", "candidate_cap", "batch_size", "max_new_tokens", "num_beams",
-                     "max_steps"):
+                     "max_steps", "max_plan_steps"):
             if getattr(self, name) < 1:
                 raise OptionError(f"--{name.replace('_', '-')} {getattr(self, name)}: at least 1")
         if not 0 < self.top_p <= 1:
@@ -284,6 +285,8 @@ class EvalConfig:
             d["agent_template"] = file_digest(self.agent_template)
         if not d["planner_args"]:
             d.pop("planner_args")
+        if d["max_plan_steps"] == 1000:   # (absent at its default: earlier hashes stay as they were)
+            d.pop("max_plan_steps")
         if self.plans:   # (these keys are absent where unused: earlier hashes stay as they were)
             d["plans_digest"] = file_digest(storage.local(self.plans))
         if self.llm:

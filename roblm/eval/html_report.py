@@ -139,7 +139,7 @@ def write_html(runs: dict[str, pd.DataFrame], run_dirs: list[str], tables: list[
             "classes": list(FAILURE_CLASSES) + ["unknown"], "descriptions": DESCRIPTIONS}
     blob = embedded_json(data)
     body = "".join(f"<h3>{html.escape(t)}</h3>" + df.to_html(index=False, float_format=lambda v: f"{v:.3f}",
-                                                             na_rep="-", border=0, classes="tbl")
+                                                             na_rep="–", border=0, classes="tbl")
                    for t, df in tables)
     imgs = "".join(f'<img alt="{html.escape(p.stem)}" src="{_png(p)}">' for p in plots if p.is_file())
     page = (ASSETS / "report.html").read_text()

@@ -36,8 +36,10 @@ class ConfigOptions:
                      "optionally sample)")
     planner_args: str = opt("", "a JSON object of settings for a planner class (its cfg.planner_args)")
     planner_timeout: float = opt(-1.0, "seconds a planner may take for one batch before its samples become error "
-                                 "rows (0: no limit; -1, the default: 600 for planners from outside, no limit for "
-                                 "roblm's own)")
+                                 "rows (0: no limit; -1, the default: 600 for planners from outside; roblm's own are "
+                                 "bounded per sample by their own limits: fd by --fd-time-limit, llm by "
+                                 "--request-timeout per attempt, roblm by --max-new-tokens, file and expert look "
+                                 "plans up)")
     checkpoint: str = opt("", "--planner roblm: checkpoint folder from `roblm train`")
     ensemble: tuple = opt((), ENSEMBLE_HELP, metavar="CKPT[,CKPT...]")
     context: str | None = opt(None, "context mode (default: the checkpoint's training setting; none for other "
@@ -75,6 +77,8 @@ class ConfigOptions:
                           "the other rules' verdict in success_other_rules", choices=GOAL_RULES)
     shard_size: int = opt(64, "samples per shard (one unit of work: a Ray task, a finished file)")
     max_samples: int = opt(0, "only the first N samples of each split (0: all)")
+    max_plan_steps: int = opt(1000, "a plan of more steps is its sample's error row (PlanTooLong), never scored or "
+                              "simulated (ALFRED's longest expert plans have under 100)")
 
 
 @dataclass
@@ -282,7 +286,7 @@ def eval_config(o: Options) -> EvalConfig:
         validate=c.fd_validate, validate_per_type=c.validate_per_type or None, use_ids=c.use_ids,
         per_trajectory=c.per_trajectory, simulate=c.simulate, seed=d.seed, simulator=c.simulator, reach=c.reach,
         goal_rules=c.goal_rules, thor=o.thor if c.simulator == "thor" else {}, shard_size=c.shard_size,
-        max_samples=c.max_samples or None, loop=lp.loop, dialect=lp.dialect, max_steps=lp.max_steps,
+        max_samples=c.max_samples or None, max_plan_steps=c.max_plan_steps, loop=lp.loop, dialect=lp.dialect, max_steps=lp.max_steps,
         agent_template=lp.agent_template, agent_turns=lp.agent_turns, alfworld_data=lp.alfworld_data or None,
         alfworld_logic=lp.alfworld_logic)
 

@@ -1,13 +1,14 @@
 """`roblm report`: Markdown tables in the paper's layout and PNG plots from one or more result runs."""
 from __future__ import annotations
 
+import sys
 from collections import defaultdict
 from pathlib import Path
 
 import pandas as pd
 
 from roblm.alfred.trajectories import HIGH_ACTIONS, TASK_TYPES
-from roblm.eval.runs import load_run, run_dirs as expand_sweeps
+from roblm.eval.runs import load_run, run_dirs as expand_sweeps, unfinished
 from roblm.eval.summary import BOOTSTRAP, aggregate, intervals
 from roblm.sim.failures import DESCRIPTIONS, FAILURE_CLASSES
 
@@ -15,7 +16,9 @@ def _md(df: pd.DataFrame) -> str:
     cols = list(df.columns)
     lines = ["| " + " | ".join(map(str, cols)) + " |", "|" + "---|" * len(cols)]
     for _, row in df.iterrows():
-        lines.append("| " + " | ".join(f"{v:.3f}" if isinstance(v, float) else str(v) for v in row) + " |")
+        # a figure that does not apply (an agent's commands against the expert's plan) is "–", never 0
+        lines.append("| " + " | ".join(("–" if v != v else f"{v:.3f}") if isinstance(v, float) else
+                                       ("–" if v is None else str(v)) for v in row) + " |")
     return "\n".join(lines)
 
 
@@ -48,7 +51,7 @@ def interval_table(runs: dict[str, pd.DataFrame], split: str) -> pd.DataFrame:
         for kind in ("micro", "macro"):
             rows.append({"run": label, "mean": kind, **{
                 c: (f"{iv[kind][c]['value']:.3f} [{iv[kind][c]['ci95'][0]:.3f}, {iv[kind][c]['ci95'][1]:.3f}]"
-                    if c in iv[kind] else "-") for c in BOOTSTRAP}})
+                    if c in iv[kind] else "–") for c in BOOTSTRAP}})
     return pd.DataFrame(rows)
 
 
@@ -188,6 +191,11 @@ def report(run_dirs: list[str], out: str | None = None, html: bool = False, layo
     out_dir = Path(out or run_dirs[0])
     out_dir.mkdir(parents=True, exist_ok=True)
     parts = ["# roblm report", "", "Runs: " + ", ".join(f"`{d}`" for d in run_dirs), ""]
+    for d in run_dirs:   # a run still missing shards is said at the top, and on stderr
+        why = unfinished(d)
+        if why:
+            parts += [f"**Unfinished**: {why}.", ""]
+            print(f"roblm report: {why}", file=sys.stderr)
     tables = []
     for split in sorted({s for df in runs.values() for s in df.split.unique()}):
         acc, iv = accuracy_table(runs, split), interval_table(runs, split)

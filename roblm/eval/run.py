@@ -225,24 +225,30 @@ def prepare_run(cfg: EvalConfig, out: str | Path, run_id: str | None, resume: bo
         raise UserError(str(e)) from None
     run_dir = storage.join(out, run_id)
     samples = storage.join(run_dir, "samples")
-    if storage.is_file(storage.join(run_dir, "config.yaml")):
+    if storage.is_file(storage.join(run_dir, "config.yaml")):   # (another job may be writing it: never taken over)
         old = yaml.safe_load(storage.read_bytes(storage.join(run_dir, "config.yaml")))
         if old.get("config_hash") != h:
             raise UserError(f"{run_dir} holds a run with another configuration ({old.get('config_hash')} != {h}: "
                              f"other settings, checkpoint weights or data); choose another run folder (--out, --run-id)")
         if not resume and storage.list_names(samples, ".parquet"):
             raise UserError(f"{run_dir} already has results: pass --resume to finish it, or choose another run folder")
-    storage.make_dirs(samples)
-    info = RunInfo(run_id, run_dir, commit or git_commit(), h, provenance=provenance())
-    storage.write_bytes(storage.join(run_dir, "config.yaml"), yaml.safe_dump(
-        {"run_id": run_id, "config_hash": h, "git_commit": info.commit,
-         "config": json.loads(json.dumps(asdict(cfg)))}, sort_keys=True).encode())
-    done = {n.removesuffix(".parquet") for n in storage.list_names(samples, ".parquet")}
+    # the shards before anything is written: a split that cannot be read, or holds no samples, leaves no folder
     if _streamed(cfg):
         names, source = shard_names(cfg), lambda: stream_shards(cfg)
     else:   # every sample is needed first (per trajectory, the validator's first N per type): cut once
         cut = plan_shards(cfg, world)
         names, source = [n for n, _ in cut], lambda: iter(cut)
+    empty = [s for s in cfg.splits if not any(n.rsplit("-", 1)[0] == s for n in names)]
+    if empty:
+        where = cfg.alfworld_data or cfg.data or cfg.alfred
+        raise UserError(f"--splits {','.join(empty)}: no samples of {', '.join(empty)} in {where}"
+                        + (f" (--max-samples {cfg.max_samples})" if cfg.max_samples else ""))
+    storage.make_dirs(samples)
+    info = RunInfo(run_id, run_dir, commit or git_commit(), h, provenance=provenance())
+    storage.write_bytes(storage.join(run_dir, "config.yaml"), yaml.safe_dump(
+        {"run_id": run_id, "config_hash": h, "git_commit": info.commit, "shards": names,
+         "config": json.loads(json.dumps(asdict(cfg)))}, sort_keys=True).encode())
+    done = {n.removesuffix(".parquet") for n in storage.list_names(samples, ".parquet")}
     info.shards = ShardQueue([n for n in names if n not in done], source)
     if retry:
         retry_errors(info, names, source())

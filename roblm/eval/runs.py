@@ -40,6 +40,25 @@ def read_config(run_dir: str) -> dict:
     return yaml.safe_load(storage.read_bytes(path)).get("config", {})
 
 
+def unfinished(run_dir: str) -> str | None:
+    """What a run folder lacks to be whole, in words (None when whole): shards its config.yaml planned that have no
+    file yet, or, in a folder an older roblm wrote (no shard list), a missing summary.json."""
+    import yaml
+    path = storage.join(run_dir, "config.yaml")
+    planned = yaml.safe_load(storage.read_bytes(path)).get("shards") if storage.is_file(path) else None
+    done = {n.removesuffix(".parquet") for n in storage.list_names(storage.join(run_dir, "samples"), ".parquet")}
+    if planned is not None:
+        missing = [n for n in planned if n not in done]
+        if missing:
+            return (f"{run_dir} is unfinished: {len(planned) - len(missing)} of {len(planned)} shards written "
+                    f"(missing {', '.join(missing[:3])}{' ...' if len(missing) > 3 else ''}); its figures cover "
+                    f"those rows only; --resume finishes it")
+        return None
+    if not storage.is_file(storage.join(run_dir, "summary.json")):
+        return f"{run_dir} may be unfinished: it has no summary.json (a finished run writes one); --resume finishes it"
+    return None
+
+
 def run_dirs(paths: list[str]) -> list[str]:
     """Run folders, where a sweep folder (with sweep.json) stands for its runs, in its order."""
     out = []

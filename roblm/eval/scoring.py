@@ -13,6 +13,22 @@ from roblm.alfred.scene import Scene
 from roblm.sim.symbolic import SymbolicSimulator
 
 
+DEFAULT_MAX_PLAN_STEPS = 1000   # ALFRED's longest expert plans have under 100 steps
+
+
+class PlanTooLong(ValueError):
+    """A plan of more steps than --max-plan-steps: its sample is an error row, never simulated."""
+
+
+def check_plan_length(text: str, cap: int) -> None:
+    """PlanTooLong where `text` parses to more than `cap` steps (a step is `N. Action(...)`: a text with no more
+    opening parentheses than the cap is not parsed here)."""
+    if isinstance(text, str) and text.count("(") > cap:
+        n = len(parse_plan(text).plan.steps)
+        if n > cap:
+            raise PlanTooLong(f"a plan of {n} steps, more than --max-plan-steps {cap}: not scored or simulated")
+
+
 def score_sample(row: dict, text: str) -> dict:
     """Parse a generation and score it against the row's ground-truth plan (never raises)."""
     truth = parse_plan(row["plan"]).plan

@@ -24,7 +24,8 @@ RUN_COLUMNS = ("run_id", "git_commit", "config_hash", "seed", "context", "symbol
 # (RUN_COLUMNS, the same in every row, are read from one row: run_values)
 SUMMARY_COLUMNS = ("split", "trial_id", "annotation", "sample", "task", "task_type", "planner", *METRIC_COLUMNS,
                    "gen_seconds", "error", "error_kind", "failure_reason", "failure_class", "goal_at_start", "replan",
-                   "n_replans", "success_other_rules")
+                   "n_replans", "success_other_rules", "loop", "dialect")
+PLAN_METRICS = ("parsed", "action_acc", "argument_acc", "full_acc")   # against the expert's plan
 ACTION_COLUMNS = ("step_acc", "subtask")
 
 
@@ -96,9 +97,14 @@ def scored(df: pd.DataFrame, copy: bool = True) -> pd.DataFrame:
         return df
     df = df.copy() if copy else df
     df["is_error"] = df["error"].notna()
+    # an agent's commands in ALFWorld's dialect are no plan in the grammar: no plan figure applies to its rows, in
+    # error rows neither (null, never 0.0)
+    no_plan = ((df["loop"] == "step") & (df["dialect"] == "alfworld")) if {"loop", "dialect"} <= set(df.columns) \
+        else pd.Series(False, index=df.index)
     for c in METRIC_COLUMNS:
         v = df[c].astype("float64").where(~df["is_error"], 0.0)
-        df[c] = v if c in ("success", "goal_fraction", "args_in_scene") else v.fillna(0.0)
+        v = v if c in ("success", "goal_fraction", "args_in_scene") else v.fillna(0.0)
+        df[c] = v.where(~no_plan) if c in PLAN_METRICS else v
     return df
 
 

@@ -8,7 +8,8 @@ from dataclasses import replace
 
 from roblm.dataset.samples import World, splits_domain
 from roblm.eval.rows import base_row, error_fields, per_text
-from roblm.eval.scoring import SymbolicBackend, first_failure, score_sample, select_feasible, simulate_sample
+from roblm.eval.scoring import (SymbolicBackend, check_plan_length, first_failure, score_sample, select_feasible,
+                                simulate_sample)
 from roblm.planners import is_external, make_planner, planner_class
 from roblm.planners.base import Planned
 from roblm.planners.guard import GuardedPlanner
@@ -209,6 +210,8 @@ class SimulationWorker(_Memory):
                 continue
             t0 = time.perf_counter()
             try:
+                for text in p.texts:
+                    check_plan_length(text, self.cfg.max_plan_steps)
                 # a second selection (--greedy-first) has the leading candidates' counts from the first, and
                 # plans this process executed in the same scene (another configuration's) are not executed again
                 seen = self._executed(r)
@@ -267,6 +270,7 @@ class SimulationWorker(_Memory):
             for k, text in enumerate(p.texts or [""]):
                 row = base_row(r, k, self.cfg) | {"gen_seconds": p.seconds} | per_text(p.fields, k)
                 try:
+                    check_plan_length(text, self.cfg.max_plan_steps)
                     row |= score_sample(r, text)
                     if p.failure:   # no plan to execute: a failure, not an error
                         row |= {"success": False, "goal_fraction": 0.0, "failure_reason": p.failure}

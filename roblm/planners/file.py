@@ -56,10 +56,27 @@ def read_plans(path: str) -> dict[tuple[str, str, int], list[str]]:
                          f"annotation={r.annotation} sample={r['sample']} (rows {', '.join(map(str, rows))}); "
                          f"{int(dup.sum())} rows share a key")
     out: dict = {}
-    for r in df.sort_values(list(KEY) + ["sample"]).itertuples(index=False):
-        plan = r.plan if isinstance(r.plan, str) else ("" if pd.isna(r.plan) else str(r.plan))
-        out.setdefault((str(r.split), str(r.trial_id), int(r.annotation)), []).append(plan)
+    for r in df.sort_values(list(KEY) + ["sample"]).itertuples(index=True):
+        out.setdefault((str(r.split), str(r.trial_id), int(r.annotation)), []).append(plan_text(r.plan, path, r.Index))
     return out
+
+
+class PlanField(str):
+    """A plans-file row whose `plan` is no plan text: its message, and its sample's error row."""
+
+
+def plan_text(value, path: str, row: int) -> str:
+    """A row's `plan` as text: a text, or a list of step texts (one a line); anything else (null, a number, a
+    mapping, a list of other things) a PlanField naming the file and row."""
+    if isinstance(value, str):
+        return value
+    if hasattr(value, "tolist"):   # Parquet and JSON lists come as arrays
+        value = value.tolist()
+    if isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value):
+        return "\n".join(value)
+    null = value is None or value is pd.NA or value is pd.NaT or isinstance(value, float) and value != value
+    what = "null" if null else f"{type(value).__name__} {value!r:.80}"
+    return PlanField(f"{path}: row {row}: plan is {what}, not a plan text or a list of step texts")
 
 
 class FilePlanner(Planner):
@@ -87,6 +104,10 @@ class FilePlanner(Planner):
             if texts is None:
                 out.append(error_planned("file", "MissingPlan", f"no plan in {self.cfg.plans} for split={key[0]} "
                                                                 f"trial_id={key[1]} annotation={key[2]}"))
+                continue
+            bad = next((t for t in texts if isinstance(t, PlanField)), None)
+            if bad is not None:
+                out.append(error_planned("file", "PlanField", bad))
                 continue
             mapped, per_text = mapped_plans(texts, Vocabulary.for_row(self.domain, r))
             out.append(Planned(mapped, 0.0, fields={"per_text": per_text}))

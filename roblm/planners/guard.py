@@ -90,29 +90,31 @@ class GuardedPlanner:
         return list(texts), float(seconds)
 
     def _batch(self, method: str, rows: list[dict]) -> list[Planned]:
+        """One Planned per row. A batch that raises or answers the wrong number of times is asked again one row at
+        a time, so that only the rows it fails on become error rows (one bad case costs one row); a batch past the
+        time limit is not (each row could take as long again)."""
         t0 = time.perf_counter()
         try:
             out = call_with_timeout(getattr(self.planner, method), (rows,), self.timeout)
         except PlannerTimeout as e:
             return [error_planned(self.name, "PlannerTimeout", f"{method}() on {len(rows)} samples: {e}")
                     for _ in rows]
-        except Exception as e:   # its samples become error rows; the run goes on
+        except Exception as e:   # the planner's own failure (an outside error): its sample's row, the run goes on
+            if len(rows) > 1:
+                return [p for r in rows for p in self._batch(method, [r])]
             tb = getattr(e, "roblm_traceback", None) or traceback.format_exc(limit=5)
-            return [error_planned(self.name, type(e).__name__, f"{method}() raised {type(e).__name__}: {e}", tb)
-                    for _ in rows]
-        if not isinstance(out, (list, tuple)):
-            return [error_planned(self.name, "PlannerAnswer", f"{method}() answered {type(out).__name__}, not a list "
-                                                              f"with one answer per sample") for _ in rows]
-        if len(out) != len(rows):   # which answer is whose is unknown: every sample of the batch is an error
-            return [error_planned(self.name, "PlannerAnswer", f"{method}() answered {len(out)} times for {len(rows)} "
-                                                              f"samples") for _ in rows]
+            return [error_planned(self.name, type(e).__name__, f"{method}() raised {type(e).__name__}: {e}", tb)]
+        if not isinstance(out, (list, tuple)) or len(out) != len(rows):
+            if len(rows) > 1:   # which answer is whose is unknown: each row asked alone
+                return [p for r in rows for p in self._batch(method, [r])]
+            got = f"{len(out)} times" if isinstance(out, (list, tuple)) else f"{type(out).__name__}, not a list"
+            return [error_planned(self.name, "PlannerAnswer", f"{method}() answered {got} for 1 sample")]
         planned = [answer(self.name, a) for a in out]
         if self.vocabulary is not None:
             planned = [self._mapped(r, p) for r, p in zip(rows, planned)]
         per = (time.perf_counter() - t0) / max(1, len(rows))
         # a planner that reports no time is charged its batch's wall time, shared
         return [p if p.seconds or p.fields.get("error") else _with_seconds(p, per) for p in planned]
-
 
     def _mapped(self, row: dict, p: Planned) -> Planned:
         from roblm.planners.answers import Vocabulary, mapped_plans

@@ -50,14 +50,29 @@ def test_fetch_from_local_archive(tmp_path):
 @pytest.mark.parametrize("evil", ["../escape.txt", "/etc/evil.txt", "json_2.1.0/../../x"])
 def test_unsafe_members_rejected(tmp_path, evil):
     tar, lay = _archives(tmp_path, evil)
-    with pytest.raises(FetchError, match="unsafe path"):
+    with pytest.raises(FetchError, match="unsafe path") as e:
         safe_extract_tar(tar, tmp_path / "out")
+    assert str(e.value).startswith(f"{tar}: ") and repr(evil) in str(e.value)   # the archive and the member named
     assert not (tmp_path / "escape.txt").exists()
 
 
 def test_bad_url(tmp_path):
-    with pytest.raises(FetchError, match="download failed"):
+    with pytest.raises(FetchError, match="download failed") as e:
         fetch(tmp_path, (tmp_path / "missing.tar.xz").as_uri())
+    # nothing arrived: no part file is kept, and none is said to hold anything
+    assert "resume" not in str(e.value) and not list(tmp_path.rglob("*.part"))
+
+
+@pytest.mark.parametrize("url", ["http://127.0.0.1:9/alfred/..", "http://127.0.0.1:9/alfred/", "file:///tmp/a/%2F..",
+                                 "http://127.0.0.1:9/.?x=1"])
+def test_a_url_that_names_no_file_is_one_line_before_any_write(tmp_path, url):
+    tar, lay = _archives(tmp_path)
+    for args in ((url, lay.as_uri()), (tar.as_uri(), url)):   # the layouts' URL is checked before the json is fetched
+        with pytest.raises(FetchError, match="names no file"):
+            fetch(tmp_path / "data", *args)
+        assert not (tmp_path / "data").exists()
+    r = main(["data", "fetch", "--dest", str(tmp_path / "data"), "--json-url", url, "--no-progress"])
+    assert r == 2 and not (tmp_path / "data").exists()
 
 
 def test_cut_download_resumes_from_what_arrived(tmp_path):

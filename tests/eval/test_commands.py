@@ -1,6 +1,7 @@
 """`roblm evaluate`, `simulate` and `baseline`: presets of the one core, each writing a run folder `roblm report`
 reads; their rows equal the distributed job's."""
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -184,6 +185,9 @@ def test_a_run_id_cannot_leave_out(run_id, prepared_sample, tmp_path):
 @pytest.mark.parametrize("args, says", [
     (["--top-p", "2"], "--top-p 2"), (["--top-p", "0"], "--top-p 0"), (["--top-k", "-5"], "--top-k -5"),
     (["--planner-timeout", "-5"], "--planner-timeout -5"), (["--max-samples", "-3"], "--max-samples -3"),
+    (["--max-plan-steps", "0"], "--max-plan-steps 0"), (["--splits", "valid_seen,nosuchsplit"], "nosuchsplit"),
+    (["--planner", "llm", "--llm-model", "m", "--endpoint", "http://127.0.0.1:9/v1", "--max-answer-bytes", "0"],
+     "--max-answer-bytes 0"),
 ])
 def test_bad_values_exit_2_and_leave_no_run_folder(args, says, prepared_sample, tmp_path):
     r = subprocess.run([sys.executable, str(ROOT / "jobs" / "eval.py"), "--local", "--planner", "expert", "--data",
@@ -192,3 +196,38 @@ def test_bad_values_exit_2_and_leave_no_run_folder(args, says, prepared_sample, 
                        text=True, cwd=ROOT, timeout=300)
     assert r.returncode == 2 and says in r.stderr and "Traceback" not in r.stderr, r.stderr[-2000:]
     assert not (tmp_path / "out").exists()
+
+
+def test_a_split_with_no_samples_stops_the_run_before_its_folder_and_a_fixed_start_takes_the_same_id(
+        prepared_sample, tmp_path):
+    """A prepared split without rows is said before any folder is written, so once the input is fixed the same
+    --run-id starts (a failed start used to leave a config.yaml that refused it as another configuration)."""
+    import pyarrow.parquet as pq
+    data = tmp_path / "data"
+    shutil.copytree(prepared_sample, data)
+    full = pq.read_table(data / "valid_seen.parquet")
+    pq.write_table(full.slice(0, 0), data / "valid_seen.parquet")
+    args = [sys.executable, str(ROOT / "jobs" / "eval.py"), "--local", "--planner", "expert", "--data", str(data),
+            "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--splits", "valid_seen", "--out",
+            str(tmp_path / "out"), "--run-id", "r", "--no-progress"]
+    r = subprocess.run(args, capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert r.returncode == 2 and "--splits valid_seen: no samples of valid_seen in" in r.stderr, r.stderr[-2000:]
+    assert not (tmp_path / "out").exists()
+    pq.write_table(full, data / "valid_seen.parquet")
+    r = subprocess.run(args, capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert len(pd.read_parquet(tmp_path / "out" / "r" / "samples")) == full.num_rows
+
+
+def test_report_says_a_run_is_unfinished(prepared_sample, tmp_path):
+    cfg = EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="expert",
+                     splits=("valid_seen",), max_samples=12, shard_size=4)
+    run = Path(run_local(cfg, tmp_path, "r").out)
+    rep = lambda: subprocess.run([sys.executable, "-m", "roblm.cli", "report", str(run), "--out", str(tmp_path / "rep")],
+                                 capture_output=True, text=True, cwd=ROOT, timeout=300)
+    r = rep()
+    assert r.returncode == 0 and "unfinished" not in r.stderr + (tmp_path / "rep" / "report.md").read_text()
+    (run / "samples" / "valid_seen-0001.parquet").unlink()   # as a run stopped before that shard was written
+    r = rep()
+    assert r.returncode == 0 and "is unfinished: 2 of 3 shards written (missing valid_seen-0001)" in r.stderr
+    assert "**Unfinished**" in (tmp_path / "rep" / "report.md").read_text()

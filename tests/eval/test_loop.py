@@ -33,6 +33,16 @@ class Raises(Agent):
         return ["GotoLocation(countertop)" for _ in histories]
 
 
+class RaisesOnOne(Agent):
+    """Raises at its third turn of one episode (planner_args' trial and annotation), wherever in a round it is."""
+
+    def act(self, histories):
+        a = self.cfg.planner_args
+        if any(h.key[1:] == (a["trial"], a["annotation"]) and h.step == 2 for h in histories):
+            raise ValueError("I cannot act in this one")
+        return [next(c for c in h.admissible if c != "done") for h in histories]
+
+
 class Hangs(Agent):
     def act(self, histories):
         if histories[0].key[0] == "valid_seen":
@@ -103,6 +113,47 @@ def test_the_expert_agent_scores_what_plan_mode_scores(dialect, reach, prepared_
         assert (step.generated == step.target_plan).all() and step.full_acc.all()
     else:
         assert step.generated.str.contains("go to ").all() and step.full_acc.isna().all()
+
+
+def test_an_agent_that_raises_in_one_episode_costs_that_episodes_row_alone(user_agents, prepared_sample, tmp_path):
+    one = pd.read_parquet(prepared_sample / "valid_seen.parquet").iloc[5]
+    cfg = cfg_for(prepared_sample, f"{user_agents}:RaisesOnOne", max_steps=4,
+                  planner_args={"trial": one.trial_id, "annotation": int(one.annotation)})
+    df = rows_of(run_local(cfg, tmp_path, "one"))
+    assert len(df) == 84 and df.groupby(KEY).size().max() == 1
+    bad = df[df.error.notna()]
+    assert len(bad) == 1 and (bad.iloc[0].trial_id, bad.iloc[0].annotation) == (one.trial_id, one.annotation)
+    assert bad.iloc[0].error_kind == "ValueError" and "I cannot act in this one" in bad.iloc[0].traceback
+    assert bad.iloc[0].steps == 2 and (df[df.error.isna()].stop_reason == "max_steps").all()
+
+
+def test_the_alfworld_expert_plays_every_train_trial_of_the_sample(prepared_sample, tmp_path):
+    """Two train trials go to a receptacle at the PDDL location the agent already stands at (ALFWorld refuses that
+    `go to`): the expert goes nowhere there, and every episode is played to its goal."""
+    df = rows_of(run_local(cfg_for(prepared_sample, "expert", dialect="alfworld", splits=("train",)), tmp_path, "t"))
+    assert len(df) == 66 and df.error.isna().all() and df.success.all() and (df.invalid_actions == 0).all()
+
+
+def test_plan_figures_are_null_for_alfworld_commands_in_error_rows_too(user_agents, prepared_sample, tmp_path):
+    """No plan in the grammar, no plan figure: null in summary.json and metrics.parquet, "–" in the report, never
+    0.0; the error row counts as a failure in success."""
+    import json
+    import subprocess
+    one = pd.read_parquet(prepared_sample / "valid_seen.parquet").iloc[5]
+    cfg = cfg_for(prepared_sample, f"{user_agents}:RaisesOnOne", max_steps=4, dialect="alfworld",
+                  splits=("valid_seen",), planner_args={"trial": one.trial_id, "annotation": int(one.annotation)})
+    info = run_local(cfg, tmp_path, "na")
+    s = json.loads((tmp_path / "na" / "summary.json").read_text())["by_split"]["valid_seen"]
+    assert s["errors"] == 1 and s["success"] == 0.0 and "full_acc" not in s["micro"]
+    assert all(s[c] is None and s["mean_over_task_types"][c] is None for c in ("parsed", "action_acc", "argument_acc",
+                                                                              "full_acc"))
+    m = pd.read_parquet(tmp_path / "na" / "metrics.parquet")
+    assert m.full_acc.isna().all() and m.success.notna().all()
+    r = subprocess.run([sys.executable, "-m", "roblm.cli", "report", str(info.out), "--out", str(tmp_path / "rep")],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    table = (tmp_path / "rep" / "report.md").read_text().split("| mean |")[1].splitlines()[0]
+    assert table.count("–") == 3 and "0.000" in table   # act, arg, full; SR 0 (the agent reaches no goal in 4 turns)
 
 
 def test_agents_that_raise_hang_or_answer_garbage_give_a_row_per_episode(user_agents, prepared_sample, tmp_path):

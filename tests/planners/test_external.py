@@ -56,6 +56,16 @@ class Raises(Planner):
         return [Planned([r["plan"]], 0.5) for r in rows]
 
 
+class RaisesOnOne(Planner):
+    """Raises for one sample (planner_args' trial and annotation), wherever in a batch it is."""
+
+    def plan(self, rows):
+        a = self.cfg.planner_args
+        if any(r["trial_id"] == a["trial"] and r["annotation"] == a["annotation"] for r in rows):
+            raise ValueError("I cannot plan this one")
+        return [r["plan"] for r in rows]
+
+
 class Hangs(Planner):
     def plan(self, rows):
         if rows[0]["split"] == "valid_seen":
@@ -149,7 +159,20 @@ def test_too_few_answers_still_give_one_row_per_sample(on_path, prepared_sample,
     unseen = df[df.split == "valid_unseen"]
     assert unseen.error.notna().all() and df[df.split == "valid_seen"].error.isna().all()
     assert (unseen.error_kind == "PlannerAnswer").all()
-    assert unseen.error.str.contains(r"planner myplanners.planners:TooFew: plan\(\) answered 7 times for 8 samples").any()
+    # each of the batch's samples asked alone: answered none
+    assert unseen.error.str.contains(r"planner myplanners.planners:TooFew: plan\(\) answered 0 times for 1 sample").all()
+
+
+def test_a_planner_that_raises_for_one_sample_costs_that_samples_row_alone(on_path, prepared_sample, tmp_path):
+    one = pd.read_parquet(prepared_sample / "valid_unseen.parquet").iloc[3]
+    cfg = cfg_for(prepared_sample, "myplanners.planners:RaisesOnOne",
+                  planner_args={"trial": one.trial_id, "annotation": int(one.annotation)})
+    df = pd.read_parquet(run_local(cfg, tmp_path, "one").out / "samples")
+    assert len(df) == 84 and df.groupby(KEY).size().max() == 1
+    bad = df[df.error.notna()]
+    assert len(bad) == 1 and bad.iloc[0].trial_id == one.trial_id and bad.iloc[0].annotation == one.annotation
+    assert bad.iloc[0].error_kind == "ValueError" and "I cannot plan this one" in bad.iloc[0].traceback
+    assert df[df.error.isna()].full_acc.eq(1.0).all()
 
 
 def test_a_planner_that_raises_hangs_or_answers_nonsense_gives_error_rows_naming_it(on_path, prepared_sample,

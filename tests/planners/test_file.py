@@ -77,6 +77,33 @@ def test_missing_plans_are_error_rows_and_stray_keys_are_reported(prepared_sampl
     assert s["unmatched_examples"] == ["valid_seen/trial_nowhere/0"]
 
 
+def test_a_plan_that_is_no_text_is_that_samples_error_row_and_a_list_of_steps_is_read(prepared_sample, tmp_path):
+    plans = plans_of(prepared_sample).astype({"plan": object})
+    steps = plans.plan[3].split(") ")
+    wrong = {0: None, 1: {"steps": ["GotoLocation(countertop)"]}, 2: [1, 2]}
+    for i, v in wrong.items():
+        plans.at[i, "plan"] = v
+    plans.at[3, "plan"] = [s if s.endswith(")") else s + ")" for s in steps]   # the steps as a list: one a line
+    for suffix in (".jsonl", ".parquet"):
+        f = plans.to_json(tmp_path / f"p{suffix}", orient="records", lines=True) if suffix == ".jsonl" else None
+        if suffix == ".parquet":
+            f = tmp_path / "p.parquet"
+            # Parquet holds one type a column: the list column holds lists of texts, null, and a list of numbers
+            pd.DataFrame({**{c: plans[c] for c in ("split", "trial_id", "annotation")},
+                          "plan": [None if i in (0, 1) else [str(x) for x in v] if i == 2 else
+                                   (v if isinstance(v, list) else [v]) for i, v in plans.plan.items()]}).to_parquet(f)
+        df = rows(run_local(cfg_for(prepared_sample, tmp_path / f"p{suffix}"), tmp_path, f"p{suffix[1:]}"))
+        assert len(df) == 84
+        bad = df[df.error.notna()]
+        want = {0, 1, 2} if suffix == ".jsonl" else {0, 1}
+        keys = plans.loc[sorted(want), ["trial_id", "annotation"]].astype(str).agg("/".join, axis=1)
+        assert set(bad.trial_id + "/" + bad.annotation.astype(str)) == set(keys)
+        assert set(bad.error_kind) == {"PlanField"} and bad.error.str.contains(str(tmp_path / f"p{suffix}")).all()
+        assert bad.error.str.contains(r"row \d+: plan is (?:null|dict|list)", regex=True).all()
+        listed = df[(df.trial_id == plans.trial_id[3]) & (df.annotation == plans.annotation[3])].iloc[0]
+        assert pd.isna(listed.error) and listed.full_acc == 1.0
+
+
 def _job(*args):
     return subprocess.run([sys.executable, str(ROOT / "jobs" / "eval.py"), *args], capture_output=True, text=True,
                           timeout=120, cwd=ROOT)

@@ -32,6 +32,9 @@ class GuardedAgent:
         return getattr(self.agent, attr)
 
     def propose(self, histories: list[History]) -> list[list[Action]]:
+        """Per episode, the agent's actions. A round that raises or answers the wrong number of times is asked
+        again one episode at a time, so that only the episodes it fails on end as error rows; a round past the time
+        limit is not (each episode could take as long again)."""
         t0 = time.perf_counter()
         n = len(histories)
         try:
@@ -42,13 +45,16 @@ class GuardedAgent:
         except PlannerTimeout as e:
             return [[error_action(self.name, "AgentTimeout", f"no actions for {n} episodes: {e}")]
                     for _ in histories]
-        except Exception as e:   # its episodes become error rows; the run goes on
+        except Exception as e:   # the agent's own failure (an outside error): its episode's row, the run goes on
+            if n > 1:
+                return [a for h in histories for a in self.propose([h])]
             tb = getattr(e, "roblm_traceback", None) or traceback.format_exc(limit=5)
-            return [[error_action(self.name, type(e).__name__, f"raised {type(e).__name__}: {e}", tb)]
-                    for _ in histories]
+            return [[error_action(self.name, type(e).__name__, f"raised {type(e).__name__}: {e}", tb)]]
         if not isinstance(out, (list, tuple)) or len(out) != n:
+            if n > 1:
+                return [a for h in histories for a in self.propose([h])]
             got = f"{len(out)} answers" if isinstance(out, (list, tuple)) else type(out).__name__
-            return [[error_action(self.name, "AgentAnswer", f"answered {got} for {n} episodes")] for _ in histories]
+            return [[error_action(self.name, "AgentAnswer", f"answered {got} for 1 episode")]]
         per = (time.perf_counter() - t0) / max(1, n)
         rows = []
         for a in out:

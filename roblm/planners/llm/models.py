@@ -32,7 +32,8 @@ class Models:
                 import platform
                 raise UserError(f"--api-key-env {o.api_key_env}: not set on {platform.node()}, where this planner "
                                 f"runs (set it on every node, or in the job's runtime_env env_vars)")
-            self.client = OpenAIClient(o.endpoint_url, o.llm_model, key, o.request_timeout, o.max_retries)
+            self.client = OpenAIClient(o.endpoint_url, o.llm_model, key, o.request_timeout, o.max_retries,
+                                       o.max_answer_bytes, o.follow_redirects)
             self.pool = ThreadPoolExecutor(o.concurrency, thread_name_prefix="llm-request")
             # a server's model named by a local folder (`transformers serve <folder>`): its answers are keyed by
             # the folder's content, as the run's hash is, so a model retrained into the folder misses the cache

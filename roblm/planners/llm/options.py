@@ -14,7 +14,8 @@ SCHEMA_FIELDS = ("json_schema", "json_object")
 APIS = ("auto", "completions", "chat")
 TEMPLATES = ("roblm", "fewshot")      # or the path of a template file
 # Settings that change how answers are fetched, never what they are: left out of the run's hash and of the cache key
-OPERATIONAL = ("endpoint", "api_key_env", "concurrency", "request_timeout", "max_retries", "llm_cache")
+OPERATIONAL = ("endpoint", "api_key_env", "concurrency", "request_timeout", "max_retries", "llm_cache",
+               "max_answer_bytes", "follow_redirects")
 
 
 def redact_url(url: str) -> str:
@@ -46,8 +47,14 @@ class LLMOptions:
                                "--context, the goal), or the path of a template file (docs/planners.md)")
     shots: int = opt(3, "llm, fewshot: train examples per prompt, chosen by the similarity of their goal to this goal")
     concurrency: int = opt(4, "llm, openai: requests in flight per planner actor")
-    request_timeout: float = opt(60.0, "llm, openai: seconds for an answer before the request is retried "
-                                 "(connecting: at most 10 s)")
+    request_timeout: float = opt(60.0, "llm, openai: seconds for a whole answer (connecting, the headers and the "
+                                 "whole body, however slowly they come) before the request is retried (connecting: "
+                                 "at most 10 s)")
+    max_answer_bytes: int = opt(65536, "llm, openai: the most bytes an answer may have; a longer one is not read "
+                                "further and its sample is an error row that says so (a plan needs a few KB)")
+    follow_redirects: bool = opt(False, "llm, openai: follow a redirect to the same host (scheme and port too); "
+                                 "without it, or to another host, a redirect is its sample's error row naming the "
+                                 "target (the prompt is never sent on)")
     max_retries: int = opt(4, "llm, openai: retries of a request after a 408, 409, 429, a 5xx, a time-out or a "
                            "refused connection (exponential backoff with jitter; Retry-After waited for in full)")
     llm_cache: str = opt("", "llm: response cache folder, keyed by model, prompt and sampling settings (default: "
@@ -93,7 +100,7 @@ class LLMOptions:
         if self.prompt_template not in TEMPLATES and not Path(self.prompt_template).is_file():
             raise OptionError(f"--prompt-template {self.prompt_template!r}: roblm, fewshot, or a template file "
                              f"(not found)")
-        for name in ("concurrency",):
+        for name in ("concurrency", "max_answer_bytes"):
             if getattr(self, name) < 1:
                 raise OptionError(f"--{name.replace('_', '-')} {getattr(self, name)}: at least 1")
         for name in ("shots", "max_retries"):
