@@ -61,8 +61,23 @@ def cmd_prepare(args: argparse.Namespace) -> int:
                                args.summary_json, not args.no_progress))
     brief = {k: s[k] for k in ("rows", "skipped", "skipped_by_reason", "seconds")}
     brief["containment_agreement"] = {k: v["agreement"] for k, v in s["containment_leave_one_out"].items()}
+    committed = _committed_containment()
+    if committed:   # the figure a checkout last measured on the whole archive, beside it: a regression shows at once
+        brief["containment_agreement_committed"] = committed
     print(json.dumps(brief, indent=2))
     return 0
+
+
+def _committed_containment() -> dict | None:
+    """benchmarks/results/prepare.json's leave-one-out containment (the whole archive, `benchmarks/prepare_bench.py`)
+    and its commit, in a source checkout; None elsewhere."""
+    from pathlib import Path
+    f = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "prepare.json"
+    try:
+        d = json.loads(f.read_text())
+        return {**d["containment_agreement"], "commit": d.get("machine", {}).get("commit"), "input": d.get("archive")}
+    except (OSError, ValueError, KeyError, AttributeError):
+        return None
 
 
 def build_parser() -> argparse.ArgumentParser:

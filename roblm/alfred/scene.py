@@ -502,8 +502,10 @@ class ContainmentCheck:
             return
         scene = builder.build(traj, own=False)
         for e in ev:
-            truth = _fix_sink_id(e.receptacle_id, scene.objects)
-            got = scene.containment.get(e.object_id)
+            # the evidence's ids as the scene spells them (a coordinate rounded the other way, -00.00 as 00.00, a
+            # sink's basin): one object is one id, not a confusion of two
+            truth = builder.canonical(traj.floor_plan, _fix_sink_id(e.receptacle_id, scene.objects))
+            got = scene.containment.get(scene.canonical(e.object_id), scene.containment.get(e.object_id))
             src = scene.containment_source.get(e.object_id, "none")
             ok = got == truth
             self.total += 1

@@ -49,3 +49,21 @@ def test_leave_one_out_check(trajectories, builder):
         c.add(builder, t)
     # With only 49 sample trajectories there is little other evidence; the figure on the archive is >= 0.95.
     assert c.total == sum(e.picked for t in trajectories for e in own_evidence(t)) and 0.5 < c.rate <= 1.0
+
+
+def test_leave_one_out_containment_on_the_archives_unseen_houses_is_at_least_095():
+    """valid_unseen's houses appear in no other split: its figure needs no train evidence (96.0% at 95eb102 once the
+    evidence is read as the scene spells its ids; 86.9% before, counting an ArmChair|-01.83|-00.01|+04.50 against
+    the scene's ArmChair|-01.84|-00.01|+04.51, one chair, as a confusion)."""
+    from roblm.alfred.scene import SceneBuilder
+    from roblm.alfred.trajectories import iter_trajectories
+    from roblm.dataset.samples import default_object_types
+    from tests.conftest import ALFRED
+    trajs = list(iter_trajectories(ALFRED, ("valid_unseen",)))
+    builder = SceneBuilder(LAYOUTS, default_object_types(LAYOUTS), trajs)
+    c = ContainmentCheck()
+    for t in trajs:
+        c.add(builder, t)
+    same_type = sum(n for (a, b), n in c.confusions.items() if a == b)
+    assert c.total > 300 and c.rate >= 0.95, (c.rate, c.as_dict()["top_confusions"])
+    assert same_type <= 0.02 * c.total
