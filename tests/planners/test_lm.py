@@ -63,6 +63,16 @@ def test_resume_equals_uninterrupted(prepared, tmp_path):
     assert all(torch.allclose(a[k], b[k], atol=1e-6) for k in a)
 
 
+def test_the_progress_counts_to_the_steps_this_call_makes(prepared, tmp_path, caplog):
+    """--max-steps stops before the schedule's end: the progress counts to it, not to the schedule's length."""
+    import logging
+    caplog.set_level(logging.INFO)
+    rec = train(TrainOptions(str(prepared), str(tmp_path / "m"), model_config="tiny", vocab_size=400, epochs=2,
+                             batch_size=16, seed=3, max_train_samples=48, max_steps=4))
+    assert rec["total_steps"] == 6 and rec["steps_done"] == 4
+    assert any(r.getMessage().startswith("train: 4/4 done") for r in caplog.records), caplog.text
+
+
 def test_checkpoint_is_what_the_hf_ecosystem_expects(checkpoint):
     """Auto classes load it; generation_config.json decodes greedily to <EOS>; a model card; no optimizer inside."""
     from transformers import AutoModelForCausalLM, AutoTokenizer, GenerationConfig as HFGeneration

@@ -127,7 +127,9 @@ def train(opts: TrainOptions) -> dict:
         sched.load_state_dict(state["scheduler"])
     training = {**asdict(opts), "epochs": epochs, "lr": lr, "total_steps": total_steps, "source": m.source,
                 "context_column": col, "train_samples": len(train_s), "dropped_too_long": dropped}
-    bar = progress(total=total_steps, initial=step, desc="train", enabled=opts.progress)
+    # the steps this call makes: --max-steps stops before the schedule's end (which stays what it was set for)
+    bar = progress(total=min(total_steps, opts.max_steps or total_steps), initial=step, desc="train",
+                   enabled=opts.progress)
     stopped_early = False
     epoch = step // per_epoch
     loss = torch.tensor(float("nan"))
