@@ -18,7 +18,7 @@ import pandas as pd
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks.common import ALFRED, ROOT, save  # noqa: E402
 from benchmarks.llm_bench import WORK, data_and_checkpoint  # noqa: E402
-from tests.planners.servers import Served  # noqa: E402
+from benchmarks.servers import Served  # noqa: E402
 
 RUNS = WORK / "agent-runs"
 

@@ -1,4 +1,4 @@
-"""The answer reader on the hand-written suite of model answers (tests/planners/answer_suite.py): how many read as
+"""The answer reader on the hand-written suite of model answers (benchmarks/answer_suite.py): how many read as
 exactly the plan they mean, per style, and how many reach the goal in the simulator where the expert does, for the
 reader of a past commit (--before, default the last one before issue 34) and the working tree's, in one run.
 
@@ -23,7 +23,7 @@ from roblm.dataset.plan import parse_plan  # noqa: E402
 from roblm.dataset.samples import splits_domain  # noqa: E402
 from roblm.eval.config import EvalConfig  # noqa: E402
 from roblm.eval.run import run_local  # noqa: E402
-from tests.planners.answer_suite import SUITE  # noqa: E402
+from benchmarks.answer_suite import SUITE  # noqa: E402
 
 SPLITS = ("valid_seen", "valid_unseen")
 

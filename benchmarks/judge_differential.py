@@ -20,7 +20,7 @@ from roblm.sim.check_simulator import corrupted  # noqa: E402
 from roblm.sim.goals import env_marks, goal_conditions, thor_metadata  # noqa: E402
 from roblm.sim.grounding import Executor, StepIds  # noqa: E402
 from roblm.sim.symbolic import SymbolicSimulator  # noqa: E402
-from tests.sim.alfred_reference import AlfredJudge, load_tasks, write_reward_config  # noqa: E402
+from benchmarks.alfred_reference import AlfredJudge, load_tasks, write_reward_config  # noqa: E402
 
 
 def traj_data(t) -> dict:

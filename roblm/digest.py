@@ -1,5 +1,6 @@
 """One content digest for every input whose content decides a result (checkpoints, data, layouts, plans files, LLM
-folders): sha256 of the bytes, streamed, cached per file by path, size and mtime."""
+folders): sha256 of the bytes, streamed, cached per file by path, size and mtime; and the digest of a text (a
+configuration's, a prompt's, a URI's), the one place roblm hashes anything."""
 from __future__ import annotations
 
 import hashlib
@@ -7,6 +8,12 @@ import os
 from pathlib import Path
 
 _DIGESTS: dict = {}
+
+
+def text_digest(text: str, algorithm: str = "sha256", length: int | None = None) -> str:
+    """The hex digest of a text's UTF-8 bytes (`length`: its first characters). Run hashes are sha1's first 12, as
+    they have always been, so a configuration keeps its run folder."""
+    return hashlib.new(algorithm, text.encode()).hexdigest()[:length]
 
 
 def file_digest(path: str | os.PathLike) -> str:

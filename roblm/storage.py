@@ -4,12 +4,12 @@ Inputs (prepared data, checkpoints) on a store are copied once per machine into 
 outputs (a run folder) are written straight to the store, each file complete or absent, as local files are."""
 from __future__ import annotations
 
-import hashlib
 import os
 import re
 import shutil
 import uuid
 
+from roblm.digest import text_digest
 from roblm.errors import MissingInput
 from pathlib import Path
 
@@ -111,7 +111,7 @@ def local(path: str | os.PathLike | None) -> str | None:
     if path is None or not is_uri(path):
         return None if path is None else str(path)
     uri = str(path).rstrip("/")
-    dest = cache_root() / "remote" / hashlib.sha256(uri.encode()).hexdigest()[:16]
+    dest = cache_root() / "remote" / text_digest(uri, length=16)
     done = dest / ".roblm-complete"
     if done.is_file():
         return str(dest)

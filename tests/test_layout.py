@@ -51,6 +51,30 @@ def test_no_import_circles():
     assert list(nx.simple_cycles(g)) == []
 
 
+def test_one_digest_module_hashes_everything():
+    """Content hashes (a run's, an actor's, a cached answer's, a URI's) come from roblm.digest alone."""
+    users = set()
+    for f in (ROOT / "roblm").rglob("*.py"):
+        for node in ast.walk(ast.parse(f.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
+                [node.module] if isinstance(node, ast.ImportFrom) else []
+            if "hashlib" in names:
+                users.add(str(f.relative_to(ROOT)))
+    assert users == {"roblm/digest.py"}
+
+
+def test_benchmarks_use_roblm_not_the_tests():
+    """A measurement stands on the package alone: nothing under benchmarks/ imports tests/."""
+    users = set()
+    for f in (ROOT / "benchmarks").rglob("*.py"):
+        for node in ast.walk(ast.parse(f.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
+                [node.module or ""] if isinstance(node, ast.ImportFrom) else []
+            if any(n == "tests" or n.startswith("tests.") for n in names):
+                users.add(str(f.relative_to(ROOT)))
+    assert not users, sorted(users)
+
+
 def test_help_simulate_and_report_load_no_torch(tmp_path):
     code = f"""
 import sys

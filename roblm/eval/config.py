@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import datetime as dt
-import hashlib
 import json
 import os
 import platform
@@ -15,7 +14,7 @@ from roblm.dataset.graph2nl import CONTEXT_MODES
 from roblm.dataset.samples import INSTRUCTIONS
 from roblm.sim.grounding import DEFAULT_CANDIDATE_CAP
 from roblm import storage
-from roblm.digest import content_digest, file_digest  # noqa: F401  (roblm.eval.config.content_digest: the same digest)
+from roblm.digest import content_digest, file_digest, text_digest  # noqa: F401  (roblm.eval.config.content_digest: the same digest)
 from roblm.options import OptionError
 from roblm.planners.llm.options import LLMOptions
 from roblm.planners.lm.options import DECODERS, DECODINGS
@@ -312,7 +311,7 @@ class EvalConfig:
         d["layouts_digest"] = content_digest(self.layouts, ("*.npy", "*.json")) if self.layouts else None
         if self.planner == "fd" and self.fd_domain:
             d["domain_digest"] = content_digest(Path(self.fd_domain).parent, (Path(self.fd_domain).name,))
-        return hashlib.sha1(json.dumps(d, sort_keys=True, default=list).encode()).hexdigest()[:12]
+        return text_digest(json.dumps(d, sort_keys=True, default=list), "sha1", 12)
 
 
 def llm_checkpoint(planner: str, llm: dict) -> str | None:

@@ -84,10 +84,9 @@ def warm_key(kind: str, cfg: EvalConfig, res: dict, threads: int | None, commit:
         what = [cfg.data and content_digest(storage.local(cfg.data), ("*.parquet", "evidence.json", "trajectories/*")),
                 None if cfg.data else cfg.alfred, content_digest(cfg.layouts, ("*.npy", "*.json")), cfg.simulator,
                 cfg.thor and asdict(cfg.thor)]
-    import hashlib
     import json
-    blob = json.dumps([kind, commit, what, res], sort_keys=True, default=str)
-    return hashlib.sha1(blob.encode()).hexdigest()[:12]
+    from roblm.digest import text_digest
+    return text_digest(json.dumps([kind, commit, what, res], sort_keys=True, default=str), "sha1", 12)
 
 
 def kept_actors(kind: str, cfgs: dict, plan: RayOptions, res: dict, n: int, commit: str) -> tuple[list, int]:

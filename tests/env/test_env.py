@@ -14,7 +14,7 @@ from roblm.options import OptionError
 from roblm.eval.scoring import SymbolicBackend, simulate_sample
 from roblm.sim.goals import env_marks, thor_metadata
 from tests.conftest import ALFRED, LAYOUTS, SAMPLE
-from tests.sim.alfred_reference import AlfredJudge, load_tasks, write_reward_config
+from benchmarks.alfred_reference import AlfredJudge, load_tasks, write_reward_config
 
 VALID = ("valid_seen", "valid_unseen")
 

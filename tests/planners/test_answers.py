@@ -8,7 +8,7 @@ import pytest
 from roblm.dataset.plan import parse_plan
 from roblm.dataset.samples import splits_domain
 from roblm.planners.answers import FORMS, Vocabulary, map_answer, mapped_plans
-from tests.planners.answer_suite import SUITE
+from benchmarks.answer_suite import SUITE
 
 SCENE = frozenset("apple countertop fridge microwave sinkbasin sink butterknife knife diningtable sidetable desklamp "
                   "keychain dresser garbagecan cabinet mug coffeemachine box sofa egg".split())

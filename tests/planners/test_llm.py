@@ -17,7 +17,7 @@ from roblm.eval.config import EvalConfig, OptionError
 from roblm.eval.run import run_local
 from tests.conftest import LAYOUTS, SAMPLE, TORCH_THREADS
 from roblm.planners.answers import FORMS
-from tests.planners.servers import FaultProxy, Served
+from benchmarks.servers import FaultProxy, Served
 
 ROOT = Path(__file__).resolve().parents[2]
 KEY = ["split", "trial_id", "annotation", "sample"]

@@ -16,7 +16,7 @@ from roblm.eval.config import EvalConfig
 from roblm.eval.run import run_local
 from roblm.planners.llm.options import LLMOptions, redact_url
 from tests.conftest import LAYOUTS, SAMPLE
-from tests.planners.servers import free_port
+from benchmarks.servers import free_port
 
 CANARY = "s3cr3t-CANARY-7f9d"
 

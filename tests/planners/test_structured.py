@@ -91,7 +91,7 @@ def whole(text: str, tokens, limit: int):
 def llama_server(untrained, tmp_path_factory):
     pytest.importorskip("llama_cpp.server", reason="llama-cpp-python[server] is not installed (pip install "
                                                   "'.[test]' builds it)")
-    from tests.planners.servers import LlamaServed, write_gguf
+    from benchmarks.servers import LlamaServed, write_gguf
     d = tmp_path_factory.mktemp("llama")
     s = LlamaServed(write_gguf(untrained, d / "roblm.gguf"), d / "server.log")
     s.start()

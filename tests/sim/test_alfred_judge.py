@@ -15,7 +15,7 @@ from roblm.sim.goals import env_marks, goal_conditions, thor_metadata
 from roblm.sim.grounding import Executor, StepIds
 from roblm.sim.symbolic import SymbolicSimulator
 from tests.conftest import ALFRED, SAMPLE
-from tests.sim.alfred_reference import AlfredJudge, load_tasks, write_reward_config
+from benchmarks.alfred_reference import AlfredJudge, load_tasks, write_reward_config
 
 REFERENCE = ALFRED / "reference"
 ACTIONS = ("GotoLocation", "PickupObject", "PutObject", "ToggleObject", "SliceObject", "HeatObject", "CoolObject",

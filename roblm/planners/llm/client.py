@@ -4,7 +4,6 @@ disk. Each attempt has one deadline (connect, headers and the whole body, howeve
 a cap on the answer's bytes; redirects are refused unless asked for (then to the same host only)."""
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import random
@@ -13,6 +12,7 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from roblm.digest import text_digest
 from roblm.errors import on_interrupt
 from roblm.planners.llm.prompts import Prompt
 from roblm.planners.llm.options import redact_url
@@ -136,8 +136,8 @@ class LLMRequestError(RuntimeError):
 
 def cache_key(model: str, prompt: Prompt, sampling: dict) -> str:
     """What decides an answer: the model, the prompt and the sampling settings (not the server's address)."""
-    return hashlib.sha256(json.dumps({"model": model, "api": prompt.api, **prompt.body(), "sampling": sampling},
-                                     sort_keys=True).encode()).hexdigest()
+    return text_digest(json.dumps({"model": model, "api": prompt.api, **prompt.body(), "sampling": sampling},
+                                  sort_keys=True))
 
 
 class ResponseCache:

@@ -1,5 +1,6 @@
-"""Real servers for the llm planner's tests: `transformers serve` on a checkpoint, and a fault-injecting proxy in
-front of it (429s, 500s, slow or broken answers, by a script), both on 127.0.0.1."""
+"""Real servers for the llm planner's tests and benchmarks: `transformers serve` on a checkpoint, llama-cpp-python's
+server on a GGUF of it, and a fault-injecting proxy in front of one (429s, 500s, slow or broken answers, by a
+script), all on 127.0.0.1."""
 from __future__ import annotations
 
 import json

@@ -1,4 +1,5 @@
-"""ALFRED's own judge (`env/tasks.py` in ../shared/alfred/reference), loaded unchanged at test time.
+"""ALFRED's own judge (`env/tasks.py` in ../shared/alfred/reference), loaded unchanged where a test or a benchmark
+asks (never copied in).
 
 Only the imports a judgement never reaches get stand-ins: the navigation graph (`graph.graph_obj`, built in
 BaseTask.__init__) and OpenCV (`cv2`, imported by `gen.utils.game_util` for its image helpers). `gen.constants`,
