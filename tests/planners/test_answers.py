@@ -50,6 +50,24 @@ def test_the_suite_reads_as_the_plans_it_means(suite_rows):
     assert all(m.form in FORMS for *_, m in suite_rows)
 
 
+@pytest.mark.parametrize("part", ["TUNING", "HELD_OUT"])
+def test_explanation_bullets_arrows_tables_and_remarks_read_as_the_plan(prepared_sample, part):
+    """benchmarks/answer_styles.py: six more styles (issue 43), every style at least 0.9 and all at least 0.97."""
+    import benchmarks.answer_styles as styles
+    rows = pd.concat([pd.read_parquet(prepared_sample / f"{s}.parquet") for s in ("valid_seen", "valid_unseen")])
+    domain = splits_domain(str(prepared_sample), ("train", "valid_seen", "valid_unseen"))
+    ok, n, misses = Counter(), Counter(), []
+    for style, trial, ann, text in getattr(styles, part):
+        r = rows[rows.trial_id.str.endswith(trial) & (rows.annotation == ann)].iloc[0].to_dict()
+        got = parse_plan(map_answer(text, Vocabulary.for_row(domain, r)).text).plan.text()
+        n[style] += 1
+        ok[style] += got == r["plan"]
+        if got != r["plan"]:
+            misses.append((style, trial, got))
+    assert len(n) == 6 and sum(ok.values()) / sum(n.values()) >= 0.97, misses
+    assert all(ok[s] / n[s] >= 0.9 for s in n), misses
+
+
 def test_no_preamble_or_closing_remark_becomes_a_step(suite_rows):
     for style, r, text, m in suite_rows:
         assert parse_plan(m.text).ok, (style, text)

@@ -144,6 +144,9 @@ class _Reader:
             if cells and action_of(cells[0]) is not None and " " not in cells[0].strip():
                 return self.call(cells[0], cells[1:], "calls", text.strip()) is not False, []
             text = " ".join(cells)
+        parts = [re.sub(r"\(.*?\)", "", p).strip(" *_`.,;") for p in _ARROW.split(text)]
+        if len(parts) >= 2 and all(parts):
+            return self._arrows(parts, text), []
         pairs = dict((k.lower(), v.strip()) for k, v in re.findall(r"\b([A-Za-z_]+)\s*[:=]\s*([^,;|]+)", text))
         if len(pairs) >= 2 and any(k in ACTION_KEYS for k in pairs):   # "Action: PutObject, Target: box, ..."
             before = len(self.steps)
@@ -158,6 +161,25 @@ class _Reader:
             if got:
                 return got, why
         return self._sentences(text, kind)
+
+    def _arrows(self, parts: list[str], text: str) -> bool:
+        """Arrows between an action and its arguments ("**Put** → **box** → **dresser**": one step, every argument
+        kept), or between steps ("armchair → pick up laptop → floor lamp → turn on floor lamp": a place alone is
+        going there)."""
+        head = parts[0]
+        # a verb and more is a step; one word that names a thing here is that thing ("Microwave", not microwave it)
+        verbs = [_starts_with_verb(p) and (len(p.split()) > 1 or not self.vocab.name(p)) for p in parts]
+        if action_of(head) is not None and len(head.split()) <= 3 and not any(verbs[1:]):
+            return self.call(head, parts[1:], "sentence", text.strip()) is not False
+        got = False
+        for p, verb in zip(parts, verbs):
+            if verb:
+                g, _ = self.unit(p)
+            else:
+                name = self.vocab.name(p)
+                g = bool(name) and self.call("GotoLocation", [p], "sentence", p) is True
+            got |= bool(g)
+        return got
 
     def _tried(self, read) -> tuple[bool, list[str]]:
         """`read()` kept where it reads a step; else undone (its steps, notes and the state)."""
@@ -187,6 +209,7 @@ class _Reader:
         return self.sentence(text, kind)
 
 
+_ARROW = re.compile(r"\s*(?:\u2192|->|=>|\u27f6|\u279c|\u21d2)\s*")
 _SHORT = frozenset("a i an to in on it of at up go by or is be do me my we us so if no".split())
 _CAMEL_SPLIT = re.compile(r"(?<=[a-z])(?=[A-Z][a-z])")
 # words an answer about a plan is made of: the verbs, fillers and names the reader knows, and common ones
@@ -294,6 +317,9 @@ def fold(steps: list[PlanStep], notes: list[str]) -> list[PlanStep]:
             held = prev.args[0]
             continue
         if s.action in (HEAT, COOL) and prev and prev.action == HEAT and s.args == prev.args:
+            continue
+        if s.action == TOGGLE and prev and prev.action in (HEAT, CLEAN) and s.args[0] in IMPLIED[prev.action]:
+            notes.append(f"read {prev} {s} as {prev}")   # "Rinse the knife. Use the tap.": the faucet is the clean's
             continue
         if s.action == PICK and held == s.args[0]:
             notes.append(f"dropped {s}: {held} is held already")
@@ -570,8 +596,11 @@ def _tree(lines: list[_Line]) -> list[_Line]:
     their explanations."""
     roots, stack = [], []
     for ln in lines:
-        while stack and (stack[-1].indent, stack[-1].rank) >= (ln.indent, ln.rank) and \
-                not (stack[-1].rank == 0 and ln.rank == 0 and ln.indent > stack[-1].indent):
+        # (a bold list item read as a heading holds its deeper lines, never the items of its own list after it)
+        while stack and ((stack[-1].indent, stack[-1].rank) >= (ln.indent, ln.rank) and
+                         not (stack[-1].rank == 0 and ln.rank == 0 and ln.indent > stack[-1].indent) or
+                         stack[-1].item_kind and stack[-1].indent >= ln.indent and
+                         stack[-1].item_kind in (ln.rank, ln.item_kind)):
             stack.pop()
         (stack[-1].children if stack else roots).append(ln)
         stack.append(ln)
@@ -628,7 +657,9 @@ def _read_tree(r: _Reader, nodes: list[_Line]) -> None:
             _read_tree(r, n.children)
             if len(r.steps) > before:
                 continue
-        if n.rank == 3 and not r.steps:
+        if (n.rank == 3 or n.rank == 0 and not n.item_kind) and not r.steps:
+            # a text or heading before the first step ("Great question! Cleaning an egg first is a good habit."):
+            # a step only where it starts with one
             got, why = r.unit(n.text) if _starts_with_verb(n.text) else (False, [])
         else:
             got, why = r.unit(n.text)
