@@ -115,9 +115,10 @@ def seen(sim: Simulator, oid: str) -> bool:
     return oid != sim.holding() and sim.reachable(oid)
 
 
-def thor_metadata(sim: Simulator, only: set[str] | None = None) -> dict:
+def thor_metadata(sim: Simulator, only: set[str] | None = None, among: set[str] | None = None) -> dict:
     """The simulator's state as THOR's event metadata (`objects`, `inventoryObjects`); `only`: the `visible` test
-    (the one costly field) for these ids alone, False for the rest."""
+    (the one costly field) for these ids alone, False for the rest; `among`: the entries of these objects alone
+    (their fields as in the whole metadata: what they hold counts every object)."""
     ids = sim.object_ids()
     inside: dict[str, list[str]] = defaultdict(list)
     for o in ids:
@@ -125,7 +126,7 @@ def thor_metadata(sim: Simulator, only: set[str] | None = None) -> dict:
             inside[c].append(o)
     held = sim.holding()
     objs = []
-    for o in ids:
+    for o in (ids if among is None else [o for o in ids if o in among]):
         ob = sim.object(o)
         up = holders(sim, o)
         objs.append({"objectId": o, "objectType": ob.type, "pickupable": ob.movable, "receptacle": ob.receptacle,
@@ -138,10 +139,11 @@ def thor_metadata(sim: Simulator, only: set[str] | None = None) -> dict:
     return {"objects": objs, "inventoryObjects": inv}
 
 
-def env_marks(sim: Simulator) -> dict[str, set[str]]:
+def env_marks(sim: Simulator, among: set[str] | None = None) -> dict[str, set[str]]:
     """ALFRED's env's sets (thor_env.py): what was in the sink when a faucet went on, in the microwave when it went
-    on, in the fridge when it closed (objects present at that moment; a later slice is a new id, unmarked)."""
-    ids = sim.object_ids()
+    on, in the fridge when it closed (objects present at that moment; a later slice is a new id, unmarked);
+    `among`: of these objects alone."""
+    ids = sim.object_ids() if among is None else [o for o in sim.object_ids() if o in among]
     return {"cleaned": {o for o in ids if sim.is_("clean", o)}, "heated": {o for o in ids if sim.is_("hot", o)},
             "cooled": {o for o in ids if sim.is_("cool", o)}}
 
@@ -153,4 +155,14 @@ def goal_conditions(sim: Simulator, task_type: str, pddl: dict, rules: str = "al
     # the judge reads `visible` of toggleable objects only (the lamp of a look-at goal)
     look = task_type == "look_at_obj_in_light"
     toggles = {o for o in sim.object_ids() if sim.object(o).toggleable} if look else set()
-    return judge(thor_metadata(sim, toggles), env_marks(sim), task_type, pddl, check_rules(rules))
+    rules = check_rules(rules)
+    # the judge reads only the objects its task's target types name (`having`): the metadata of those alone, the
+    # same verdict for a fraction of the work (an empty target name names every object: then all of them)
+    tg = targets(pddl)
+    used = [tg[k] for k in (("object", "toggle") if look else ("object", "parent", "mrecep")
+                            if task_type == "pick_and_place_with_movable_recep" else ("object", "parent"))]
+    among = None
+    if all(used):
+        among = {o for o in sim.object_ids()
+                 if any(names(rules, n, {"objectId": o, "objectType": sim.object(o).type}) for n in used)}
+    return judge(thor_metadata(sim, toggles, among), env_marks(sim, among), task_type, pddl, rules)

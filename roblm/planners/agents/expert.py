@@ -18,18 +18,20 @@ class ExpertAgent(Agent):
         self.commands: dict[tuple, list[str]] = {}
 
     def _commands(self, h: History) -> list[str]:
-        if h.key not in self.commands:
+        # a trajectory's commands are its annotations' alike (the goal's words are not in them): made once a trial
+        key = h.key[:2] if h.dialect == "alfworld" and not getattr(self.cfg, "alfworld_data", None) else h.key
+        if key not in self.commands:
             if getattr(self.cfg, "alfworld_data", None):
                 from roblm.planners.agents.game_expert import planned_commands
-                self.commands[h.key] = planned_commands(self.cfg, h.key)
+                self.commands[key] = planned_commands(self.cfg, h.key)
             elif h.dialect == "alfworld":
                 from roblm.env.alfworld_dialect import expert_game_commands
-                self.commands[h.key] = expert_game_commands(self.world, h.key)
+                self.commands[key] = expert_game_commands(self.world, h.key)
             else:
-                self.commands[h.key] = [s.split(".", 1)[1] for s in h.plan.split()]
+                self.commands[key] = [s.split(".", 1)[1] for s in h.plan.split()]
             while len(self.commands) > 4096:
                 self.commands.pop(next(iter(self.commands)))
-        return self.commands[h.key]
+        return self.commands[key]
 
     def act(self, histories: list[History]) -> list[Action]:
         out = []
