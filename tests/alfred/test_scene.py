@@ -52,7 +52,7 @@ def test_leave_one_out_check(trajectories, builder):
 
 
 def test_leave_one_out_containment_on_the_archives_unseen_houses_is_at_least_095():
-    """valid_unseen's houses appear in no other split: its figure needs no train evidence (96.0% at 95eb102 once the
+    """valid_unseen's houses appear in no other split: its figure needs no train evidence (96.0% at 41f6957 once the
     evidence is read as the scene spells its ids; 86.9% before, counting an ArmChair|-01.83|-00.01|+04.50 against
     the scene's ArmChair|-01.84|-00.01|+04.51, one chair, as a confusion)."""
     from roblm.alfred.scene import SceneBuilder
