@@ -63,14 +63,24 @@ def test_resume_equals_uninterrupted(prepared, tmp_path):
     assert all(torch.allclose(a[k], b[k], atol=1e-6) for k in a)
 
 
-def test_the_progress_counts_to_the_steps_this_call_makes(prepared, tmp_path, caplog):
+def test_the_progress_counts_to_the_steps_this_call_makes(prepared, tmp_path):
     """--max-steps stops before the schedule's end: the progress counts to it, not to the schedule's length."""
     import logging
-    caplog.set_level(logging.INFO)
-    rec = train(TrainOptions(str(prepared), str(tmp_path / "m"), model_config="tiny", vocab_size=400, epochs=2,
-                             batch_size=16, seed=3, max_train_samples=48, max_steps=4))
+    from roblm.progress import log
+    seen: list[str] = []
+    handler = logging.Handler(logging.INFO)
+    handler.emit = lambda record: seen.append(record.getMessage())
+    level = log.level
+    log.addHandler(handler)   # (on roblm's logger itself: an earlier test may have stopped it propagating)
+    log.setLevel(logging.INFO)
+    try:
+        rec = train(TrainOptions(str(prepared), str(tmp_path / "m"), model_config="tiny", vocab_size=400, epochs=2,
+                                 batch_size=16, seed=3, max_train_samples=48, max_steps=4))
+    finally:
+        log.removeHandler(handler)
+        log.setLevel(level)
     assert rec["total_steps"] == 6 and rec["steps_done"] == 4
-    assert any(r.getMessage().startswith("train: 4/4 done") for r in caplog.records), caplog.text
+    assert any(m.startswith("train: 4/4 done") for m in seen), seen
 
 
 def test_checkpoint_is_what_the_hf_ecosystem_expects(checkpoint):
