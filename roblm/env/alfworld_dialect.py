@@ -2,6 +2,7 @@
 countertop 1`), partially observable, over roblm's simulator with ALFRED's PDDL reach (docs/agents.md)."""
 from __future__ import annotations
 
+import functools
 import math
 import re
 from collections import defaultdict
@@ -424,6 +425,20 @@ def expert_game_commands(world, key: tuple) -> list[str]:
     return expert_commands(AlfworldGame(SymbolicSimulator(world.scene(split, trial), "location"), episode, traj))
 
 
+def _stand_at(game: AlfworldGame, steps, ids, k: int) -> str | None:
+    """Where the expert stands for step k: the receptacle it acts on, or where its object lies."""
+    if k >= len(steps) or ids[k] is None:
+        return None
+    sim, st, sid = game.sim, steps[k], ids[k]
+    if st.action in APPLIANCE or st.action == "PutObject":
+        r = sid.object_id if st.action in APPLIANCE else sid.receptacle_id
+        return sim.top(r) if r else None
+    o = sid.object_id
+    if o and sim.object(o).type in LAMPS and sim.container(o) is None:
+        return next((h for h, lamps in game.host.items() if o in lamps), None)
+    return sim.top(o) if o else None
+
+
 def expert_commands(game: AlfworldGame) -> list[str]:
     """The expert's plan as ALFWorld commands, with the `open` and `close` steps ALFRED's high-level plans leave
     out: played on `game` (a fresh game of the episode, left at the plan's end); a command that does not apply
@@ -441,18 +456,7 @@ def expert_commands(game: AlfworldGame) -> list[str]:
             raise RuntimeError(f"{game.episode.trial_id}: expert command {cmd!r} does not apply ({o.reason})")
         out.append(cmd)
 
-    def place(k: int) -> str | None:
-        """Where the agent stands for step k: the receptacle it acts on, or where its object lies."""
-        if k >= len(steps) or ids[k] is None:
-            return None
-        st, sid = steps[k], ids[k]
-        if st.action in APPLIANCE or st.action == "PutObject":
-            r = sid.object_id if st.action in APPLIANCE else sid.receptacle_id
-            return sim.top(r) if r else None
-        o = sid.object_id
-        if o and sim.object(o).type in LAMPS and sim.container(o) is None:
-            return next((h for h, lamps in game.host.items() if o in lamps), None)
-        return sim.top(o) if o else None
+    place = functools.partial(_stand_at, game, steps, ids)
 
     def opened(r: str) -> bool:
         if game.openable(r) and not sim.is_("open", r):

@@ -91,24 +91,7 @@ class EvalConfig:
 
     def __post_init__(self):
         """Choices, ranges and paths (made absolute, so a Ray job's copy of the working dir finds them)."""
-        for name, value, choices in (("decoding", self.decoding, DECODINGS),
-                                     ("context", self.context, CONTEXT_MODES), ("simulator", self.simulator, SIMULATORS),
-                                     ("instructions", self.instructions, INSTRUCTIONS), ("select", self.select, SELECTS),
-                                     ("reach", self.reach, REACH_MODES), ("decoder", self.decoder, DECODERS),
-                                     ("goal-rules", self.goal_rules, GOAL_RULES), ("loop", self.loop, LOOPS),
-                                     ("dialect", self.dialect, DIALECTS)):
-            if value not in choices:
-                raise OptionError(f"--{name} {value!r}: one of {', '.join(choices)}")
-        for name in ("num_samples", "shard_size", "candidate_cap", "batch_size", "max_new_tokens", "num_beams",
-                     "max_steps", "max_plan_steps"):
-            if getattr(self, name) < 1:
-                raise OptionError(f"--{name.replace('_', '-')} {getattr(self, name)}: at least 1")
-        if not 0 < self.top_p <= 1:
-            raise OptionError(f"--top-p {self.top_p}: a probability mass in (0, 1]")
-        if self.top_k < 0:
-            raise OptionError(f"--top-k {self.top_k}: 0 (no top-k cut) or more")
-        if self.max_samples is not None and self.max_samples < 0:
-            raise OptionError(f"--max-samples {self.max_samples}: 0 (all) or more")
+        self._check_values()
         self._typed_groups()
         if self.loop == "step":
             self._check_step()
@@ -176,6 +159,27 @@ class EvalConfig:
             self.thor = ThorOptions()
         if self.thor is not None:
             self.thor.reach = self.reach
+
+    def _check_values(self) -> None:
+        """Each option's own choices and range."""
+        for name, value, choices in (("decoding", self.decoding, DECODINGS),
+                                     ("context", self.context, CONTEXT_MODES), ("simulator", self.simulator, SIMULATORS),
+                                     ("instructions", self.instructions, INSTRUCTIONS), ("select", self.select, SELECTS),
+                                     ("reach", self.reach, REACH_MODES), ("decoder", self.decoder, DECODERS),
+                                     ("goal-rules", self.goal_rules, GOAL_RULES), ("loop", self.loop, LOOPS),
+                                     ("dialect", self.dialect, DIALECTS)):
+            if value not in choices:
+                raise OptionError(f"--{name} {value!r}: one of {', '.join(choices)}")
+        for name in ("num_samples", "shard_size", "candidate_cap", "batch_size", "max_new_tokens", "num_beams",
+                     "max_steps", "max_plan_steps"):
+            if getattr(self, name) < 1:
+                raise OptionError(f"--{name.replace('_', '-')} {getattr(self, name)}: at least 1")
+        if not 0 < self.top_p <= 1:
+            raise OptionError(f"--top-p {self.top_p}: a probability mass in (0, 1]")
+        if self.top_k < 0:
+            raise OptionError(f"--top-k {self.top_k}: 0 (no top-k cut) or more")
+        if self.max_samples is not None and self.max_samples < 0:
+            raise OptionError(f"--max-samples {self.max_samples}: 0 (all) or more")
 
     def _check_step(self) -> None:
         """--loop step: an agent in the environment (the alfworld dialect at PDDL locations, as ALFWorld acts)."""
