@@ -155,6 +155,33 @@ class _Reader:
         return value
 
 
+def _high_steps(r: _Reader, plan: dict, source: str) -> list[Step]:
+    """The plan's high-level steps (NoOps dropped), each checked, with what ALFRED's planner names."""
+    steps = []
+    held = None
+    for i, hp in enumerate(r.get(plan, "high_pddl", list, "plan.high_pddl")):
+        p = f"plan.high_pddl[{i}]"
+        da = r.get(hp, "discrete_action", dict, p + ".discrete_action")
+        action = r.get(da, "action", str, p + ".discrete_action.action")
+        args = r.get(da, "args", list, p + ".discrete_action.args")
+        if action == "NoOp":
+            continue
+        if action not in HIGH_ACTIONS:
+            raise DataError(source, p + ".discrete_action.action", f"unknown action {action!r}")
+        if action in STATE_CHANGES and not any(args) and held:
+            # 20 trajectories (19 train, 1 valid_seen) leave a clean/heat/cool step's argument empty; ALFRED's
+            # step acts on the object in hand, which its planner_action names
+            args = [held]
+        held = args[0] if action == "PickupObject" and args else None if action == "PutObject" else held
+        pa = r.get(hp, "planner_action", dict, p + ".planner_action")
+        loc = Pose.from_loc(pa["location"]) if action == "GotoLocation" and "location" in pa else None
+        if action == "GotoLocation" and loc is None:
+            raise DataError(source, p + ".planner_action.location", "missing")
+        src = _coordinate(pa["coordinateReceptacleObjectId"]) if action == "PickupObject" and "coordinateReceptacleObjectId" in pa else None
+        steps.append(Step(action, tuple(str(a) for a in args), pa.get("objectId"), pa.get("receptacleObjectId"), loc, src))
+    return steps
+
+
 def parse_trajectory(raw: Any, split: str, source: str = "<memory>") -> Trajectory:
     """A Trajectory from the decoded contents of one traj_data.json; DataError on bad input."""
     r = _Reader(source)
@@ -186,28 +213,7 @@ def parse_trajectory(raw: Any, split: str, source: str = "<memory>") -> Trajecto
     dirty = bool(scene.get("dirty_and_empty", False))
 
     plan = r.get(raw, "plan", dict, "plan")
-    steps = []
-    held = None
-    for i, hp in enumerate(r.get(plan, "high_pddl", list, "plan.high_pddl")):
-        p = f"plan.high_pddl[{i}]"
-        da = r.get(hp, "discrete_action", dict, p + ".discrete_action")
-        action = r.get(da, "action", str, p + ".discrete_action.action")
-        args = r.get(da, "args", list, p + ".discrete_action.args")
-        if action == "NoOp":
-            continue
-        if action not in HIGH_ACTIONS:
-            raise DataError(source, p + ".discrete_action.action", f"unknown action {action!r}")
-        if action in STATE_CHANGES and not any(args) and held:
-            # 20 trajectories (19 train, 1 valid_seen) leave a clean/heat/cool step's argument empty; ALFRED's
-            # step acts on the object in hand, which its planner_action names
-            args = [held]
-        held = args[0] if action == "PickupObject" and args else None if action == "PutObject" else held
-        pa = r.get(hp, "planner_action", dict, p + ".planner_action")
-        loc = Pose.from_loc(pa["location"]) if action == "GotoLocation" and "location" in pa else None
-        if action == "GotoLocation" and loc is None:
-            raise DataError(source, p + ".planner_action.location", "missing")
-        src = _coordinate(pa["coordinateReceptacleObjectId"]) if action == "PickupObject" and "coordinateReceptacleObjectId" in pa else None
-        steps.append(Step(action, tuple(str(a) for a in args), pa.get("objectId"), pa.get("receptacleObjectId"), loc, src))
+    steps = _high_steps(r, plan, source)
     if not steps:
         raise DataError(source, "plan.high_pddl", "empty plan")
     pddl = r.get(raw, "pddl_params", dict, "pddl_params")
