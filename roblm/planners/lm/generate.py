@@ -115,6 +115,25 @@ class Generation:
 
 
 @torch.no_grad()
+def _left_padded(seqs: list[list[int]], pad: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """Token ids and attention mask of a batch, padded on the left to its longest sequence."""
+    n = max(len(e) for e in seqs)
+    ids = torch.full((len(seqs), n), pad, dtype=torch.long)
+    att = torch.zeros((len(seqs), n), dtype=torch.long)
+    for r, e in enumerate(seqs):
+        ids[r, n - len(e):] = torch.tensor(e)
+        att[r, n - len(e):] = 1
+    return ids, att
+
+
+def _decoded(tok, seq: list[int]) -> tuple[str, int]:
+    """A generated sequence's text (up to <EOS>, padding dropped) and its number of new tokens."""
+    if tok.eos_token_id in seq:
+        seq = seq[:seq.index(tok.eos_token_id)]
+    seq = [t for t in seq if t != tok.pad_token_id]
+    return tok.decode(seq, skip_special_tokens=True).strip(), len(seq)
+
+
 def generate(m: LoadedModel, prompts: list[tuple[str, ...]], cfg: GenerationConfig,
              words: list[frozenset[str]] | None = None, progress: bool = False,
              prefixes: list[str] | None = None, bans: list[Ban | None] | None = None) -> Generation:
@@ -148,12 +167,7 @@ def generate(m: LoadedModel, prompts: list[tuple[str, ...]], cfg: GenerationConf
     new_tokens = 0
     for k in bar_for(range(0, len(order), cfg.batch_size), desc="generate", enabled=progress):
         idx = order[k:k + cfg.batch_size]
-        n = max(len(enc[i]) for i in idx)
-        ids = torch.full((len(idx), n), tok.pad_token_id, dtype=torch.long)
-        att = torch.zeros((len(idx), n), dtype=torch.long)
-        for r, i in enumerate(idx):
-            ids[r, n - len(enc[i]):] = torch.tensor(enc[i])
-            att[r, n - len(enc[i]):] = 1
+        ids, att = _left_padded([enc[i] for i in idx], tok.pad_token_id)
         rows_per = beams if cfg.decoding == "beam" else n_ret
         constraint = Constraint(grammar, [ArgWords(grammar, words[i], bans[i] if bans else None) for i in idx],
                              [starts[i] for i in idx]) if grammar is not None else None
@@ -169,12 +183,9 @@ def generate(m: LoadedModel, prompts: list[tuple[str, ...]], cfg: GenerationConf
         else:
             seqs, logprob = _transformers_generate(model, ids, att, cfg, n_ret, beams, rows_per, constraint, tok)
         for r, seq in enumerate(seqs):
-            i = idx[r // n_ret]
-            if tok.eos_token_id in seq:
-                seq = seq[:seq.index(tok.eos_token_id)]
-            seq = [t for t in seq if t != tok.pad_token_id]
-            new_tokens += len(seq)
-            out[i].append(tok.decode(seq, skip_special_tokens=True).strip())
+            text, n_new = _decoded(tok, seq)
+            new_tokens += n_new
+            out[idx[r // n_ret]].append(text)
         if cfg.rank and logprob is not None:   # most likely first (stable)
             for j, i in enumerate(idx):
                 lps = logprob[j * n_ret:(j + 1) * n_ret].tolist()
