@@ -6,6 +6,12 @@ import shutil
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, settings
+
+# tests check behaviour, not timings: a property test beside the Ray tests (niced) draws its inputs slowly, which is
+# no failure of the code under test
+settings.register_profile("roblm", deadline=None, suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("roblm")
 
 # resolved here: a Ray job runs in a copy of the working dir, where a relative path means nothing
 ALFRED = Path(os.environ.get("ROBLM_ALFRED", Path(__file__).resolve().parents[1].parent / "shared" / "alfred")).resolve()

@@ -75,7 +75,8 @@ ACTIONS = st.lists(st.tuples(st.sampled_from(["navigate", "open", "close", "pick
                              st.integers(0, 10_000)), max_size=25)
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
+                                                                 HealthCheck.too_slow])
 @given(ACTIONS, ACTIONS)
 def test_restore_is_exact(builder, trajectories, before, after):
     t = next(t for t in trajectories if t.task.startswith("pick_clean_then_place_in_recep-TomatoSliced"))
