@@ -23,6 +23,7 @@ from roblm.sim.goals import GOAL_RULES
 from roblm.sim.reach import REACH_MODES
 
 PLANNER_NAMES = ("roblm", "fd", "expert", "file", "llm")   # roblm.planners.PLANNERS, without importing any planner
+MAX_PLAN_STEPS = 1000        # --max-plan-steps' default: ALFRED's longest expert plans have under 100 steps
 EXTERNAL_TIMEOUT_S = 600.0   # --planner-timeout's default for planners roblm does not ship (none for its own)
 SIMULATORS = ("symbolic", "thor")
 SELECTS = ("first", "feasible")
@@ -79,7 +80,7 @@ class EvalConfig:
     thor: ThorOptions | None = None       # --simulator thor's settings (a mapping of its fields is read as one)
     shard_size: int = 64
     max_samples: int | None = None
-    max_plan_steps: int = 1000            # a longer plan is its sample's error row, never simulated
+    max_plan_steps: int = MAX_PLAN_STEPS  # a longer plan is its sample's error row, never simulated
     object_types: str = ""
     loop: str = "plan"                    # plan, or step: an agent acts in roblm.env one action at a time
     dialect: str = "roblm"                # --loop step: roblm (the plan grammar) or alfworld (ALFWorld's commands)
@@ -288,7 +289,7 @@ class EvalConfig:
             d["agent_template"] = file_digest(self.agent_template)
         if not d["planner_args"]:
             d.pop("planner_args")
-        if d["max_plan_steps"] == 1000:   # (absent at its default: earlier hashes stay as they were)
+        if d["max_plan_steps"] == MAX_PLAN_STEPS:   # (absent at its default: earlier hashes stay)
             d.pop("max_plan_steps")
         if self.plans:   # (these keys are absent where unused: earlier hashes stay as they were)
             d["plans_digest"] = file_digest(storage.local(self.plans))

@@ -10,8 +10,8 @@ from dataclasses import asdict, dataclass, field
 from roblm import storage
 from roblm.dataset.graph2nl import CONTEXT_MODES
 from roblm.dataset.samples import INSTRUCTIONS
-from roblm.eval.config import (DIALECTS, FD_SEARCH, LOOPS, SELECTS, SIMULATORS, EvalConfig, absolute,
-                               llm_checkpoint, planner_help, resolve_context)
+from roblm.eval.config import (DIALECTS, FD_SEARCH, LOOPS, MAX_PLAN_STEPS, SELECTS, SIMULATORS, EvalConfig,
+                               absolute, llm_checkpoint, planner_help, resolve_context)
 from roblm.options import OptionError, add_options, from_dict, opt, option_fields, pick
 from roblm.planners.llm.options import LLMOptions
 from roblm.planners.lm.options import ENSEMBLE_HELP, GenerationConfig
@@ -77,8 +77,8 @@ class ConfigOptions:
                           "the other rules' verdict in success_other_rules", choices=GOAL_RULES)
     shard_size: int = opt(64, "samples per shard (one unit of work: a Ray task, a finished file)")
     max_samples: int = opt(0, "only the first N samples of each split (0: all)")
-    max_plan_steps: int = opt(1000, "a plan of more steps is its sample's error row (PlanTooLong), never scored or "
-                              "simulated (ALFRED's longest expert plans have under 100)")
+    max_plan_steps: int = opt(MAX_PLAN_STEPS, "a plan of more steps is its sample's error row (PlanTooLong), never "
+                              "scored or simulated (ALFRED's longest expert plans have under 100)")
 
 
 @dataclass

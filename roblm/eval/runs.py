@@ -31,21 +31,22 @@ def load_run(run_dir: str | Path) -> tuple[str, pd.DataFrame]:
     return label, df
 
 
-def read_config(run_dir: str) -> dict:
-    """The configuration a run folder's config.yaml records ({} where there is none)."""
+def _config_yaml(run_dir: str) -> dict:
+    """A run folder's config.yaml ({} where there is none)."""
     import yaml
     path = storage.join(run_dir, "config.yaml")
-    if not storage.is_file(path):
-        return {}
-    return yaml.safe_load(storage.read_bytes(path)).get("config", {})
+    return yaml.safe_load(storage.read_bytes(path)) if storage.is_file(path) else {}
+
+
+def read_config(run_dir: str) -> dict:
+    """The configuration a run folder's config.yaml records ({} where there is none)."""
+    return _config_yaml(run_dir).get("config", {})
 
 
 def unfinished(run_dir: str) -> str | None:
     """What a run folder lacks to be whole, in words (None when whole): shards its config.yaml planned that have no
     file yet, or, in a folder an older roblm wrote (no shard list), a missing summary.json."""
-    import yaml
-    path = storage.join(run_dir, "config.yaml")
-    planned = yaml.safe_load(storage.read_bytes(path)).get("shards") if storage.is_file(path) else None
+    planned = _config_yaml(run_dir).get("shards")
     done = {n.removesuffix(".parquet") for n in storage.list_names(storage.join(run_dir, "samples"), ".parquet")}
     if planned is not None:
         missing = [n for n in planned if n not in done]

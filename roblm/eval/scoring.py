@@ -13,9 +13,6 @@ from roblm.alfred.scene import Scene
 from roblm.sim.symbolic import SymbolicSimulator
 
 
-DEFAULT_MAX_PLAN_STEPS = 1000   # ALFRED's longest expert plans have under 100 steps
-
-
 class PlanTooLong(ValueError):
     """A plan of more steps than --max-plan-steps: its sample is an error row, never simulated."""
 

@@ -18,8 +18,8 @@ class ExpertAgent(Agent):
         self.commands: dict[tuple, list[str]] = {}
 
     def _commands(self, h: History) -> list[str]:
-        # a trajectory's commands are its annotations' alike (the goal's words are not in them): made once a trial
-        key = h.key[:2] if h.dialect == "alfworld" and not getattr(self.cfg, "alfworld_data", None) else h.key
+        # ALFWorld commands are a trial's, its annotations' alike (no goal word is in them): made once a trial
+        key = h.key[:2] if h.dialect == "alfworld" else h.key
         if key not in self.commands:
             if getattr(self.cfg, "alfworld_data", None):
                 from roblm.planners.agents.game_expert import planned_commands

@@ -114,7 +114,6 @@ class Generation:
     prompt_tokens: list[int] = field(default_factory=list)
 
 
-@torch.no_grad()
 def _left_padded(seqs: list[list[int]], pad: int) -> tuple[torch.Tensor, torch.Tensor]:
     """Token ids and attention mask of a batch, padded on the left to its longest sequence."""
     n = max(len(e) for e in seqs)
@@ -134,6 +133,7 @@ def _decoded(tok, seq: list[int]) -> tuple[str, int]:
     return tok.decode(seq, skip_special_tokens=True).strip(), len(seq)
 
 
+@torch.no_grad()
 def generate(m: LoadedModel, prompts: list[tuple[str, ...]], cfg: GenerationConfig,
              words: list[frozenset[str]] | None = None, progress: bool = False,
              prefixes: list[str] | None = None, bans: list[Ban | None] | None = None) -> Generation:
