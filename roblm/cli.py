@@ -58,8 +58,8 @@ def cmd_prepare(args: argparse.Namespace) -> int:
     from roblm.dataset.prepare import PrepareOptions, prepare
     alfred, layouts = _locations(args)
     s = prepare(PrepareOptions(alfred, layouts, args.out, args.object_types, tuple(args.splits.split(",")),
-                               args.summary_json, not args.no_progress))
-    brief = {k: s[k] for k in ("rows", "skipped", "skipped_by_reason", "seconds")}
+                               args.summary_json, not args.no_progress, args.alfworld_data or ""))
+    brief = {k: s[k] for k in ("rows", "skipped", "skipped_by_reason", "alfworld_states", "seconds") if k in s}
     brief["containment_agreement"] = {k: v["agreement"] for k, v in s["containment_leave_one_out"].items()}
     committed = _committed_containment()
     if committed:   # the figure a checkout last measured on the whole archive, beside it: a regression shows at once
@@ -106,6 +106,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("prepare", help="build the RobLM dataset: <out>/<split>.parquet")
     _common(p)
     p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--alfworld-data", default=None, metavar="DIR",
+                   help="ALFWorld's data (json_2.1.1/ below it): each trial's initial_state.pddl, THOR's metadata, "
+                        "gives the floor plan's receptacles and where objects lie in the scenes of its other trials")
     p.set_defaults(func=cmd_prepare)
 
     commands.register_simulate(sub, _common)

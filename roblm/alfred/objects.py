@@ -31,6 +31,7 @@ CLEANABLE = frozenset({"Apple", "AppleSliced", "Bowl", "ButterKnife", "Cloth", "
                        "Kettle", "Knife", "Ladle", "Lettuce", "LettuceSliced", "Mug", "Pan", "Plate", "Pot", "Potato",
                        "PotatoSliced", "SoapBar", "Spatula", "Spoon", "Tomato", "TomatoSliced"})
 MOVABLE_RECEPTACLES = frozenset({"Bowl", "Box", "Cup", "Mug", "Plate", "Pan", "Pot"})
+LAMP_TYPES = ("DeskLamp", "FloorLamp")   # what look_at_obj_in_light toggles
 
 
 class ObjectTypes:

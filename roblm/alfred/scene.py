@@ -12,8 +12,9 @@ from typing import Callable, Iterable
 
 import numpy as np
 
+from roblm.alfred.initial_state import InitialState
 from roblm.alfred.trajectories import DataError, Pose, Trajectory, object_id, parse_object_id
-from roblm.alfred.objects import MOVABLE_RECEPTACLES, ObjectTypes, load_object_types
+from roblm.alfred.objects import LAMP_TYPES, MOVABLE_RECEPTACLES, ObjectTypes, load_object_types
 from roblm.alfred.camera import CAMERA_HEIGHT_M
 
 GRID = 0.25
@@ -261,12 +262,23 @@ def _fixed_index(layouts: str, floor_plan: str) -> dict[str, tuple[tuple[tuple[f
     return {t: tuple(v) for t, v in out.items()}
 
 
+# a basin's centre lies up to 0.5 m from its bathtub's or sink's (x, z) in THOR; a double sink's two, 0.8 m apart
+BASIN_REACH_M = 0.75
+
+
 def _fix_sink_id(rid: str, known: Iterable[str]) -> str:
-    # Coordinates of a sink basin give `SinkBasin|...`; THOR names it `Sink|...|SinkBasin`.
-    for k in known:
-        if k.endswith("|" + rid.split("|")[0]) and k.split("|")[1:4] == rid.split("|")[1:4]:
+    """THOR's id of a basin a plan spells by its own coordinates (`SinkBasin|x|y|z`): `Sink|...|SinkBasin`, the
+    known basin of that kind at those coordinates, else the nearest in (x, z) within BASIN_REACH_M."""
+    kind = rid.split("|")[0]
+    if not kind.endswith("Basin") or rid.count("|") != 3:
+        return rid
+    basins = [k for k in known if k.endswith("|" + kind) and k.count("|") == 4]
+    for k in basins:
+        if k.split("|")[1:4] == rid.split("|")[1:4]:
             return k
-    return rid
+    x, _, z = parse_object_id(rid)[1]
+    near = sorted((math.hypot(px - x, pz - z), k) for k in basins for px, _, pz in [parse_object_id(k)[1]])
+    return near[0][1] if near and near[0][0] <= BASIN_REACH_M else rid
 
 
 class SceneBuilder:
@@ -277,10 +289,14 @@ class SceneBuilder:
         self.layouts = str(layouts)
         self.types = object_types if isinstance(object_types, ObjectTypes) else load_object_types(str(object_types))
         self.evidence: dict[str, list[Evidence]] = defaultdict(list)
-        # Fixed receptacles that layouts do not list (StoveBurner, CoffeeMachine, ...), seen in plans: id -> pose
+        # Fixed receptacles that layouts do not list (StoveBurner, CoffeeMachine, ...) and lamps, seen in plans: id -> pose
         self.extra_receptacles: dict[str, dict[str, Pose]] = defaultdict(dict)
         # Poses the floor plan's trajectories stood at to act on each fixed object: id -> poses
         self.view_poses: dict[str, dict[str, set[Pose]]] = defaultdict(lambda: defaultdict(set))
+        # Fixed receptacles and lamps that ALFWorld's initial_state.pddl files of the floor plan's trials list (THOR's
+        # metadata): id -> (type, interaction pose, the trials whose files list it); a trial's own file is never
+        # used for its own scene (a trial that has one is played from ALFWorld's game file instead)
+        self.state_fixed: dict[str, dict[str, tuple[str, Pose, bool, frozenset[str]]]] = defaultdict(dict)
         for t in trajectories:
             self.add(t)
 
@@ -309,6 +325,29 @@ class SceneBuilder:
                 rid = self.canonical(fp, object_id(*s.source_receptacle))
                 if rid not in known and s.source_receptacle[0] not in MOVABLE_RECEPTACLES:
                     self.extra_receptacles[fp].setdefault(rid, loc)
+            if s.action == "ToggleObject" and s.object_id and parse_object_id(s.object_id)[0] in LAMP_TYPES:
+                # a lamp is fixed: one plan's lamp is in every scene of the floor plan (as its receptacles are)
+                self.extra_receptacles[fp].setdefault(self.canonical(fp, s.object_id), loc)
+
+    def add_state(self, state: InitialState) -> None:
+        """Record a trial's `initial_state.pddl` for its floor plan: its fixed receptacles (and whether each opens)
+        and lamps, and where each pickupable object lay (containment evidence, as a pickup is)."""
+        fp, fixed = state.floor_plan, self.state_fixed[state.floor_plan]
+        lamps = {o: state.located.get(o) for o in state.toggleable - state.pickupable
+                 if state.types.get(o) in LAMP_TYPES}
+        for rid, pose in [*state.receptacles.items(), *lamps.items()]:
+            if pose is None or state.types.get(rid) in MOVABLE_RECEPTACLES:
+                continue
+            cid = self.canonical(fp, rid)
+            t, pose, opens, trials = fixed.get(cid, (state.types.get(rid) or parse_object_id(rid)[0], pose,
+                                                     rid in state.openable, frozenset()))
+            fixed[cid] = (t, pose, opens, trials | {state.trial_id})
+        for oid in sorted(state.pickupable):
+            for rid in state.contained.get(oid, ()):
+                if rid in state.receptacles and state.types.get(rid) not in MOVABLE_RECEPTACLES:
+                    t, pos = parse_object_id(oid)
+                    self.evidence[fp].append(Evidence(state.trial_id, oid, state.types.get(oid, t), pos,
+                                                      self.canonical(fp, rid)))
 
     def grid(self, floor_plan: str) -> frozenset[tuple[int, int]]:
         """The floor plan's reachable cells: the layout's, and every cell its trajectories' agent stood on (the
@@ -327,8 +366,8 @@ class SceneBuilder:
         known = layout.receptacle_poses
         if rid in known:
             return rid
-        rid = _fix_sink_id(rid, known)
         extras = self.extra_receptacles.get(floor_plan, {})
+        rid = _fix_sink_id(rid, [*known, *extras, *self.state_fixed.get(floor_plan, {})])
         if rid in known or rid in extras:
             return rid
         try:
@@ -346,12 +385,15 @@ class SceneBuilder:
 
     def save_evidence(self, path: str | os.PathLike) -> None:
         """Write the evidence and extra receptacles of every floor plan (so later runs build the same scenes)."""
-        plans = sorted(set(self.evidence) | set(self.extra_receptacles) | set(self.view_poses))
+        plans = sorted(set(self.evidence) | set(self.extra_receptacles) | set(self.view_poses) | set(self.state_fixed))
         doc = {fp: {"evidence": [astuple(e) for e in self.evidence.get(fp, [])],
                     "extra_receptacles": {r: asdict(p) if p else None
                                           for r, p in self.extra_receptacles.get(fp, {}).items()},
                     "view_poses": {r: sorted(astuple(p) for p in ps)
-                                   for r, ps in sorted(self.view_poses.get(fp, {}).items())}} for fp in plans}
+                                   for r, ps in sorted(self.view_poses.get(fp, {}).items())},
+                    "state_fixed": {r: [t, astuple(p), opens, sorted(trials)]
+                                    for r, (t, p, opens, trials) in sorted(self.state_fixed.get(fp, {}).items())}}
+               for fp in plans}
         tmp = Path(f"{path}.tmp")
         tmp.write_text(json.dumps(doc))
         tmp.replace(path)
@@ -367,6 +409,8 @@ class SceneBuilder:
                                       for t, o, ty, pos, r, pk in d["evidence"]]
                 for rid, ps in d.get("view_poses", {}).items():
                     self.view_poses[fp][self.canonical(fp, rid)].update(Pose(*p) for p in ps)
+                for rid, (t, p, opens, trials) in d.get("state_fixed", {}).items():
+                    self.state_fixed[fp][rid] = (t, Pose(*p), bool(opens), frozenset(trials))
         except (OSError, ValueError, KeyError, TypeError) as e:
             raise DataError(str(path), "evidence", f"unreadable scene evidence: {type(e).__name__}: {e}") from e
 
@@ -382,6 +426,10 @@ class SceneBuilder:
         for rid, pose in self.extra_receptacles.get(traj.floor_plan, {}).items():
             if rid not in objects:
                 objects[rid] = self._object(rid, False, pose or layout.approach_pose(parse_object_id(rid)[1]), plans=True)
+        for rid, (t, pose, opens, trials) in self.state_fixed.get(traj.floor_plan, {}).items():
+            if trials - {traj.trial_id}:   # THOR's metadata says whether this instance opens
+                ob = objects.get(rid) or self._object(rid, False, pose, t, plans=True)
+                objects[rid] = replace(ob, openable=opens) if ob.receptacle else ob
         aliases = plan_id_aliases(traj)
         for op in traj.object_poses:
             oid = aliases.get(op.object_id, op.object_id)

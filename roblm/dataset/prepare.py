@@ -14,6 +14,7 @@ from roblm.progress import progress
 from roblm.alfred.trajectories import SPLITS, SkipReport, Trajectory, iter_trajectories, save_trajectories
 from roblm.dataset.graph2nl import CONTEXT_MODES, graph2nl
 from roblm.dataset.plan import Plan
+from roblm.alfred.initial_state import iter_initial_states
 from roblm.alfred.scene import ContainmentCheck, SceneBuilder
 from roblm.dataset.samples import EVIDENCE, STEPS_COLUMN, TRAJECTORIES, context_column, default_object_types, steps_text
 
@@ -35,6 +36,8 @@ class PrepareOptions:
     splits: tuple[str, ...] = ("train", "valid_seen", "valid_unseen")
     summary_json: str | None = None
     progress: bool = True
+    alfworld_data: str = ""   # ALFWorld's json_2.1.1 tree: its initial_state.pddl files as scene evidence
+
 
     def __post_init__(self):
         """The splits ALFRED has, and an output folder that can be one, checked before any work."""
@@ -50,6 +53,8 @@ class PrepareOptions:
                 p = p.parent
             if p is not None and p.exists() and not p.is_dir():
                 raise UserError(f"{what} {path}: {p} is a file, not a folder")
+        if self.alfworld_data and not Path(self.alfworld_data).is_dir():
+            raise UserError(f"--alfworld-data {self.alfworld_data}: no such folder (it should hold json_2.1.1/)")
 
 
 def context_texts(builder: SceneBuilder, traj: Trajectory) -> dict[str, str]:
@@ -87,6 +92,13 @@ def prepare(opts: PrepareOptions) -> dict:
         from roblm.errors import UserError
         raise UserError(f"--splits {','.join(empty)}: no trajectories of {', '.join(empty)} in {opts.alfred}")
     builder = SceneBuilder(opts.layouts, opts.object_types or default_object_types(opts.layouts), trajs)
+    state_errors: list = []
+    states = 0
+    if opts.alfworld_data:   # THOR's own inventory of each floor plan: a trial's scene never uses its own file
+        for state in progress(iter_initial_states(opts.alfworld_data, state_errors), desc="alfworld states",
+                              enabled=opts.progress):
+            builder.add_state(state)
+            states += 1
     rows: dict[str, list[dict]] = defaultdict(list)
     checks: dict[str, ContainmentCheck] = defaultdict(ContainmentCheck)
     no_annotation = Counter()
@@ -113,6 +125,8 @@ def prepare(opts: PrepareOptions) -> dict:
         "skipped": len(report.errors), "skipped_by_reason": report.by_reason,
         "skipped_files": [str(e) for e in report.errors],
         "containment_leave_one_out": {s: c.as_dict() for s, c in checks.items()},
+        **({"alfworld_states": states, "alfworld_states_skipped": [str(e) for e in state_errors]}
+           if opts.alfworld_data else {}),
         "seconds": round(time.perf_counter() - t0, 2),
     }
     if opts.summary_json:

@@ -7,6 +7,7 @@ import math
 import re
 from collections import defaultdict
 
+from roblm.alfred.objects import LAMP_TYPES
 from roblm.dataset.plan import PlanStep
 from roblm.env.game import Game, Outcome, said_done
 from roblm.sim.base import KNIVES, Simulator, closed_holder
@@ -26,7 +27,7 @@ HELP = ("Available commands:\n  look:                             look around yo
         "  cool (object) with (receptacle):  cool an object using a receptacle\n"
         "  slice (object) with (object):     slice an object using a sharp object")   # ALFWorld's, alfred.twl2
 WELCOME = "-= Welcome to TextWorld, ALFRED! =-"
-LAMPS = ("DeskLamp", "FloorLamp")
+LAMPS = LAMP_TYPES
 OPENABLE = ("Fridge", "Cabinet", "Microwave", "Drawer", "Safe", "Box")   # what ALFWorld opens and closes
 _PATTERNS = [(name, re.compile(p)) for name, p in (
     ("goto", r"go to (.+)"), ("open", r"open (.+)"), ("close", r"close (.+)"), ("take", r"take (.+) from (.+)"),

@@ -74,3 +74,26 @@ def test_a_world_keeps_its_most_recent_trajectories_and_scenes(prepared_sample, 
     assert world.scene(*keys[0]) == first[0] and world.trajectory(*keys[0]) == next(
         t for t in trajectories if (t.split, t.trial_id) == keys[0])
     assert list(world.scenes) == [keys[2], keys[0]]
+
+
+def test_prepare_reads_alfworlds_states_into_the_evidence_and_names_a_broken_one(tmp_path, capsys):
+    """--alfworld-data: each initial_state.pddl is floor-plan evidence in evidence.json; an unreadable one is left out
+    and named; a folder that is not there stops the run before any work."""
+    import tarfile
+    from tests.conftest import ALFRED
+    src = tmp_path / "aw"
+    with tarfile.open(ALFRED.parent / "alfworld" / "json_2.1.1_valid_train.tar.xz") as tar:
+        tar.extractall(src, filter="data")
+    bad = sorted(src.glob("json_2.1.1/*/*/*/initial_state.pddl"))[5]
+    bad.write_text("(define (problem broken)")
+    args = ["prepare", "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS), "--no-progress", "--out", str(tmp_path / "o")]
+    assert main(args + ["--alfworld-data", str(src), "--summary-json", str(tmp_path / "s.json")]) == 0
+    summary = json.loads((tmp_path / "s.json").read_text())
+    assert summary["alfworld_states"] == 187 and len(summary["alfworld_states_skipped"]) == 1
+    assert str(bad) in summary["alfworld_states_skipped"][0]
+    evidence = json.loads((tmp_path / "o" / "evidence.json").read_text())
+    listed = {fp for fp, d in evidence.items() if d.get("state_fixed")}
+    assert len(listed) >= 80
+    capsys.readouterr()
+    assert main(args + ["--alfworld-data", str(tmp_path / "nowhere")]) == 2
+    assert "--alfworld-data" in capsys.readouterr().err
