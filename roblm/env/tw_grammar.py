@@ -195,14 +195,14 @@ def assignments(q: tuple, mapping: dict, game) -> list[dict]:
     """Every extension of `mapping` ((placeholder, type) -> (object, type)) that satisfies the query, in TextWorld's
     order: predicate by predicate, each over its facts sorted; no object bound to two placeholders."""
     out: list[dict] = []
-    types = game.types
+    types, sub = game.types, game.domain.subtypes
 
     def rec(depth: int, m: dict, used: set):
         if depth == len(q):
             out.append(dict(m))
             return
         pred, phs = q[depth]
-        subs = [game.domain.subtypes(t) for _, t in phs]
+        subs = [sub(t) for _, t in phs]
         # the facts with a bound argument (an index), else all of them: sorted, the order TextWorld reads them in
         bound = next(((k, m[ph][0]) for k, ph in enumerate(phs) if ph in m), None)
         facts = game.tw_facts(pred) if bound is None else game.tw_facts(pred, *bound)
@@ -305,6 +305,33 @@ class Grammar:
 
         walk(self.parsed(start))
         return preds
+
+    def variables(self, start: str) -> set[str]:
+        """Every name the derivation of `start` may read of a binding: its expressions' names and its queries'
+        placeholders, through its rules (a text depends on the binding's values of these alone)."""
+        seen, names = set(), set()
+
+        def query_names(q):
+            names.update(ph for _, phs in q or () for ph, _ in phs)
+
+        def walk(syms):
+            for sym in syms:
+                if sym[0] == "N" and sym[1] not in seen:
+                    seen.add(sym[1])
+                    for cond, rhs in self.rules.get(sym[1], ()):
+                        query_names(cond)
+                        walk(rhs)
+                elif sym[0] == "E":
+                    names.update(n.id for n in ast.walk(sym[1]) if isinstance(n, ast.Name))
+                elif sym[0] == "C":
+                    query_names(sym[2])
+                    walk([sym[1]])
+                elif sym[0] == "L":
+                    walk([sym[1]])
+                    walk([("N", "list_empty"), ("N", "list_separator"), ("N", "list_last_separator")])
+
+        walk(self.parsed(start))
+        return names
 
     def command(self, name: str, binding: dict, game) -> str:
         """An applicable action's command: its template derived with the action's binding (a template of text and

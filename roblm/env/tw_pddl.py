@@ -11,6 +11,7 @@ kept here on purpose (docs/agents.md, "ALFWorld's own games"):
 """
 from __future__ import annotations
 
+
 import re
 from collections import defaultdict
 from dataclasses import dataclass, field
@@ -384,6 +385,60 @@ class JoinPlan:
 
         yield from rec(0)
 
+    def all(self, facts: Facts) -> list[tuple]:
+        """`run`'s bindings, in its order, as a list: the join compiled once into nested loops (`_source`)."""
+        fn = self.__dict__.get("_all")
+        if fn is None:
+            scope = {"product": product}
+            exec(compile(self._source(scope), "<JoinPlan>", "exec"), scope)
+            fn = self._all = scope["join"]
+        return fn(facts.by_pred, facts.by_arg)
+
+    def _source(self, scope: dict) -> str:
+        """The Python of `run` for this plan, with no binding given: one loop per join step, one test per check,
+        in `run`'s order (constants and object lists bound in `scope`)."""
+        assert self.n_given == 0
+        consts: dict = {}
+
+        def const(x) -> str:
+            name = consts.setdefault(repr(x), f"K{len(consts)}")
+            scope[name] = x
+            return name
+
+        def val(sv) -> str:
+            return const(sv[1]) if sv[0] == "c" else f"v{sv[1]}"
+
+        def tup(srcs) -> str:
+            return "(" + "".join(val(sv) + ", " for sv in srcs) + ")"
+
+        lines, depth = ["def join(by_pred, by_arg):", " out = []"], 1
+        for k, step in enumerate(self.steps):
+            ind = " " * depth
+            if step[0] == "test":
+                lines.append(f"{ind}if {tup(step[2])} in by_pred.get({const(step[1])}, ()):")
+                depth += 1
+                continue
+            _, pred, arity, key, checks, new = step
+            cands = (f"by_pred.get({const(pred)}, ())" if key is None else
+                     f"by_arg.get(({const(pred)}, {key[0]}, {val(key[1])}), ())")
+            conds = [f"len(a{k}) == {arity}"] + [f"a{k}[{p}] == {val(sv)}" for p, sv in checks]
+            lines.append(f"{ind}for a{k} in {cands}:")
+            lines.append(f"{ind} if {' and '.join(conds)}:")
+            depth += 2
+            lines += [f"{' ' * depth}v{i} = a{k}[{p}]" for p, i in new]
+        for j, (i, objs) in enumerate(self.free):
+            lines.append(f"{' ' * depth}for v{i} in {const(tuple(objs))}:")
+            depth += 1
+        conds = [f"v{i} in {const(objs)}" for i, objs in self.typed]
+        conds += [f"{tup(srcs)} not in by_pred.get({const(p)}, ())" for p, srcs in self.neg]
+        conds += [f"{val(x)} == {val(y)}" for x, y in self.eq] + [f"{val(x)} != {val(y)}" for x, y in self.neq]
+        if conds:
+            lines.append(f"{' ' * depth}if {' and '.join(conds)}:")
+            depth += 1
+        lines.append(f"{' ' * depth}out.append(({''.join(f'v{i}, ' for i in range(self.n))}))")
+        lines.append(" return out")
+        return "\n".join(lines) + "\n"
+
     def _finish(self, vals, facts, val):
         for combo in product(*(objs for _, objs in self.free)):
             for (i, _), x in zip(self.free, combo):
@@ -433,9 +488,19 @@ class Game:
         self._goal_reads = sorted({a[0] for c in self.problem.goal for a in c.pos + c.neg} & fluent)
         self._static_templates = {n for n, a in self.grammar.actions.items()
                                   if not {p.removeprefix("not_") for p in self.grammar.reads(a.template)} & fluent}
+        # what a text reads that can change: fluent facts, and TextWorld's `not_p` facts (what was deleted, which
+        # history decides, not the facts alone); a text is derived once per such state (the grammar has no chance)
+        self._fluent = fluent
+        self._text_reads: dict[str, tuple] = {}
+        self._command_reads = self._reads_of(sorted({p for r in self._reads.values() for p in r}), *(
+            self.grammar.actions[n].template for n in self.grammar.actions if n not in self._static_templates))
+        self._text_cache: dict = {}
+        self._commands_cache: dict = {}
         self._app_cache: dict[str, dict] = {n: {} for n in self.domain.schemas}
         self._won_cache: dict = {}
         self._cmd_cache: dict = {}
+        self._template_vars: dict[str, tuple[str, ...]] = {}
+        self._always: dict = {}
         self._plans: dict = {}
         self._holds_plans: dict = {}
         self._typed: dict = {}
@@ -459,7 +524,7 @@ class Game:
         self.negs = Facts()                            # TextWorld's `not_p` facts, added by deleting effects
         self.moves = 0
         self._changed()
-        self.feedback = self.grammar.derive("#intro#", self, {})
+        self.feedback = self.text("#intro#", {})
         return self.feedback
 
     def save(self):
@@ -474,10 +539,46 @@ class Game:
         """Forget what was read of these predicates (all: None); caches keyed by their content stay."""
         self._actions = None
         if preds is None:
-            self._frozen = {}
+            self._frozen, self._frozen_negs = {}, {}
         else:
             for p in preds:
                 self._frozen.pop(p, None)
+                self._frozen_negs.pop(p, None)
+
+    def _reads_of(self, facts: list[str], *texts: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        """(fluent predicates, predicates whose `not_` facts) that `facts` and the grammar's `texts` read."""
+        reads = set(facts)
+        for t in texts:
+            reads |= self.grammar.reads(t)
+        return (tuple(sorted({p for p in reads if p in self._fluent})),
+                tuple(sorted({p[4:] for p in reads if p.startswith("not_") and p[4:] in self._fluent})))
+
+    def state_key(self, reads: tuple[tuple[str, ...], tuple[str, ...]]) -> tuple:
+        """The current facts, and deleted facts, of what `reads` names: what a cached result depends on."""
+        pos, neg = reads
+        key = self.frozen(pos)
+        if neg:
+            out = []
+            for p in neg:
+                f = self._frozen_negs.get(p)
+                if f is None:
+                    f = self._frozen_negs[p] = frozenset(self.negs.by_pred.get(p, ()))
+                out.append(f)
+            key += tuple(out)
+        return key
+
+    def text(self, start: str, binding: dict, schema: str | None = None) -> str:
+        """The grammar's text of `start` now (derived once per state of what it reads)."""
+        reads = self._text_reads.get(start)
+        if reads is None:
+            reads = self._text_reads[start] = self._reads_of([], start)
+        key = (start, schema, tuple(binding.items()), self.state_key(reads))
+        out = self._text_cache.get(key)
+        if out is None:
+            if len(self._text_cache) > 16384:
+                self._text_cache.clear()
+            out = self._text_cache[key] = self.grammar.derive(start, self, binding, schema)
+        return out
 
     def frozen(self, preds) -> tuple:
         """The current facts of these predicates, as a key (what an action's applicability or the goal reads)."""
@@ -538,42 +639,68 @@ class Game:
                                            for c in s.pre]
         n = len(params)
         for clause, plan in plans:
-            for vals in plan.run(self.facts):
+            always = self._always.get((s.name, id(clause)))
+            if always is None:
+                always = self._always[(s.name, id(clause))] = self._always_changes(s, clause)
+            for vals in plan.all(self.facts):
                 key = vals[:n]
-                if key not in seen and self._changes(s, clause, dict(zip(plan.names, vals))):
+                if key not in seen and (always or self._changes(s, clause, dict(zip(plan.names, vals)))):
                     seen.add(key)
                     out.append((s.name, dict(zip(params, key))))
         return out
+
+    @staticmethod
+    def _always_changes(s: Schema, clause: Clause) -> bool:
+        """Whether every grounding keeps an effect (`_changes` need not look): several effects, or an added atom of a
+        predicate the precondition holds no atom of (no grounding can make it one the precondition fixes)."""
+        return len(s.effects) > 1 or bool({a[0] for a in s.effects[0].add} - {a[0] for a in clause.pos})
 
     def command(self, name: str, b: dict) -> str:
         """An applicable action's command (its template's text; kept where the template reads no fluent)."""
         if name not in self._static_templates:
             return self.grammar.command(name, b, self)
-        key = (name, tuple(b.values()))
+        used = self._template_vars.get(name)
+        if used is None:   # the text depends on these of the binding alone (`go to` reads `lend` and `r`, not `lstart`)
+            used = self._template_vars[name] = tuple(sorted(self.grammar.variables(self.grammar.actions[name].template)))
+        key = (name, tuple(b.get(v) for v in used))
         text = self._cmd_cache.get(key)
         if text is None:
             text = self._cmd_cache[key] = self.grammar.command(name, b, self)
         return text
 
+    def _commands(self) -> tuple[list, list[str], dict]:
+        """The applicable actions' (command, schema, binding) in the order the engine finds them, the admissible
+        list, and each command's first action: once per state of what the actions and their texts read."""
+        if self._actions is None:
+            key = self.state_key(self._command_reads)
+            found = self._commands_cache.get(key)
+            if found is None:
+                if len(self._commands_cache) > 4096:
+                    self._commands_cache.clear()
+                acts = [(self.command(name, b), name, b) for name, b in self.applicable()]
+                first: dict = {}
+                for c, n, b in acts:
+                    first.setdefault(c, (n, b))
+                found = self._commands_cache[key] = (acts, sorted(first), first)
+            self._actions = found
+        return self._actions
+
     def commands(self) -> list[tuple[str, str, dict]]:
         """(command, schema, binding) for every applicable action, in the order the engine finds them."""
-        if self._actions is None:
-            self._actions = [(self.command(name, b), name, b) for name, b in self.applicable()]
-        return self._actions
+        return self._commands()[0]
 
     @property
     def admissible(self) -> list[str]:
-        return sorted({c for c, _, _ in self.commands()})
+        return list(self._commands()[1])
 
     def step(self, command: str) -> str:
-        command = command.strip()
-        act = next(((n, b) for c, n, b in self.commands() if c == command), None)
+        act = self._commands()[2].get(command.strip())
         if act is None:
             self.feedback = NOTHING
             return self.feedback
         self.apply(*act)
         self.moves += 1
-        self.feedback = self.grammar.derive(self.grammar.actions[act[0]].feedback, self, act[1], act[0])
+        self.feedback = self.text(self.grammar.actions[act[0]].feedback, act[1], act[0])
         return self.feedback
 
     @staticmethod

@@ -79,6 +79,24 @@ def test_a_changed_rule_fails_against_alfworld(root, change, monkeypatch):
     assert differ > 0
 
 
+def test_the_compiled_join_finds_what_the_join_finds_in_every_state(root):
+    """`JoinPlan.all` (each action's precondition compiled into nested loops) against `JoinPlan.run` (the same plan
+    interpreted), every clause of every schema, in each state along a random walk of 12 games in both logics."""
+    checked = 0
+    for logic in LOGICS:
+        for rec in read_transcripts(DATA / f"{logic}.json.xz")["games"][:12]:
+            g = load(root / rec["game"], logic)
+            for row in rec["walks"][1][:12]:
+                if row[0]:
+                    g.step(row[0])
+                g.admissible   # the plans exist once the actions were grounded
+                for plans in g._plans.values():
+                    for _, plan in plans:
+                        assert plan.all(g.facts) == list(plan.run(g.facts)), (rec["game"], row[0])
+                        checked += 1
+    assert checked > 1000
+
+
 def test_game_lists_and_order_of_play_are_alfworlds(root):
     """The drop-in collects the games ALFWorld's AlfredTWEnv collects (all task types, or some), and its env plays
     them in ALFWorld's order (TextWorld's seeded shuffle), one game or a batch at a time."""
