@@ -9,7 +9,7 @@
 ALFWorld's goal (its goal library) into each problem, runs ALFWorld's generator unchanged (`alfworld-generate
 --end 100000`: its default end drops the last trial), plays every game it made in ALFWorld's engine (first
 observation, admissible commands, and the observation after each of the expert's commands, then the same along
-ALFWorld's own walkthrough) and writes the transcripts to tests/data/alfworld_transcripts.json, which the suite
+ALFWorld's own walkthrough and `--walks` seeded random walks of 30 commands) and writes the transcripts to tests/data/alfworld_transcripts.json, which the suite
 checks the dialect against without ALFWorld. ALFWorld's venv: `python -m venv V && V/bin/pip install
 alfworld==0.4.2` (its TextWorld builds from source, minutes); `record` and `speed` import no roblm."""
 from __future__ import annotations
@@ -26,6 +26,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 TRANSCRIPTS = ROOT / "tests" / "data" / "alfworld_transcripts.json"
 SPLITS = ("valid_seen", "valid_unseen")
+WALK_STEPS = 30   # commands per seeded random walk
+NOT_ADMITTED = ("jump", "go to the moon", "take everything", "look around", "")
 
 
 def write(out: Path) -> None:
@@ -108,12 +110,15 @@ def make_games(games: Path) -> list[Path]:
     return _games(games)
 
 
-def play(env, game: Path, commands: list[str]) -> dict:
-    """One game from its start along `commands`: what the engine says and admits at each point."""
+def play(env, game: Path, commands: list[str], rng: random.Random | None = None, steps: int = 0) -> dict:
+    """One game from its start along `commands` (with `rng`: `steps` random admissible commands, one in ten a
+    command no game admits): what the engine says and admits at each point."""
     env.load(str(game))
     state = env.reset()
     out = {"intro": state.feedback, "admissible": list(state.admissible_commands), "steps": []}
-    for cmd in commands:
+    for k in range(len(commands) if rng is None else steps):
+        adm = state.admissible_commands
+        cmd = commands[k] if rng is None else (rng.choice(NOT_ADMITTED) if rng.random() < 0.1 else rng.choice(adm))
         state, _, done = env.step(cmd)
         out["steps"].append({"command": cmd, "observation": state.feedback,
                              "admissible": list(state.admissible_commands), "won": bool(state["won"]),
@@ -123,7 +128,7 @@ def play(env, game: Path, commands: list[str]) -> dict:
     return out
 
 
-def record(games: Path, out: Path) -> None:
+def record(games: Path, out: Path, walks: int = 10) -> None:
     import alfworld
     found = make_games(games)
     env = _engine()
@@ -137,6 +142,8 @@ def record(games: Path, out: Path) -> None:
         try:
             rec["expert"] = play(env, game, meta["expert"]) | {"error": meta["expert_error"]}
             rec["alfworld_expert"] = play(env, game, rec["walkthrough"])
+            rec["walks"] = [play(env, game, [], random.Random(f"{meta['trial_id']}|{k}"), WALK_STEPS)
+                            for k in range(walks)]
         except Exception as e:   # a game ALFWorld's engine cannot play: a record that says so (count in = out)
             rec["engine_error"] = f"{type(e).__name__}: {e}"
             print(f"{meta['split']}/{meta['trial_id']}: ALFWorld's engine fails: {rec['engine_error']}")
@@ -191,6 +198,7 @@ def main() -> None:
     r = sub.add_parser("record", help="ALFWorld's side: generate the games, record its engine's transcripts")
     r.add_argument("--games", type=Path, required=True)
     r.add_argument("--out", type=Path, default=TRANSCRIPTS)
+    r.add_argument("--walks", type=int, default=10, help="seeded random walks per game, 30 commands each")
     s = sub.add_parser("speed", help="ALFWorld's engine: random admissible steps per second")
     s.add_argument("--games", type=Path, required=True)
     s.add_argument("--steps", type=int, default=500)
@@ -198,7 +206,7 @@ def main() -> None:
     if a.what == "write":
         write(a.out)
     elif a.what == "record":
-        record(a.games, a.out)
+        record(a.games, a.out, a.walks)
     else:
         speed(a.games, a.steps)
 

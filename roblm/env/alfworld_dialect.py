@@ -7,10 +7,10 @@ import math
 import re
 from collections import defaultdict
 
-from roblm.alfred.objects import LAMP_TYPES
+from roblm.alfred.objects import CLEANABLE, COOLABLE, HEATABLE, LAMP_TYPES
 from roblm.dataset.plan import PlanStep
 from roblm.env.game import Game, Outcome, said_done
-from roblm.sim.base import KNIVES, Simulator, closed_holder
+from roblm.sim.base import KNIVES, Simulator
 from roblm.sim.grounding import APPLIANCE, interaction_pose, primitives, sharing_pose
 
 NOTHING = "Nothing happens."
@@ -28,6 +28,9 @@ HELP = ("Available commands:\n  look:                             look around yo
         "  slice (object) with (object):     slice an object using a sharp object")   # ALFWorld's, alfred.twl2
 WELCOME = "-= Welcome to TextWorld, ALFRED! =-"
 LAMPS = LAMP_TYPES
+# what ALFWorld's data mark cleanable, heatable and coolable (ALFRED's action-object sets; alfworld/gen/constants.py
+# has a bowl cool too): its domain cleans, heats and cools these alone (the problems roblm writes say the same)
+TREATABLE = {"CleanObject": CLEANABLE, "HeatObject": HEATABLE, "CoolObject": COOLABLE | {"Bowl"}}
 OPENABLE = ("Fridge", "Cabinet", "Microwave", "Drawer", "Safe", "Box")   # what ALFWorld opens and closes
 _PATTERNS = [(name, re.compile(p)) for name, p in (
     ("goto", r"go to (.+)"), ("open", r"open (.+)"), ("close", r"close (.+)"), ("take", r"take (.+) from (.+)"),
@@ -87,16 +90,22 @@ def alfworld_word(sim: Simulator, oid: str) -> str:
 def numbered(sim: Simulator, ids) -> dict[str, str]:
     """Each instance's name, `cabinet 4`, as ALFWorld's demangler names a game's PDDL objects: per word, in the
     order of their (lowercased) PDDL names, the first getting the highest number."""
-    order = sorted(ids, key=lambda o: pddl_name(o).lower())
-    words = {o: alfworld_word(sim, o) for o in order}
+    return dict(_numbered(tuple((o, alfworld_word(sim, o)) for o in ids)))
+
+
+@functools.lru_cache(maxsize=1024)
+def _numbered(words_of: tuple[tuple[str, str], ...]) -> tuple[tuple[str, str], ...]:
+    # a pure function of the ids and their words: a scene's episodes (one per annotation) name it once
+    words = dict(words_of)
+    order = sorted(words, key=lambda o: pddl_name(o).lower())
     left: dict[str, int] = defaultdict(int)
     for o in order:
         left[words[o]] += 1
-    out = {}
+    out = []
     for o in order:
-        out[o] = f"{words[o]} {left[words[o]]}"
+        out.append((o, f"{words[o]} {left[words[o]]}"))
         left[words[o]] -= 1
-    return out
+    return tuple(out)
 
 
 def loc_key(pose) -> tuple[int, int, int, int]:
@@ -139,6 +148,11 @@ class AlfworldGame(Game):
         # ALFRED's movable-receptacle tasks, which ALFWorld skips: only there can objects go into (and come out of)
         # a bowl, a plate, a pot (ALFWorld's PDDL has them in no receptacle)
         self.movable_task = "movable" in self.episode.task_type
+        # ALFWorld's slicing marks the object sliced and makes no pieces; ALFRED's sliced tasks (which ALFWorld
+        # skips) need the pieces, and there (only) they are objects of the game
+        self.sliced_task = bool(self.episode.pddl.get("object_sliced"))
+        self.toggled: frozenset[str] = frozenset()   # ALFWorld's isToggled: set by `use`, never cleared
+        self.sliced: frozenset[str] = frozenset()    # ALFWorld's isSliced, outside a sliced task (no pieces made)
 
     def _locations(self) -> dict[str, tuple[int, int, int, int]]:
         """Each receptacle's PDDL location: its interaction pose's, or (receptacles sharing a pose: a sink's two
@@ -187,9 +201,16 @@ class AlfworldGame(Game):
         near = {r} | sharing_pose(sim, pose)
         return tuple(sorted(near | {lamp for h in near for lamp in self.host.get(h, ())}))
 
+    def shown(self, o: str) -> bool:
+        """An object of ALFWorld's game: anything but the pieces a slicing made, outside a sliced task."""
+        return self.sliced_task or not self.sim.object(o).type.endswith("Sliced")
+
+    def objects(self) -> list[str]:
+        return [o for o in self.sim.object_ids() if self.shown(o)]
+
     def contents(self, r: str) -> list[str]:
         sim = self.sim
-        inside = [o for o in sim.object_ids() if sim.container(o) == r and o != sim.holding()]
+        inside = [o for o in self.objects() if sim.container(o) == r and o != sim.holding()]
         return sorted((self.name[o] for o in inside + self.host.get(r, [])), key=_by_number)
 
     def openable(self, r: str) -> bool:
@@ -212,7 +233,7 @@ class AlfworldGame(Game):
     # --- acting ------------------------------------------------------------------------------------------------
     def _obj(self, name: str) -> str | None:
         o = self.id.get(name.strip().removeprefix("the ").strip())
-        return o if o is not None and self.sim.present(o) else None
+        return o if o is not None and self.sim.present(o) and self.shown(o) else None
 
     def step(self, action: str) -> Outcome:
         if said_done(action):
@@ -297,6 +318,8 @@ class AlfworldGame(Game):
             return "", why or "not_holding"
         if self.sim.object(r).type != APPLIANCE[action]:
             return "", "wrong_appliance"
+        if self.sim.object(o).type not in TREATABLE[action]:
+            return "", "not_" + action.removesuffix("Object").lower() + "able"
         snap = self.sim.save()
         for prim in primitives(self.sim, PlanStep(action, (self.sim.object(o).word,)), r):
             res = prim()
@@ -318,18 +341,27 @@ class AlfworldGame(Game):
         o, k = self._obj(obj), self._obj(tool)
         if o is None or k is None or k != self.sim.holding() or self.sim.object(k).type not in KNIVES:
             return "", "no_knife"
-        if not self._here(o) or closed_holder(self.sim, o):
+        if not self._here(o) or not self.sim.object(o).sliceable:   # ALFWorld's: at the location, open or not
             return "", "not_here"
-        res = self.sim.slice(o)
-        return (f"You sliced the {self.name[o]} with the {self.name[k]}.", "") if res.ok else ("", res.reason)
+        if self.sliced_task:   # ALFRED's pieces, which its goal names
+            res = self.sim.slice(o)
+            if not res.ok:
+                return "", res.reason
+        else:   # ALFWorld's: the object stays, sliced (and slices again, changing nothing)
+            self.sliced |= {o}
+        return f"You sliced the {self.name[o]} with the {self.name[k]}.", ""
 
     def _use(self, name: str):
         o = self._obj(name)
         if o is None or self.sim.object(o).type not in LAMPS or not self._here(o):   # ALFWorld toggles only lamps
             return "", "not_here"
-        on = self.sim.is_("on", o)   # ALFWorld's `use` switches: on, or off again
+        on = self.sim.is_("on", o)   # ALFWorld's `use` switches on, or off again
         res = self.sim.toggle_off(o) if on else self.sim.toggle_on(o)
-        return (f"You turn {'off' if on else 'on'} the {self.name[o]}.", "") if res.ok else ("", res.reason)
+        if not res.ok:
+            return "", res.reason
+        # and marks it toggled for good: ALFWorld's grammar then says "turn on" at every use
+        self.toggled |= {o}
+        return f"You turn on the {self.name[o]}.", ""
 
     def _look(self):
         if self.here is None:   # ALFWorld's look from the start: no receptacle stands there (the intro lists them)
@@ -361,29 +393,32 @@ class AlfworldGame(Game):
         return "", "not_here"
 
     def _about(self, o: str) -> str:
-        """ALFWorld's `examine` of an object: what is in it, or its state."""
+        """ALFWorld's `examine` of an object: its grammar's first rule that holds (`examineObject.feedback`)."""
         sim, n, ob = self.sim, self.name[o], self.sim.object(o)
         if ob.receptacle:
-            inside = sorted((self.name[x] for x in sim.object_ids() if sim.container(x) == o), key=_by_name)
+            inside = sorted((self.name[x] for x in self.objects() if sim.container(x) == o), key=_by_name)
             return f"This is a normal {n}. In it, you see {listing(inside)}."
         hot, cool, clean = (sim.is_(p, o) for p in ("hot", "cool", "clean"))
-        sliced = ob.type.endswith("Sliced")
-        word = "sliced " + n if sliced else n
-        state = ("hot and clean" if hot and clean else "cool and clean" if cool and clean else "clean" if clean
-                 else "hot" if hot else ("cool" if sliced else "cold") if cool else "")
-        if state:
-            return f"This is a {state} {word}."
-        if ob.toggleable:
-            return f"This {n} is {'on' if sim.is_('on', o) else 'off'}."
+        # a whole object sliced, or a piece of one (ALFRED's sliced tasks)
+        sliced = o in self.sliced or ob.type.endswith("Sliced")
+        for holds, said in ((clean and hot and sliced, "hot and clean sliced"),
+                            (clean and cool and sliced, "cool and clean sliced"), (clean and sliced, "clean sliced"),
+                            (hot and sliced, "hot sliced"), (cool and sliced, "cool sliced"),
+                            (clean and hot, "hot and clean"), (clean and cool, "cool and clean"), (hot, "hot"),
+                            (clean, "clean"), (cool, "cold")):
+            if holds:
+                return f"This is a {said} {n}."
+        if ob.type in LAMPS and o in self.toggled:   # ("is off" needs a deleted isToggled, which nothing deletes)
+            return f"This {n} is on."
         if sliced:
             return f"This is a sliced {n}."
         return f"There's nothing special about {n}."
 
     def _state(self):
-        return self.here
+        return self.here, self.toggled, self.sliced
 
     def _set_state(self, state) -> None:
-        self.here = state
+        self.here, self.toggled, self.sliced = state
 
     def admissible(self) -> list[str]:
         """ALFWorld's admissible commands: the actions of its PDDL domain whose preconditions hold here."""
@@ -397,19 +432,22 @@ class AlfworldGame(Game):
                 out.append(f"close {self.name[r]}" if sim.is_("open", r) else f"open {self.name[r]}")
         # the receptacles here that are open or have no door, and (a movable-receptacle task) what stands in them
         places = [r for r in here if not self.openable(r) or sim.is_("open", r)]
-        things = [o for o in sim.object_ids() if sim.container(o) in places and o != held]
+        objects = self.objects()
+        things = [o for o in objects if sim.container(o) in places and o != held]
         if self.movable_task:
             places += [o for o in things if sim.object(o).receptacle]
         if held is None:
-            out += [f"take {self.name[o]} from {self.name[sim.container(o)]}" for o in sim.object_ids()
+            out += [f"take {self.name[o]} from {self.name[sim.container(o)]}" for o in objects
                     if sim.container(o) in places]
         else:
             out += [f"move {self.name[held]} to {self.name[r]}" for r in places if r != held]
             for action, t in APPLIANCE.items():
-                out += [f"{action.removesuffix('Object').lower()} {self.name[held]} with {self.name[r]}"
-                        for r in here if sim.object(r).type == t]
-            if sim.object(held).type in KNIVES:
-                out += [f"slice {self.name[o]} with {self.name[held]}" for o in things if sim.object(o).sliceable]
+                if sim.object(held).type in TREATABLE[action]:
+                    out += [f"{action.removesuffix('Object').lower()} {self.name[held]} with {self.name[r]}"
+                            for r in here if sim.object(r).type == t]
+            if sim.object(held).type in KNIVES:   # what lies at this location, in a closed receptacle too
+                out += [f"slice {self.name[o]} with {self.name[held]}" for o in objects
+                        if o != held and sim.object(o).sliceable and sim.top(o) in here]
         lamps = [lamp for r in here for lamp in self.host.get(r, [])]
         lamps += [o for o in sim.object_ids() if sim.object(o).type in LAMPS and sim.container(o) in places]
         out += [f"use {self.name[o]}" for o in lamps]

@@ -4,11 +4,9 @@ engines (benchmarks/alfworld_games.py)."""
 from __future__ import annotations
 
 from roblm.alfred.objects import MOVABLE_RECEPTACLES, ObjectTypes
-from roblm.env.alfworld_dialect import LAMPS, OPENABLE, AlfworldGame, loc_key, pddl_name
+from roblm.env.alfworld_dialect import LAMPS, OPENABLE, TREATABLE, AlfworldGame, loc_key, pddl_name
 
 GOAL = ";; the goal: ALFWorld's goal library's, for the task type (benchmarks/alfworld_games.py fills it in)"
-# ALFWorld's action-object sets where they differ from ALFRED's (alfworld/gen/constants.py: a bowl cools)
-COOLABLE_TOO = frozenset({"Bowl"})
 
 
 def location(key: tuple[int, int, int, int]) -> str:
@@ -39,16 +37,14 @@ def problem(game: AlfworldGame, types: ObjectTypes, goal: str = GOAL) -> str:
     # roblm's simulator puts anything in any receptacle (ALFWorld's data: ALFRED's compatibility table), so that
     # both engines play by one rule here (docs/agents.md)
     init += [f"(canContain {rt}Type {ot}Type)" for rt in rtypes for ot in otypes]
-    props = {o: types.get(kind(o)) for o in objects}
-    has = lambda o, p: props[o] is not None and props[o].has(p)   # noqa: E731
     init += [f"(pickupable {n(o)})" for o in objects if sim.object(o).movable]
     init += [f"(isReceptacleObject {n(o)})" for o in objects if kind(o) in MOVABLE_RECEPTACLES]
     init += [f"(openable {n(r)})" for r in recs if kind(r) in OPENABLE]
     init += [f"(atLocation agent1 {start})"]
     init += [f"(opened {n(r)})" for r in recs if kind(r) in OPENABLE and sim.is_("open", r)]
-    init += [f"(cleanable {n(o)})" for o in objects if has(o, "Cleanable")]
-    init += [f"(heatable {n(o)})" for o in objects if has(o, "Heatable")]
-    init += [f"(coolable {n(o)})" for o in objects if has(o, "Coolable") or kind(o) in COOLABLE_TOO]
+    init += [f"(cleanable {n(o)})" for o in objects if kind(o) in TREATABLE["CleanObject"]]
+    init += [f"(heatable {n(o)})" for o in objects if kind(o) in TREATABLE["HeatObject"]]
+    init += [f"(coolable {n(o)})" for o in objects if kind(o) in TREATABLE["CoolObject"]]
     init += [f"(toggleable {n(o)})" for o in objects if kind(o) in LAMPS]
     init += [f"(isOn {n(o)})" for o in objects if kind(o) in LAMPS and sim.is_("on", o)]
     init += [f"(sliceable {n(o)})" for o in objects if sim.object(o).sliceable]   # what the dialect slices

@@ -1,7 +1,8 @@
 """The `alfworld` dialect against ALFWorld's own engine, without ALFWorld installed: transcripts its engine gave on
 the games its generator made from roblm's scenes (tests/data/alfworld_transcripts.json, recorded by
 benchmarks/alfworld_games.py): the first observation, the admissible commands and the observation after each of
-the expert's commands, on every game made from the sample's validation trials; both experts win in both engines."""
+the expert's commands and along seeded random walks, on every game made from the sample's validation trials; both
+experts win in both engines."""
 from __future__ import annotations
 
 import json
@@ -66,7 +67,7 @@ def test_the_first_observation_and_admissible_commands_are_alfworlds(doc, world)
         g = game_of(world, rec)
         assert same_intro(g.intro(), engine_text(rec["expert"]["intro"]), doc["task_templates"][rec["task_type"]],
                           g.traj.pddl_params), rec["trial_id"]
-        assert sorted(g.admissible()) == sorted(rec["expert"]["admissible"]), rec["trial_id"]
+        assert g.admissible() == rec["expert"]["admissible"], rec["trial_id"]   # in ALFWorld's order
 
 
 @pytest.mark.parametrize("who", ["expert", "alfworld_expert"])
@@ -79,7 +80,27 @@ def test_each_observation_along_an_experts_commands_is_alfworlds(doc, world, who
             out = g.step(step["command"])
             where = f"{rec['trial_id']} step {k} {step['command']!r}"
             assert out.observation == engine_text(step["observation"]), where
-            assert sorted(g.admissible()) == sorted(step["admissible"]), where
+            assert g.admissible() == step["admissible"], where
+
+
+def test_along_seeded_random_walks_every_observation_and_admissible_list_is_alfworlds(doc, world):
+    """10 walks of 30 commands per game, each a random admissible command (one in ten one no game admits), as
+    ALFWorld's engine played them: the same observation and admissible list (in order) after every command. These
+    held the dialect to ALFWorld's rules: clean, heat and cool for what ALFWorld's data mark so alone; `examine` on
+    or off for lamps alone, "on" once used (ALFWorld's isToggled is never cleared, so `use` always "turns on");
+    slicing what lies at the location, in a closed receptacle too, again if sliced, with no pieces made."""
+    walks = steps = 0
+    for rec in doc["records"]:
+        for w, walk in enumerate(rec["walks"]):
+            g = game_of(world, rec)
+            for k, step in enumerate(walk["steps"]):
+                out = g.step(step["command"])
+                where = f"{rec['trial_id']} walk {w} step {k} {step['command']!r}"
+                assert out.observation == engine_text(step["observation"]), where
+                assert g.admissible() == step["admissible"], where
+                steps += 1
+            walks += 1
+    assert walks == 10 * doc["games"] and steps > 6000
 
 
 def test_both_experts_win_in_both_engines(doc, world):
