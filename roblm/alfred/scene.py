@@ -38,12 +38,23 @@ class Layout:
     def approach_pose(self, position: tuple[float, float, float], agent_height: float = 0.9) -> Pose:
         """A reachable pose facing `position`, about 0.75 m away (for objects with no recorded pose)."""
         x, y, z = position
-        best = min(self.grid, key=lambda g: (abs(math.hypot(g[0] * GRID - x, g[1] * GRID - z) - 0.75), g))
+        cells = _cells(self.grid)
+        # numpy finds the few cells within a hair of the best; the exact rule (math.hypot, then the cell) picks
+        # among them, so the pose is the one the plain loop over every cell gives
+        d = np.abs(np.hypot(cells[:, 0] * GRID - x, cells[:, 1] * GRID - z) - 0.75)
+        near = cells[d <= d.min() + 1e-9]
+        best = min(((int(gx), int(gz)) for gx, gz in near),
+                   key=lambda g: (abs(math.hypot(g[0] * GRID - x, g[1] * GRID - z) - 0.75), g))
         dx, dz = x - best[0] * GRID, z - best[1] * GRID
         rot = int(round(math.degrees(math.atan2(dx, dz)) / 90.0)) % 4 * 90
         dist = max(math.hypot(dx, dz), 0.25)
         horizon = int(round(math.degrees(math.atan2(agent_height + 0.675 - y, dist)) / 15.0)) * 15
         return Pose(best[0] * GRID, best[1] * GRID, rot, max(-30, min(60, horizon)))
+
+
+@functools.lru_cache(maxsize=256)
+def _cells(grid: frozenset[tuple[int, int]]) -> np.ndarray:
+    return np.array(sorted(grid), dtype=np.int64).reshape(-1, 2)
 
 
 @functools.lru_cache(maxsize=65536)

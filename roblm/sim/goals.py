@@ -7,6 +7,7 @@ roblm simulator's state in those terms; a live THOR event's metadata can be judg
 """
 from __future__ import annotations
 
+import functools
 from collections import defaultdict
 from dataclasses import dataclass
 
@@ -50,9 +51,20 @@ def targets(pddl: dict) -> dict[str, str]:
 
 def names(rules: str, name: str, obj: dict) -> bool:
     """Whether a goal's type `name` names the THOR object `obj` under the rules."""
+    return names_id(rules, name, obj["objectId"], obj["objectType"])
+
+
+@functools.lru_cache(maxsize=1024)
+def _named(rules: str, used: tuple[str, ...], objects: tuple[tuple[str, str], ...]) -> frozenset[str]:
+    """The ids among `objects` ((id, type), ...) that one of the names in `used` names (a scene's, once)."""
+    return frozenset(o for o, t in objects if any(names_id(rules, n, o, t) for n in used))
+
+
+def names_id(rules: str, name: str, oid: str, type_: str) -> bool:
+    """`names` of an object given by its id and type."""
     if rules == "alfred":
-        return name in obj["objectId"]   # case-sensitive, as the leaderboard's: "Glassbottle" names no GlassBottle
-    t, n = obj["objectType"].lower(), name.lower()
+        return name in oid               # case-sensitive, as the leaderboard's: "Glassbottle" names no GlassBottle
+    t, n = type_.lower(), name.lower()
     return t == n or t == n + "basin"    # the Sink a goal names is THOR's SinkBasin (likewise Bathtub)
 
 
@@ -163,6 +175,5 @@ def goal_conditions(sim: Simulator, task_type: str, pddl: dict, rules: str = "al
                             if task_type == "pick_and_place_with_movable_recep" else ("object", "parent"))]
     among = None
     if all(used):
-        among = {o for o in sim.object_ids()
-                 if any(names(rules, n, {"objectId": o, "objectType": sim.object(o).type}) for n in used)}
+        among = _named(rules, tuple(used), tuple((o, sim.object(o).type) for o in sim.object_ids()))
     return judge(thor_metadata(sim, toggles, among), env_marks(sim, among), task_type, pddl, rules)

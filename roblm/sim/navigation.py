@@ -27,13 +27,13 @@ class Navigator:
     def __init__(self, grid: frozenset[tuple[int, int]]):
         self.grid = grid
         g = nx.DiGraph()
-        for (x, z) in grid:
-            for r in range(4):
-                g.add_edge((x, z, r), (x, z, (r + 1) % 4), acts=("RotateRight",), weight=1)
-                g.add_edge((x, z, r), (x, z, (r - 1) % 4), acts=("RotateLeft",), weight=1)
-                dx, dz = STEP[r]
-                if (x + dx, z + dz) in grid:
-                    g.add_edge((x, z, r), (x + dx, z + dz, r), acts=("MoveAhead",), weight=1)
+        right, left, ahead = ({"acts": (a,), "weight": 1} for a in ("RotateRight", "RotateLeft", "MoveAhead"))
+        # the edges in one call (a graph per floor plan, built as each run starts); one attribute dict per kind,
+        # copied by networkx into each edge as add_edge would
+        g.add_edges_from(edge for (x, z) in grid for r in range(4) for edge in (
+            ((x, z, r), (x, z, (r + 1) % 4), right), ((x, z, r), (x, z, (r - 1) % 4), left),
+            *((((x, z, r), (x + STEP[r][0], z + STEP[r][1], r), ahead),)
+              if (x + STEP[r][0], z + STEP[r][1]) in grid else ())))
         self.graph = g
         self.bridges = self._bridge_components(max_gap=MAX_GAP)
         self.piece = {}
