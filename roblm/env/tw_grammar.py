@@ -203,11 +203,19 @@ def assignments(q: tuple, mapping: dict, game) -> list[dict]:
             return
         pred, phs = q[depth]
         subs = [sub(t) for _, t in phs]
+        n = len(phs)
         # the facts with a bound argument (an index), else all of them: sorted, the order TextWorld reads them in
         bound = next(((k, m[ph][0]) for k, ph in enumerate(phs) if ph in m), None)
         facts = game.tw_facts(pred) if bound is None else game.tw_facts(pred, *bound)
         for args in sorted(facts):
-            if len(args) != len(phs) or any(types.get(x) not in s for x, s in zip(args, subs)):
+            if len(args) != n:
+                continue
+            typed = True   # (a loop, not any() over a generator: the text's hot path)
+            for x, allowed in zip(args, subs):
+                if types.get(x) not in allowed:
+                    typed = False
+                    break
+            if not typed:
                 continue
             new = []
             for ph, x in zip(phs, args):
@@ -344,7 +352,7 @@ class Grammar:
 
     def derive(self, start: str, game, binding: dict, schema: str | None = None) -> str:
         """The text of `start` (`#intro#`, a feedback rule, a template) in the game's state, an action's binding."""
-        params = dict(game.domain.schemas[schema].params) if schema else {}
+        params = game.domain.schemas[schema].param_types if schema else {}
         mapping = {(p, params.get(p, "object")): (x, params.get(p, "object")) for p, x in binding.items()}
         variables = {p: game.entity(x) for p, x in binding.items()}
         stack = [(s, variables, mapping) for s in reversed(self.parsed(start))]

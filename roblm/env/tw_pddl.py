@@ -11,7 +11,8 @@ kept here on purpose (docs/agents.md, "ALFWorld's own games"):
 """
 from __future__ import annotations
 
-
+import functools
+import operator
 import re
 from collections import defaultdict
 from dataclasses import dataclass, field
@@ -167,6 +168,10 @@ class Schema:
     pre: list[Clause]
     effects: list[Effect]
 
+    @functools.cached_property
+    def param_types(self) -> dict[str, str]:
+        return dict(self.params)
+
 
 class Domain:
     """A PDDL domain: its types and action schemas."""
@@ -299,6 +304,9 @@ def ground(atom: tuple, b: dict) -> tuple:
     return (atom[0],) + tuple(x[1] if x[0] == "c" else b[x[1]] for x in atom[1:])
 
 
+_COMPILED: dict[str, object] = {}   # JoinPlan source -> its code
+
+
 class JoinPlan:
     """A clause's join over the facts, ordered once (the action schemas' hot path): each step a lookup of one atom's
     facts by an argument already bound, or a membership test once all are; variables held by index."""
@@ -390,7 +398,13 @@ class JoinPlan:
         fn = self.__dict__.get("_all")
         if fn is None:
             scope = {"product": product}
-            exec(compile(self._source(scope), "<JoinPlan>", "exec"), scope)
+            src = self._source(scope)
+            code = _COMPILED.get(src)
+            if code is None:   # one plan's shape, in every game that has it (its constants live in `scope`)
+                if len(_COMPILED) > 4096:
+                    _COMPILED.clear()
+                code = _COMPILED[src] = compile(src, "<JoinPlan>", "exec")
+            exec(code, scope)
             fn = self._all = scope["join"]
         return fn(facts.by_pred, facts.by_arg)
 
@@ -499,7 +513,7 @@ class Game:
         self._app_cache: dict[str, dict] = {n: {} for n in self.domain.schemas}
         self._won_cache: dict = {}
         self._cmd_cache: dict = {}
-        self._template_vars: dict[str, tuple[str, ...]] = {}
+        self._template_vars: dict = {}   # schema -> the binding's values its command reads
         self._always: dict = {}
         self._plans: dict = {}
         self._holds_plans: dict = {}
@@ -570,9 +584,10 @@ class Game:
     def text(self, start: str, binding: dict, schema: str | None = None) -> str:
         """The grammar's text of `start` now (derived once per state of what it reads)."""
         reads = self._text_reads.get(start)
-        if reads is None:
-            reads = self._text_reads[start] = self._reads_of([], start)
-        key = (start, schema, tuple(binding.items()), self.state_key(reads))
+        if reads is None:   # what it reads of the state, and of the binding (`You arrive at {r.name}`: r, not lstart)
+            reads = self._text_reads[start] = (self._reads_of([], start),
+                                               tuple(sorted(self.grammar.variables(start))))
+        key = (start, schema, tuple(binding.get(v) for v in reads[1]), self.state_key(reads[0]))
         out = self._text_cache.get(key)
         if out is None:
             if len(self._text_cache) > 16384:
@@ -639,21 +654,40 @@ class Game:
                                            for c in s.pre]
         n = len(params)
         for clause, plan in plans:
-            always = self._always.get((s.name, id(clause)))
-            if always is None:
-                always = self._always[(s.name, id(clause))] = self._always_changes(s, clause)
+            keeps = self._always.get((s.name, id(clause)))
+            if keeps is None:
+                keeps = self._always[(s.name, id(clause))] = self._keeps(s, clause, plan)
             for vals in plan.all(self.facts):
                 key = vals[:n]
-                if key not in seen and (always or self._changes(s, clause, dict(zip(plan.names, vals)))):
+                if key not in seen and (keeps is True or keeps(vals)):
                     seen.add(key)
                     out.append((s.name, dict(zip(params, key))))
         return out
 
-    @staticmethod
-    def _always_changes(s: Schema, clause: Clause) -> bool:
-        """Whether every grounding keeps an effect (`_changes` need not look): several effects, or an added atom of a
-        predicate the precondition holds no atom of (no grounding can make it one the precondition fixes)."""
-        return len(s.effects) > 1 or bool({a[0] for a in s.effects[0].add} - {a[0] for a in clause.pos})
+    @classmethod
+    def _keeps(cls, s: Schema, clause: Clause, plan: JoinPlan):
+        """`_changes` of this clause's groundings: True where every one is kept (several effects, or an added atom
+        of a predicate the precondition holds none of), else it compiled to a test of `plan`'s values."""
+        if len(s.effects) > 1 or {a[0] for a in s.effects[0].add} - {a[0] for a in clause.pos}:
+            return True
+        idx = {v: i for i, v in enumerate(plan.names)}
+
+        def term(a) -> str:
+            return repr(a[1]) if a[0] == "c" else f"v[{idx[a[1]]}]"
+
+        def atoms(xs) -> str:   # the ground atoms, as `ground` makes them
+            return "{" + ", ".join(f"({x[0]!r}, {''.join(term(a) + ', ' for a in x[1:])})" for x in xs) + "}" \
+                if xs else "set()"
+
+        e = s.effects[0]
+        src = (f"def keeps(v):\n adds = {atoms(e.add)}\n if adds - {atoms(clause.pos)}:\n  return True\n"
+               f" return bool({atoms(e.delete)} - adds - {atoms(clause.neg)})\n")
+        code = _COMPILED.get(src)
+        if code is None:
+            code = _COMPILED[src] = compile(src, "<keeps>", "exec")
+        scope: dict = {}
+        exec(code, scope)
+        return scope["keeps"]
 
     def command(self, name: str, b: dict) -> str:
         """An applicable action's command (its template's text; kept where the template reads no fluent)."""
@@ -661,8 +695,9 @@ class Game:
             return self.grammar.command(name, b, self)
         used = self._template_vars.get(name)
         if used is None:   # the text depends on these of the binding alone (`go to` reads `lend` and `r`, not `lstart`)
-            used = self._template_vars[name] = tuple(sorted(self.grammar.variables(self.grammar.actions[name].template)))
-        key = (name, tuple(b.get(v) for v in used))
+            names = sorted(self.grammar.variables(self.grammar.actions[name].template) & set(b))
+            used = self._template_vars[name] = operator.itemgetter(*names) if names else (lambda _: ())
+        key = (name, used(b))
         text = self._cmd_cache.get(key)
         if text is None:
             text = self._cmd_cache[key] = self.grammar.command(name, b, self)

@@ -50,7 +50,7 @@ def test_every_game_is_alfworlds_at_every_step(root, transcripts):
 
 def _changed_rules():
     """Rules of TextWorld's engine roblm follows, each changed the way a plausible bug would change it."""
-    yield "every ground action an operator", lambda mp: mp.setattr(tw_pddl.Game, "_changes", staticmethod(
+    yield "every ground action an operator", lambda mp: mp.setattr(tw_pddl.Game, "_keeps", classmethod(
         lambda *a: True))
     plain_names = alfworld_files.alfred_names
 
@@ -81,7 +81,8 @@ def test_a_changed_rule_fails_against_alfworld(root, change, monkeypatch):
 
 def test_the_compiled_join_finds_what_the_join_finds_in_every_state(root):
     """`JoinPlan.all` (each action's precondition compiled into nested loops) against `JoinPlan.run` (the same plan
-    interpreted), every clause of every schema, in each state along a random walk of 12 games in both logics."""
+    interpreted), and `Game._keeps` (Fast Downward's operator rule compiled) against `Game._changes`, every clause
+    of every schema, in each state along a random walk of 12 games in both logics."""
     checked = 0
     for logic in LOGICS:
         for rec in read_transcripts(DATA / f"{logic}.json.xz")["games"][:12]:
@@ -90,9 +91,14 @@ def test_the_compiled_join_finds_what_the_join_finds_in_every_state(root):
                 if row[0]:
                     g.step(row[0])
                 g.admissible   # the plans exist once the actions were grounded
-                for plans in g._plans.values():
-                    for _, plan in plans:
-                        assert plan.all(g.facts) == list(plan.run(g.facts)), (rec["game"], row[0])
+                for name, plans in g._plans.items():
+                    s = g.domain.schemas[name]
+                    for clause, plan in plans:
+                        found = plan.all(g.facts)
+                        assert found == list(plan.run(g.facts)), (rec["game"], row[0])
+                        keeps = g._keeps(s, clause, plan)   # and the compiled `_changes`, on each grounding
+                        assert [keeps is True or keeps(v) for v in found] == [
+                            g._changes(s, clause, dict(zip(plan.names, v))) for v in found], (rec["game"], name)
                         checked += 1
     assert checked > 1000
 
