@@ -74,17 +74,28 @@ def main() -> None:
     ap.add_argument("--alfworld-py", default="", help="ALFWorld's venv's python: both engines' speed")
     ap.add_argument("--speed-games", type=int, default=40)
     ap.add_argument("--speed-walks", type=int, default=3)
+    ap.add_argument("--speed-only", action="store_true", help="roblm's speed alone, printed (a fresh process)")
     a = ap.parse_args()
+    if a.speed_only:
+        print(json.dumps(roblm_speed(a.data, "file", a.speed_walks, a.speed_games)))
+        return
     result = {"replay": {logic: counts(a.data, logic, a.walks or None) for logic in LOGICS}}
     if a.alfworld_py:
-        out = subprocess.run([a.alfworld_py, str(ROOT / "benchmarks" / "alfworld_files.py"), "speed", "--data",
-                              str(a.data), "--walks", str(a.speed_walks), "--games", str(a.speed_games)],
-                             capture_output=True, text=True, check=True).stdout
-        theirs = json.loads(out.strip().splitlines()[-1])
-        ours = roblm_speed(a.data, "file", a.speed_walks, a.speed_games)
+        # each engine in a process of its own that does nothing else (here: not after the replays above), roblm's
+        # three times (the median)
+        def fresh(cmd):
+            out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+            return json.loads(out.strip().splitlines()[-1])
+        sizes = ["--speed-walks", str(a.speed_walks), "--speed-games", str(a.speed_games)]
+        theirs = fresh([a.alfworld_py, str(ROOT / "benchmarks" / "alfworld_files.py"), "speed", "--data", str(a.data),
+                        "--walks", str(a.speed_walks), "--games", str(a.speed_games)])
+        runs = sorted((fresh([sys.executable, __file__, "--data", str(a.data), "--speed-only", *sizes])
+                       for _ in range(3)), key=lambda r: r["steps_per_s"])
+        ours = dict(runs[1], steps_per_s_runs=[r["steps_per_s"] for r in runs])
         result["speed"] = {"alfworld": theirs, "roblm": ours,
                            "ratio_steps": round(ours["steps_per_s"] / theirs["steps_per_s"], 1),
                            "ratio_reset": round(theirs["reset_ms"] / ours["reset_ms"], 1)}
+        print(json.dumps(result["speed"]))
     save("alfworld_files", result)
 
 

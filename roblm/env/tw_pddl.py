@@ -519,6 +519,27 @@ class Game:
         self._holds_plans: dict = {}
         self._typed: dict = {}
         self.reset()
+        self._prepare()
+
+    def _prepare(self) -> None:
+        """What every step reads, made once at load (as TextWorld translates the game at reset): each schema's join
+        plans (ordered by the initial facts' sizes, as they would be at the first step) compiled, the goal's and
+        the conditional effects' plans, and what each action's feedback reads."""
+        for s in self.domain.schemas.values():
+            plans = self._plans[s.name] = [(c, JoinPlan(c, s.params, self.facts, self.objects_of, self.typed_set))
+                                           for c in s.pre]
+            for c, plan in plans:
+                plan.all(self.facts)
+                self._always[(s.name, id(c))] = self._keeps(s, c, plan)
+        self._holds_plans_of(self.problem.goal, ())
+        for s in self.domain.schemas.values():   # conditional effects, read with the action's binding
+            for e in s.effects:
+                if e.cond is not None:
+                    self._holds_plans_of(e.cond, tuple(n for n, _ in s.params))
+        for name, a in self.grammar.actions.items():
+            if a.feedback not in self._text_reads:
+                self._text_reads[a.feedback] = (self._reads_of([], a.feedback),
+                                                tuple(sorted(self.grammar.variables(a.feedback))))
 
     def entity(self, x: str):
         e = self._entities.get(x)
@@ -613,13 +634,17 @@ class Game:
     def holds(self, clauses: list[Clause], binding: dict | None = None) -> bool:
         """Whether some clause holds now, its variables bound as `binding` says (a goal; an effect's condition)."""
         binding = binding or {}
-        key = (id(clauses), tuple(binding))
-        plans = self._holds_plans.get(key)
-        if plans is None:
-            plans = self._holds_plans[key] = [JoinPlan(c, [], self.facts, self.objects_of, self.typed_set,
-                                                       tuple(binding)) for c in clauses]
+        plans = self._holds_plans_of(clauses, tuple(binding))
         start = tuple(binding.values())
         return any(next(p.run(self.facts, start), None) is not None for p in plans)
+
+    def _holds_plans_of(self, clauses: list[Clause], given: tuple[str, ...]) -> list[JoinPlan]:
+        key = (id(clauses), given)
+        plans = self._holds_plans.get(key)
+        if plans is None:
+            plans = self._holds_plans[key] = [JoinPlan(c, [], self.facts, self.objects_of, self.typed_set, given)
+                                              for c in clauses]
+        return plans
 
     @property
     def won(self) -> bool:
