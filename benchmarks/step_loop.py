@@ -4,7 +4,8 @@ split and for all of them, and the raw text env (`roblm.env.TextEnv`) along the 
 
   python benchmarks/step_loop.py [--dialect alfworld|roblm] [--repeats 3]
 
-Fixed cost: the 1-episode run's CPU seconds; marginal: (all - one) / (episodes - 2), as episodes per CPU second.
+Fixed cost: the 1-episode run's CPU seconds; marginal: (all - one) / (episodes - 2), as episodes per CPU second;
+each the least of --repeats runs.
 Writes benchmarks/results/step_loop.json."""
 from __future__ import annotations
 
@@ -46,10 +47,13 @@ def loop_runs(data: Path, dialect: str, repeats: int) -> dict:
                                 "--out", str(work), "--run-id", "r", "--no-progress", "-q"]))
             rows = len(pd.read_parquet(work / "r" / "samples"))
             shutil.rmtree(work)
-        out["one" if n else "all"] = {"episodes": rows, "cpu_s": sorted(cpus), "cpu_s_median": sorted(cpus)[len(cpus) // 2]}
+        # the least of the repeats (as timeit takes it): on a shared VM a run is only ever slowed, and the marginal
+        # is a difference of two such figures (a median let it swing 230-325 between runs of one commit)
+        out["one" if n else "all"] = {"episodes": rows, "cpu_s": sorted(cpus), "cpu_s_median": sorted(cpus)[len(cpus) // 2],
+                                      "cpu_s_min": min(cpus)}
     one, every = out["one"], out["all"]
-    marginal = (every["cpu_s_median"] - one["cpu_s_median"]) / (every["episodes"] - one["episodes"])
-    out["fixed_cpu_s"] = round(one["cpu_s_median"], 3)
+    marginal = (every["cpu_s_min"] - one["cpu_s_min"]) / (every["episodes"] - one["episodes"])
+    out["fixed_cpu_s"] = round(one["cpu_s_min"], 3)
     out["marginal_episodes_per_cpu_s"] = round(1 / marginal, 1)
     return out
 
