@@ -24,7 +24,7 @@ RUN_COLUMNS = ("run_id", "git_commit", "config_hash", "seed", "context", "symbol
 # (RUN_COLUMNS, the same in every row, are read from one row: run_values)
 SUMMARY_COLUMNS = ("split", "trial_id", "annotation", "sample", "task", "task_type", "planner", *METRIC_COLUMNS,
                    "gen_seconds", "error", "error_kind", "failure_reason", "failure_class", "goal_at_start", "replan",
-                   "n_replans", "success_other_rules", "loop", "dialect")
+                   "n_replans", "success_other_rules", "loop", "dialect", "steps", "invalid_actions")
 PLAN_METRICS = ("parsed", "action_acc", "argument_acc", "full_acc")   # against the expert's plan
 ACTION_COLUMNS = ("step_acc", "subtask")
 
@@ -173,6 +173,19 @@ def aggregate(df: pd.DataFrame, run: dict | None = None) -> pd.DataFrame:
     return m
 
 
+def episode_figures(g: pd.DataFrame) -> dict:
+    """A step-mode split's episodes: success, steps taken (mean), the share of commands the game refused, and the
+    goal conditions met (mean fraction); error rows count as failures in success and goal, and in no step figure."""
+    played = g[~g["is_error"]]
+    steps = played["steps"].astype("float64")
+    total = float(steps.sum())
+    return {"episodes": len(g), "errors": int(g["is_error"].sum()), "success": round(float(g["success"].mean()), 4),
+            "steps_mean": round(float(steps.mean()), 2) if len(played) else None,
+            "invalid_command_rate": round(float(played["invalid_actions"].astype("float64").sum()) / total, 4)
+            if total else None,
+            "goal_fraction": round(float(g["goal_fraction"].mean()), 4)}
+
+
 def failure_counts(g: pd.DataFrame) -> dict:
     """Rows per failure class (roblm.sim.failures), in the classes' order; `unknown`: rows never simulated."""
     c = Counter(g["failure_class"].fillna("unknown"))
@@ -209,8 +222,8 @@ def summarize(df: pd.DataFrame, metrics: pd.DataFrame, actions: dict | None = No
     actions = actions if actions is not None else _actions_of(df)
     s = scored(df)
     out: dict = {"rows": len(df), "errors": int(s["is_error"].sum()), "by_split": {}}
-    per_split = [c for c in ("split", "task_type", "is_error", *METRIC_COLUMNS, "failure_class", "replan", "n_replans")
-                 if c in s]
+    per_split = [c for c in ("split", "task_type", "is_error", *METRIC_COLUMNS, "failure_class", "replan", "n_replans",
+                             "loop", "steps", "invalid_actions") if c in s]
     for split, g in s[per_split].groupby("split"):
         m = metrics[metrics.split == split]
         typed = m[m.task_type != "(unknown)"]
@@ -231,6 +244,8 @@ def summarize(df: pd.DataFrame, metrics: pd.DataFrame, actions: dict | None = No
             out["by_split"][split]["failure_classes"] = failure_counts(g)
             out["by_split"][split]["failure_classes_by_task_type"] = {
                 t: failure_counts(x) for t, x in g[g.task_type.notna()].groupby("task_type")}
+        if "loop" in g and (g["loop"] == "step").all() and "steps" in g:   # episodes: how they were played
+            out["by_split"][split]["episodes"] = episode_figures(g)
         if "replan" in g and g["replan"].fillna(0).max() > 0:   # --replan R: how often it replanned
             n = g["n_replans"].fillna(0)
             out["by_split"][split]["replanning"] = {"samples_replanned": round(float((n > 0).mean()), 4),

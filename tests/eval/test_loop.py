@@ -147,6 +147,12 @@ def test_plan_figures_are_null_for_alfworld_commands_in_error_rows_too(user_agen
     assert s["errors"] == 1 and s["success"] == 0.0 and "full_acc" not in s["micro"]
     assert all(s[c] is None and s["mean_over_task_types"][c] is None for c in ("parsed", "action_acc", "argument_acc",
                                                                               "full_acc"))
+    # what a step-mode split reports instead: success, steps, refused commands, goal progress
+    ep, rows = s["episodes"], rows_of(info)
+    played = rows[rows.error.isna()]
+    assert ep["episodes"] == len(rows) and ep["errors"] == 1 and ep["success"] == s["success"]
+    assert ep["steps_mean"] == round(played.steps.mean(), 2) and ep["goal_fraction"] == s["goal_fraction"]
+    assert ep["invalid_command_rate"] == round(played.invalid_actions.sum() / played.steps.sum(), 4)
     m = pd.read_parquet(tmp_path / "na" / "metrics.parquet")
     assert m.full_acc.isna().all() and m.success.notna().all()
     r = subprocess.run([sys.executable, "-m", "roblm.cli", "report", str(info.out), "--out", str(tmp_path / "rep")],
