@@ -350,41 +350,45 @@ class SweepWorker(_Memory):
         self.held = max(0, self.held - 1)
         self.last_call = time.time()
 
-    def call(self, key: str, method: str, *args):
-        """`method` of configuration `key`'s worker."""
+    def call(self, key: str, method, *args):
+        """`method` (a worker class's own, `SimulationWorker.score`) on configuration `key`'s worker."""
         self.busy += 1
         try:
-            return getattr(self.workers[key], method)(*args)
+            return method(self.workers[key], *args)
         finally:
             self.busy -= 1
             self.last_call = time.time()
 
 
+class _Remote:
+    """`routed.score.remote(rows, planned)`: SweepWorker.call on the actor, for one configuration's worker."""
+
+    def __init__(self, actor, key: str, method):
+        self.actor, self.key, self.method = actor, key, method
+
+    def remote(self, *args):
+        return self.actor.call.remote(self.key, self.method, *args)
+
+
 class Routed:
-    """One configuration's view of a SweepWorker actor: `routed.plan.remote(rows)` calls its worker's `plan`
-    (what process_shard's `call` expects of an actor's method)."""
+    """One configuration's view of a SweepWorker actor: the methods of the worker classes process_shard calls (a
+    planner actor's PlannerWorker, a simulator actor's SimulationWorker), each `.remote(...)` as a Ray actor's."""
 
     def __init__(self, actor, key: str):
         self.actor, self.key = actor, key
 
-    def method(self, name: str):
-        actor, key = self.actor, self.key
+    def _on(self, method) -> _Remote:
+        return _Remote(self.actor, self.key, method)
 
-        class _Method:
-            @staticmethod
-            def remote(*args):
-                return actor.call.remote(key, name, *args)
-        return _Method
-
-    plan = property(lambda self: self.method("plan"))
-    more_candidates = property(lambda self: self.method("more_candidates"))
-    continue_plans = property(lambda self: self.method("continue_plans"))
-    plan_and_score = property(lambda self: self.method("plan_and_score"))
-    propose = property(lambda self: self.method("propose"))
-    episodes_start = property(lambda self: self.method("episodes_start"))
-    episodes_step = property(lambda self: self.method("episodes_step"))
-    episodes_finish = property(lambda self: self.method("episodes_finish"))
-    play_episodes = property(lambda self: self.method("play_episodes"))
-    select = property(lambda self: self.method("select"))
-    first_failures = property(lambda self: self.method("first_failures"))
-    score = property(lambda self: self.method("score"))
+    plan = property(lambda self: self._on(PlannerWorker.plan))
+    more_candidates = property(lambda self: self._on(PlannerWorker.more_candidates))
+    continue_plans = property(lambda self: self._on(PlannerWorker.continue_plans))
+    propose = property(lambda self: self._on(PlannerWorker.propose))
+    plan_and_score = property(lambda self: self._on(SimulationWorker.plan_and_score))
+    episodes_start = property(lambda self: self._on(SimulationWorker.episodes_start))
+    episodes_step = property(lambda self: self._on(SimulationWorker.episodes_step))
+    episodes_finish = property(lambda self: self._on(SimulationWorker.episodes_finish))
+    play_episodes = property(lambda self: self._on(SimulationWorker.play_episodes))
+    select = property(lambda self: self._on(SimulationWorker.select))
+    first_failures = property(lambda self: self._on(SimulationWorker.first_failures))
+    score = property(lambda self: self._on(SimulationWorker.score))
