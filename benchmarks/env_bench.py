@@ -18,7 +18,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks.common import ALFRED, save  # noqa: E402
 from roblm.dataset.samples import World, load_samples  # noqa: E402
-from roblm.env.text_env import EnvOptions, TextEnv, VectorTextEnv  # noqa: E402
+from roblm.env.text_env import EnvOptions, VectorTextEnv, make  # noqa: E402
 
 SPLITS = ("valid_seen", "valid_unseen")
 STEPS = 20000
@@ -26,7 +26,7 @@ MAX_STEPS = 50      # ALFWorld's usual episode length
 ALFWORLD_STEPS = 1000   # ALFWorld's engine is two orders of magnitude slower
 
 
-def random_steps(env: TextEnv, n: int, seed: int = 0) -> dict:
+def random_steps(env, n: int, seed: int = 0) -> dict:
     """n steps of random admissible actions (not `done`), a new random episode whenever one ends."""
     rng = random.Random(seed)
     obs, info = env.reset(seed=seed)
@@ -52,8 +52,8 @@ def memory_per_episode(world: World, rows: list[dict], dialect: str, n: int = 20
     obs, infos = vec.reset([k % len(rows) for k in range(n)])
     rng = random.Random(0)
     for _ in range(5):
-        acts = [None if e.ended else rng.choice([c for c in i.get("admissible_commands", ["done"]) if c != "done"]
-                                                or ["done"]) for e, i in zip(vec.envs, infos)]
+        acts = [None if done else rng.choice([c for c in i.get("admissible_commands", ["done"]) if c != "done"]
+                                             or ["done"]) for done, i in zip(vec.done, infos)]
         obs, _, _, _, infos = vec.step(acts)
     held = tracemalloc.get_traced_memory()[0] - base
     tracemalloc.stop()
@@ -82,7 +82,7 @@ def main() -> None:
         world.scene(r["split"], r["trial_id"])
     out = {"episodes": len(rows), "max_steps": MAX_STEPS, "steps_timed": STEPS}
     for dialect in ("roblm", "alfworld"):
-        env = TextEnv(world, rows, EnvOptions(dialect=dialect, max_steps=MAX_STEPS))
+        env = make(world, rows, EnvOptions(dialect=dialect, max_steps=MAX_STEPS))
         random_steps(env, 500)   # warm: navigation graphs and routes of the floor plans
         out[dialect] = random_steps(env, STEPS) | memory_per_episode(world, rows, dialect)
         t0 = time.perf_counter()

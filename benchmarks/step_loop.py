@@ -62,7 +62,7 @@ def raw_env(data: Path, dialect: str, repeats: int) -> dict:
     """TextEnv alone: every episode reset and stepped along the expert agent's commands (made once, not timed)."""
     import pandas as pd
     from roblm.dataset.samples import World
-    from roblm.env.text_env import EnvOptions, TextEnv
+    from roblm.env.text_env import EnvOptions, make
     from roblm.planners.agents.base import History
     from roblm.planners.agents.expert import ExpertAgent
     from roblm.eval.config import EvalConfig
@@ -70,12 +70,12 @@ def raw_env(data: Path, dialect: str, repeats: int) -> dict:
     world = World(str(ALFRED / "sample"), str(ALFRED / "layouts"), str(data), tuple(SPLITS.split(",")))
     cfg = EvalConfig(data=str(data), alfred=str(ALFRED / "sample"), layouts=str(ALFRED / "layouts"), planner="expert",
                      loop="step", dialect=dialect, splits=tuple(SPLITS.split(",")))
-    env = TextEnv(world, rows, EnvOptions(dialect=dialect, reach=cfg.reach, max_steps=cfg.max_steps))
+    env = make(world, rows, EnvOptions(dialect=dialect, reach=cfg.reach, max_steps=cfg.max_steps))
     expert = ExpertAgent(cfg, world)
     commands = []
     for i, r in enumerate(rows):
         env.reset(options={"episode": i})
-        h = History(env.episode.key, dialect, r["goal"], [], plan=r["plan"])
+        h = History(env.unwrapped.episode.key, dialect, r["goal"], [], plan=r["plan"])
         commands.append(expert._commands(h))
     best = None
     for _ in range(repeats):

@@ -5,9 +5,12 @@ from __future__ import annotations
 import json
 import os
 import re
+import string
 from collections import Counter
 from importlib import resources
 from pathlib import Path
+
+import gymnasium as gym
 
 from roblm.env.tw_pddl import NOTHING, Game, GameFileError
 
@@ -152,12 +155,15 @@ def game_rows(folder: str | Path, split: str) -> list[dict]:
     return rows
 
 
-class GameEnv:
-    """One ALFWorld game file as roblm's step loop plays it (TextEnv's interface): ALFWorld's words, admissible
-    commands and `won`; a command the game does not admit changes nothing ("Nothing happens.", not ok)."""
+class GameEnv(gym.Env):
+    """One ALFWorld game file as roblm's step loop plays it (TextEnv's interface; the step limit is a wrapper's,
+    `roblm.env.text_env.limited`): ALFWorld's words, admissible commands and `won`; a command the game does not
+    admit changes nothing ("Nothing happens.", not ok)."""
 
-    def __init__(self, gamefile: str, logic: str = "file", max_steps: int = 50):
-        self.gamefile, self.logic, self.max_steps = gamefile, logic, max_steps
+    observation_space = action_space = gym.spaces.Text(max_length=1 << 20, charset=string.printable)
+
+    def __init__(self, gamefile: str, logic: str = "file"):
+        self.gamefile, self.logic = gamefile, logic
         self.game: Game | None = None
         self.steps, self.ended, self.goal, self.last = 0, False, (0, 1), ""
 
@@ -182,11 +188,13 @@ class GameEnv:
         self.steps += 1
         won = self.game.won
         self.goal = (int(won), 1)
-        truncated = not won and self.steps >= self.max_steps
-        self.ended = won or truncated
+        self.ended = won
         info = self._info() | {"action_read": cmd, "action_ok": ok, "action_reason": "" if ok else "not_admissible",
-                               "stop_reason": "goal" if won else "max_steps" if truncated else ""}
-        return self.last, float(won), won, truncated, info
+                               "stop_reason": "goal" if won else ""}
+        return self.last, float(won), won, False, info
+
+    def render(self) -> str:
+        return self.last
 
     def snapshot(self) -> tuple:
         return self.game.save(), self.steps, self.ended, self.goal, self.last

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import string
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -116,11 +117,11 @@ class TextEnv(gym.Env):
         outcome = self.game.step(str(action))
         info = self._info(outcome)
         terminated = info["won"] or outcome.done
-        truncated = not terminated and self.steps >= self.opts.max_steps
-        info["stop_reason"] = ("goal" if info["won"] else "done") if terminated else "max_steps" if truncated else ""
-        self.ended = terminated or truncated
+        # (the step limit is a wrapper's, `limited`: Gymnasium's TimeLimit, as `gymnasium.make` adds it)
+        info["stop_reason"] = ("goal" if info["won"] else "done") if terminated else ""
+        self.ended = terminated
         self.last = outcome.observation
-        return self.last, float(info["won"]), terminated, truncated, info
+        return self.last, float(info["won"]), terminated, False, info
 
     def snapshot(self) -> tuple:
         """Everything step() changes, for trying an action and taking it back (--candidates K)."""
@@ -134,28 +135,78 @@ class TextEnv(gym.Env):
         return self.last
 
 
-class VectorTextEnv:
-    """A batch of TextEnv episodes stepped together: `step(actions)` with one action per episode, None for an
-    episode that ended (it stays ended: no automatic reset, so that every episode gives exactly one result)."""
+class StepLimit(gym.wrappers.TimeLimit):
+    """Gymnasium's TimeLimit, saying why the episode stopped (`stop_reason: max_steps`), its count kept with the
+    episode's snapshot (an action tried and taken back is no step)."""
 
-    def __init__(self, world: World, rows: list[dict], options: EnvOptions | None = None):
+    def reset(self, **kwargs):
+        self.stopped = False
+        return super().reset(**kwargs)
+
+    def step(self, action):
+        if getattr(self, "stopped", False):
+            raise RuntimeError("step() after the episode ended: call reset()")
+        obs, reward, terminated, truncated, info = super().step(action)
+        if truncated and not terminated:
+            info["stop_reason"] = "max_steps"
+        self.stopped = terminated or truncated
+        return obs, reward, terminated, truncated, info
+
+    def snapshot(self) -> tuple:
+        return self.env.unwrapped.snapshot(), self._elapsed_steps, self.stopped
+
+    def restore(self, snap: tuple) -> None:
+        inner, self._elapsed_steps, self.stopped = snap
+        self.env.unwrapped.restore(inner)
+
+
+def limited(env: gym.Env, max_steps: int) -> StepLimit:
+    """`env` ended after `max_steps` actions (truncated), as `gymnasium.make(..., max_episode_steps=N)` ends it."""
+    return StepLimit(env, max_episode_steps=max_steps)
+
+
+def make(world: World, rows: list[dict], options: EnvOptions | None = None) -> StepLimit:
+    """One TextEnv over `rows` with its options' step limit: what a run plays (the raw TextEnv has none)."""
+    options = options or EnvOptions()
+    return limited(TextEnv(world, rows, options), options.max_steps)
+
+
+class VectorTextEnv:
+    """A batch of episodes stepped together, each its own (step-limited) environment: `step(actions)` with one
+    action per episode, None for one that ended (it stays ended: no automatic reset, so that every episode gives
+    exactly one result). An environment that raises is that episode's value, not the batch's: its info holds
+    `error` and `error_kind`, and it is ended."""
+
+    def __init__(self, world: World | None = None, rows: list[dict] = (), options: EnvOptions | None = None,
+                 envs: list[gym.Env] | None = None):
+        """The episodes of `rows` (each `make`'s env over them), or `envs` (any of TextEnv's kind, limited)."""
         self.world, self.opts = world, options or EnvOptions()
         self.episodes = [episode_of(r, self.opts) for r in rows]
-        self.envs: list[TextEnv] = []
+        self.given = envs
+        self.envs: list[gym.Env] = []
+        self.done: list[bool] = []
+        self.seconds: list[float] = []   # each environment's last reset or step, in seconds
 
     @property
     def num_envs(self) -> int:
         return len(self.envs)
 
-    def reset(self, episodes: list[int], seed: int | None = None) -> tuple[list[str], list[dict]]:
-        self.envs = []
-        obs, infos = [], []
-        for k, i in enumerate(episodes):
-            env = TextEnv(self.world, options=self.opts, episodes=self.episodes)
-            o, info = env.reset(seed=None if seed is None else seed + k, options={"episode": i})
-            self.envs.append(env)
-            obs.append(o)
-            infos.append(info)
+    def reset(self, episodes: list[int] | None = None, seed: int | None = None) -> tuple[list[str], list[dict]]:
+        """Episode `episodes[k]` of the rows in environment k (or each given env reset)."""
+        if self.given is not None:
+            self.envs, episodes = list(self.given), [0] * len(self.given)
+        else:
+            self.envs = [limited(TextEnv(self.world, options=self.opts, episodes=self.episodes), self.opts.max_steps)
+                         for _ in episodes]
+        self.done, self.seconds = [False] * len(self.envs), [0.0] * len(self.envs)
+        obs, infos = [""] * len(self.envs), [{}] * len(self.envs)
+        for k, (env, i) in enumerate(zip(self.envs, episodes)):
+            t0 = time.perf_counter()
+            try:
+                obs[k], infos[k] = env.reset(seed=None if seed is None else seed + k, options={"episode": i})
+            except Exception as e:   # the episode cannot start (its scene, its game file): its value, not the batch's
+                obs[k], infos[k], self.done[k] = "", failure(e), True
+            self.seconds[k] = time.perf_counter() - t0
         return obs, infos
 
     def step(self, actions: list[str | None]) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray, list[dict]]:
@@ -165,9 +216,20 @@ class VectorTextEnv:
         obs, infos = [""] * n, [{}] * n
         rew, term, trunc = np.zeros(n), np.zeros(n, bool), np.zeros(n, bool)
         for k, (env, a) in enumerate(zip(self.envs, actions)):
-            if env.ended or a is None:
-                obs[k], infos[k] = env.last, {"skipped": True}
-                term[k] = env.ended
+            if self.done[k] or a is None:
+                obs[k], infos[k] = getattr(env.unwrapped, "last", ""), {"skipped": True}
+                term[k] = self.done[k]
                 continue
-            obs[k], rew[k], term[k], trunc[k], infos[k] = env.step(a)
+            t0 = time.perf_counter()
+            try:
+                obs[k], rew[k], term[k], trunc[k], infos[k] = env.step(a)
+            except Exception as e:   # the environment failed on this action: that episode's value
+                obs[k], infos[k], term[k] = "", failure(e), True
+            self.seconds[k] = time.perf_counter() - t0
+            self.done[k] = bool(term[k] or trunc[k])
         return obs, rew, term, trunc, infos
+
+
+def failure(e: Exception) -> dict:
+    """An episode's info when its environment raised."""
+    return {"error": f"{type(e).__name__}: {e}", "error_kind": type(e).__name__}

@@ -5,7 +5,7 @@ import time
 from pathlib import Path
 
 from roblm.dataset.samples import World
-from roblm.env.text_env import EnvOptions, TextEnv, episode_of
+from roblm.env.text_env import EnvOptions, TextEnv, VectorTextEnv, episode_of, limited
 from roblm.eval.rows import base_row
 from roblm.eval.scoring import score_sample
 from roblm.planners.agents.base import Action, History
@@ -35,7 +35,8 @@ def env_options(cfg) -> EnvOptions:
 
 
 class Episodes:
-    """A shard's episodes in a simulator worker, kept between rounds: each its environment, history and trace."""
+    """A shard's episodes in a simulator worker, kept between rounds: one vector of step-limited environments
+    (roblm.env.text_env.VectorTextEnv), each episode's history and trace."""
 
     def __init__(self, world: World, cfg, rows: list[dict]):
         self.cfg, self.rows = cfg, rows
@@ -43,77 +44,88 @@ class Episodes:
         eps = [episode_of(r, opts) for r in rows]
         if cfg.alfworld_data:   # ALFWorld's own game files
             from roblm.env.alfworld_files import GameEnv
-            self.envs = [GameEnv(r["gamefile"], cfg.alfworld_logic, cfg.max_steps) for r in rows]
+            raw = [GameEnv(r["gamefile"], cfg.alfworld_logic) for r in rows]
         else:
-            self.envs = [TextEnv(world, options=opts, episodes=[e]) for e in eps]
+            raw = [TextEnv(world, options=opts, episodes=[e]) for e in eps]
+        self.vec = VectorTextEnv(envs=[limited(env, cfg.max_steps) for env in raw])
+        self.envs = raw
         self.histories: list[History | None] = []
         self.traces: list[list[dict]] = [[] for _ in rows]
         self.ends: list[dict] = [{} for _ in rows]
-        self.t0 = [0.0] * len(rows)
         self.sim_s = [0.0] * len(rows)
         self.agent_s = [0.0] * len(rows)
         self.counts: list[dict] = [{} for _ in rows]   # an llm agent's tokens, retries and cache hits
         self.start: list[list | None] = [None] * len(rows)
-        for k, (env, e) in enumerate(zip(self.envs, eps)):
-            t0 = time.perf_counter()
-            try:
-                obs, info = env.reset(options={"episode": 0})
-            except Exception as ex:   # the episode cannot start (its scene): an error row
-                self.ends[k] = {"stop_reason": "error", "error": f"{type(ex).__name__}: {ex}",
-                                "error_kind": type(ex).__name__}
+        obs, infos = self.vec.reset()
+        for k, (o, info, e) in enumerate(zip(obs, infos, eps)):
+            if "error" in info:   # the episode cannot start (its scene): an error row
+                self.ends[k] = {"stop_reason": "error", "error": info["error"], "error_kind": info["error_kind"]}
                 self.histories.append(None)
                 continue
-            self.sim_s[k] += time.perf_counter() - t0
-            self.start[k] = pose(env)
-            self.histories.append(History(e.key, opts.dialect, e.goal, [obs], admissible=info["admissible_commands"],
+            self.sim_s[k] += self.vec.seconds[k]
+            self.start[k] = pose(raw[k])
+            self.histories.append(History(e.key, opts.dialect, e.goal, [o], admissible=info["admissible_commands"],
                                           plan=e.plan))
 
     def active(self) -> list[int]:
         return [k for k, h in enumerate(self.histories) if h is not None and not self.ends[k]]
 
     def apply(self, index: list[int], proposals: list[list[Action]]) -> None:
-        """One round: per active episode its proposed actions, the first that applies kept (save/restore)."""
+        """One round: per active episode the first of its proposed actions that applies (tried on its environment
+        and taken back), then every episode's action in one step of the vector."""
+        actions: list[str | None] = [None] * len(self.rows)
+        chosen: dict[int, tuple[Action, int]] = {}
         for k, acts in zip(index, proposals):
-            env, h = self.envs[k], self.histories[k]
-            t0 = time.perf_counter()
             err = next((a.fields for a in acts if a.fields.get("error")), None)
             if err:   # the agent failed on this episode (raised, timed out, answered nothing usable)
                 self.ends[k] = {"stop_reason": "error", "error": err["error"], "error_kind": err.get("error_kind"),
                                 "traceback": err.get("traceback")}
                 continue
             self.agent_s[k] += sum(a.seconds for a in acts[:1])
+            t0 = time.perf_counter()
             try:
-                a, (obs, _, term, trunc, info), tried = self._first_that_applies(env, acts)
+                chosen[k] = self._first_that_applies(self.envs[k], acts)
             except Exception as ex:   # the environment failed on this action: the episode is an error row
                 self.ends[k] = {"stop_reason": "error", "error": f"{type(ex).__name__}: {ex}",
                                 "error_kind": type(ex).__name__}
                 continue
             self.sim_s[k] += time.perf_counter() - t0
+            actions[k] = chosen[k][0].text
+        obs, _, term, trunc, infos = self.vec.step(actions)
+        for k, (a, tried) in chosen.items():
+            info = infos[k]
+            if "error" in info:
+                self.ends[k] = {"stop_reason": "error", "error": info["error"], "error_kind": info["error_kind"]}
+                continue
+            self.sim_s[k] += self.vec.seconds[k]
+            h = self.histories[k]
             h.actions.append(a.text)
             h.answers.append(a.raw or a.text)
-            h.observations.append(obs)
+            h.observations.append(obs[k])
             for c in COUNTED:
                 if a.fields.get(c) is not None:
                     self.counts[k][c] = self.counts[k].get(c, 0) + a.fields[c]
             h.admissible = info["admissible_commands"]
             self.traces[k].append({"action": a.text, "thought": a.thought, "read": info["action_read"],
-                                   "ok": info["action_ok"], "reason": info["action_reason"], "observation": obs,
+                                   "ok": info["action_ok"], "reason": info["action_reason"], "observation": obs[k],
                                    "candidates": tried, "goal_satisfied": info["goal_conditions"][0],
-                                   "pose": pose(env)})
-            if term or trunc:
+                                   "pose": pose(self.envs[k])})
+            if term[k] or trunc[k]:
                 self.ends[k] = {"stop_reason": info["stop_reason"], "info": info}
 
     @staticmethod
-    def _first_that_applies(env: TextEnv, acts: list[Action]):
+    def _first_that_applies(env, acts: list[Action]) -> tuple[Action, int]:
+        """The first action that applies (each tried on the environment and taken back), and how many were
+        tried; the first when none does."""
         if len(acts) == 1:
-            return acts[0], env.step(acts[0].text), 1
+            return acts[0], 1
         snap = env.snapshot()
         for n, a in enumerate(acts, 1):
-            out = env.step(a.text)
-            if out[4]["action_ok"]:
-                return a, out, n
+            ok = env.step(a.text)[4]["action_ok"]
             env.restore(snap)
-        return acts[0], env.step(acts[0].text), len(acts)
+            if ok:
+                return a, n
+        return acts[0], len(acts)
 
     def _llm(self) -> dict:
         o = self.cfg.llm

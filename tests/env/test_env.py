@@ -9,7 +9,7 @@ import pytest
 
 from roblm.dataset.samples import World, load_samples
 from roblm.env.alfworld_dialect import expert_commands
-from roblm.env.text_env import EnvOptions, TextEnv, VectorTextEnv
+from roblm.env.text_env import EnvOptions, TextEnv, VectorTextEnv, make
 from roblm.options import OptionError
 from roblm.eval.scoring import SymbolicBackend, simulate_sample
 from roblm.sim.goals import env_marks, thor_metadata
@@ -99,7 +99,7 @@ def test_alfworld_expert_commands_are_admissible_and_win_as_often(world, rows):
 
 
 def test_actions_that_do_not_apply_and_garbage_say_so(world, rows):
-    env = TextEnv(world, rows, EnvOptions(max_steps=4))
+    env = make(world, rows, EnvOptions(max_steps=4))   # TextEnv, its step limit a Gymnasium TimeLimit
     obs, info = env.reset(options={"episode": 0})
     assert obs.startswith(f"Your task is to: {rows[0]['goal'].rstrip('.')}.") and "Your hands are empty." in obs
     assert set(info) >= {"admissible_commands", "goal_conditions", "won", "steps"} and "done" in info["admissible_commands"]
@@ -157,12 +157,12 @@ def test_a_batch_steps_as_its_episodes_one_by_one(dialect, world, rows):
     vec = VectorTextEnv(world, rows, opts)
     idx = list(range(0, len(rows), 3))
     obs, infos = vec.reset(idx)
-    singles = [TextEnv(world, rows, opts) for _ in idx]
+    singles = [make(world, rows, opts) for _ in idx]
     for e, i, o in zip(singles, idx, obs):
         assert e.reset(options={"episode": i})[0] == o
     rng = random.Random(1)
     for _ in range(8):
-        acts = [None if vec.envs[k].ended else rng.choice(infos[k]["admissible_commands"]) for k in range(len(idx))]
+        acts = [None if vec.done[k] else rng.choice(infos[k]["admissible_commands"]) for k in range(len(idx))]
         obs, rew, term, trunc, infos = vec.step(acts)
         for k, (e, a) in enumerate(zip(singles, acts)):
             if a is None:
@@ -171,10 +171,42 @@ def test_a_batch_steps_as_its_episodes_one_by_one(dialect, world, rows):
             o, r, t, tr, info = e.step(a)
             assert (o, r, t, tr) == (obs[k], rew[k], term[k], trunc[k]) and info == infos[k]
         infos = [i if "admissible_commands" in i else {"admissible_commands": ["done"]} for i in infos]
-    assert all(e.ended for e in vec.envs)
+    assert all(vec.done)
 
 
 def test_gymnasiums_own_checker_passes_both_dialects(world, rows):
     from gymnasium.utils.env_checker import check_env
     for d in ("roblm", "alfworld"):
         check_env(TextEnv(world, rows, EnvOptions(dialect=d)), skip_render_check=True)
+
+
+def test_the_step_limit_is_a_wrapper_and_an_action_tried_is_no_step(world, rows):
+    """The raw env has no limit; `make` adds Gymnasium's TimeLimit (stop_reason max_steps), whose count goes with the
+    snapshot: trying an action and taking it back leaves the episode's steps as they were."""
+    import gymnasium as gym
+    raw = TextEnv(world, rows, EnvOptions(max_steps=2))
+    raw.reset(options={"episode": 0})
+    assert not any(raw.step("look")[3] for _ in range(5))   # (no limit of its own)
+    env = make(world, rows, EnvOptions(max_steps=2))
+    assert isinstance(env, gym.wrappers.TimeLimit) and env.unwrapped is not env
+    env.reset(options={"episode": 0})
+    snap = env.snapshot()
+    env.step("look")
+    env.restore(snap)
+    assert not env.step("look")[3]   # the one taken back did not count
+    _, _, term, trunc, info = env.step("look")
+    assert trunc and not term and info["stop_reason"] == "max_steps"
+
+
+def test_a_batch_keeps_an_episode_that_raises_to_itself(world, rows):
+    class Broken(TextEnv):
+        def step(self, action):
+            raise ValueError("the simulator broke")
+    opts = EnvOptions(max_steps=5)
+    from roblm.env.text_env import limited
+    envs = [limited(TextEnv(world, rows[k:k + 1], opts), 5) for k in range(2)] + [limited(Broken(world, rows[2:3], opts), 5)]
+    vec = VectorTextEnv(envs=envs)
+    vec.reset()
+    obs, _, term, _, infos = vec.step(["look", "look", "look"])
+    assert infos[2]["error_kind"] == "ValueError" and term[2] and vec.done == [False, False, True]
+    assert "admissible_commands" in infos[0] and "admissible_commands" in infos[1]
