@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 import string
 import time
+import traceback
 from dataclasses import dataclass
 from typing import Any
 
@@ -231,5 +232,6 @@ class VectorTextEnv:
 
 
 def failure(e: Exception) -> dict:
-    """An episode's info when its environment raised."""
-    return {"error": f"{type(e).__name__}: {e}", "error_kind": type(e).__name__}
+    """An episode's info when its environment raised: the exception's type, message and traceback."""
+    return {"error": f"{type(e).__name__}: {e}", "error_kind": type(e).__name__,
+            "traceback": traceback.format_exc(limit=5)}

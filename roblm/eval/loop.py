@@ -5,7 +5,7 @@ import time
 from pathlib import Path
 
 from roblm.dataset.samples import World
-from roblm.env.text_env import EnvOptions, TextEnv, VectorTextEnv, episode_of, limited
+from roblm.env.text_env import EnvOptions, TextEnv, VectorTextEnv, episode_of, failure, limited
 from roblm.eval.rows import base_row
 from roblm.eval.scoring import score_sample
 from roblm.planners.agents.base import Action, History
@@ -59,7 +59,7 @@ class Episodes:
         obs, infos = self.vec.reset()
         for k, (o, info, e) in enumerate(zip(obs, infos, eps)):
             if "error" in info:   # the episode cannot start (its scene): an error row
-                self.ends[k] = {"stop_reason": "error", "error": info["error"], "error_kind": info["error_kind"]}
+                self.ends[k] = {"stop_reason": "error", **{c: info[c] for c in ("error", "error_kind", "traceback")}}
                 self.histories.append(None)
                 continue
             self.sim_s[k] += self.vec.seconds[k]
@@ -86,8 +86,7 @@ class Episodes:
             try:
                 chosen[k] = self._first_that_applies(self.envs[k], acts)
             except Exception as ex:   # the environment failed on this action: the episode is an error row
-                self.ends[k] = {"stop_reason": "error", "error": f"{type(ex).__name__}: {ex}",
-                                "error_kind": type(ex).__name__}
+                self.ends[k] = {"stop_reason": "error", **failure(ex)}
                 continue
             self.sim_s[k] += time.perf_counter() - t0
             actions[k] = chosen[k][0].text
@@ -95,7 +94,7 @@ class Episodes:
         for k, (a, tried) in chosen.items():
             info = infos[k]
             if "error" in info:
-                self.ends[k] = {"stop_reason": "error", "error": info["error"], "error_kind": info["error_kind"]}
+                self.ends[k] = {"stop_reason": "error", **{c: info[c] for c in ("error", "error_kind", "traceback")}}
                 continue
             self.sim_s[k] += self.vec.seconds[k]
             h = self.histories[k]

@@ -18,11 +18,13 @@ def replan(rows: list[dict], planned: list[Planned], cfg, planner, sim, call=lam
     history: list[list[dict]] = [[] for _ in rows]
     seconds = [0.0 for _ in rows]
     active = [i for i, t in enumerate(texts) if t is not None]
+    failed: dict[int, dict] = {}   # samples whose failure the simulator could not find: error rows, naming why
     for _ in range(cfg.replan):
         if not active:
             break
         fails = call(sim.first_failures, [rows[i] for i in active], [texts[i] for i in active],
                      [executed[i] for i in active])
+        failed.update({i: f for i, f in zip(active, fails) if f is not None and "error" in f})
         need = [(i, f) for i, f in zip(active, fails) if f is not None and "error" not in f]
         if not need:
             break
@@ -36,7 +38,10 @@ def replan(rows: list[dict], planned: list[Planned], cfg, planner, sim, call=lam
             seconds[i] += secs / len(need)
         active = [i for i, _ in need]
     out = []
-    for p, text, done, hist, s in zip(planned, texts, executed, history, seconds):
+    for i, (p, text, done, hist, s) in enumerate(zip(planned, texts, executed, history, seconds)):
+        if i in failed:
+            out.append(replace(p, texts=[], fields=p.fields | failed[i] | {"replans": hist, "n_replans": len(hist)}))
+            continue
         if text is None:   # nothing to execute (no plan, a planner failure or an error): as it was
             out.append(replace(p, fields=p.fields | {"replans": [], "n_replans": 0}))
             continue

@@ -256,8 +256,8 @@ class SimulationWorker(_Memory):
                 out.append(first_failure(self.world.scene(r["split"], r["trial_id"]),
                                          self.world.trajectory(r["split"], r["trial_id"]), text, done,
                                          self.cfg.candidate_cap, self.backend))
-            except Exception as e:
-                out.append({"error": f"{type(e).__name__}: {e}"})
+            except Exception as e:   # that sample's replanning ends in an error row naming it
+                out.append(error_fields(e))
         return out
 
     def score(self, rows: list[dict], planned: list[Planned]) -> list[dict]:

@@ -125,6 +125,29 @@ def test_replans_stop_after_r_and_only_for_failures(prepared_sample):
     assert replan(rows[:1], [Planned([], failure="timeout")], cfg, stubborn, sim)[0].fields["n_replans"] == 0
 
 
+def test_a_sample_whose_failure_cannot_be_found_is_an_error_row_and_the_others_replan(prepared_sample, monkeypatch):
+    """The simulator raising on one sample (a grounding bug) makes that sample's error row, with the exception's
+    type and traceback; the other sample is replanned and scored."""
+    import roblm.eval.workers as workers
+    cfg = _cfg(prepared_sample)
+    cfg.replan = 2
+    sim = SimulationWorker(cfg)
+    rows = pd.read_parquet(prepared_sample / "valid_seen.parquet").drop_duplicates("trial_id").head(2).to_dict("records")
+    wrong = "0.GotoLocation(bathtubbasin) 1.PickupObject(bathtubbasin)"
+    real = workers.first_failure
+
+    def broken_for_one(scene, traj, *a, **k):
+        if traj.trial_id == rows[0]["trial_id"]:
+            raise KeyError("a grounding bug")
+        return real(scene, traj, *a, **k)
+    monkeypatch.setattr(workers, "first_failure", broken_for_one)
+    out = replan(rows, [Planned([wrong]), Planned([wrong])], cfg, TruthPlanner(), sim)
+    assert out[0].texts == [] and out[0].fields["error_kind"] == "KeyError" and "a grounding bug" in out[0].fields["traceback"]
+    assert out[1].fields["n_replans"] >= 1 and "error" not in out[1].fields
+    scored = sim.score(rows, out)
+    assert [r["error_kind"] for r in scored][:1] == ["KeyError"] and scored[1].get("error") is None
+
+
 @pytest.mark.parametrize("kw, says", [(dict(replan=-1), "--replan -1"),
                                       (dict(replan=1), "needs a planner that can continue a plan"),
                                       (dict(replan=1, simulate=False), "needs a planner that can continue a plan")])
