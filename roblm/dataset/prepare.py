@@ -16,12 +16,14 @@ from roblm.dataset.graph2nl import CONTEXT_MODES, graph2nl
 from roblm.dataset.plan import Plan
 from roblm.alfred.initial_state import iter_initial_states
 from roblm.alfred.scene import ContainmentCheck, SceneBuilder
-from roblm.dataset.samples import EVIDENCE, STEPS_COLUMN, TRAJECTORIES, context_column, default_object_types, steps_text
+from roblm.dataset.samples import (EVIDENCE, FIRST_COLUMN, STEPS_COLUMN, TRAJECTORIES, context_column,
+                                   default_object_types, steps_text)
 
 CONTEXT_COLUMNS = tuple(f"context_{m}_{f}" for m in CONTEXT_MODES if m != "none" for f in ("words", "symbols"))
 SCHEMA = pa.schema([
     ("split", pa.string()), ("trial_id", pa.string()), ("task", pa.string()), ("annotation", pa.int32()),
     ("task_type", pa.string()), ("floor_plan", pa.string()), ("goal", pa.string()), (STEPS_COLUMN, pa.string()),
+    (FIRST_COLUMN, pa.string()),
     *[(c, pa.string()) for c in CONTEXT_COLUMNS],
     ("plan", pa.string()), ("n_steps", pa.int32()), ("pddl_params", pa.string()),
 ])
@@ -76,7 +78,7 @@ def rows_of(traj: Trajectory, contexts: dict[str, str]) -> list[dict]:
     plan = Plan.of(traj)
     return [{"split": traj.split, "trial_id": traj.trial_id, "task": traj.task, "annotation": a.index,
              "task_type": traj.task_type, "floor_plan": traj.floor_plan, "goal": " ".join(a.goal.split()),
-             STEPS_COLUMN: steps_text(a.step_descriptions),
+             STEPS_COLUMN: steps_text(a.step_descriptions), FIRST_COLUMN: steps_text(a.step_descriptions[:1]),
              **contexts, "plan": plan.text(), "n_steps": len(plan.steps),
              "pddl_params": json.dumps(traj.pddl_params, sort_keys=True)} for a in traj.annotations]
 

@@ -19,8 +19,11 @@ EVIDENCE = "evidence.json"
 TRAJECTORIES = "trajectories"    # <out>/trajectories/<split>.jsonl.gz: the parsed trajectories
 
 
-INSTRUCTIONS = ("goal", "steps")   # what the model reads: the goal, or the goal and ALFRED's step-by-step descriptions
+# what the model reads: the goal; the goal and ALFRED's step-by-step descriptions; the goal and the first of them
+INSTRUCTIONS = ("goal", "steps", "first")
 STEPS_COLUMN = "instructions_steps"
+FIRST_COLUMN = "instructions_first"
+INSTRUCTION_COLUMNS = {"steps": STEPS_COLUMN, "first": FIRST_COLUMN}
 
 
 def steps_text(descriptions) -> str:
@@ -38,9 +41,10 @@ def prompt(row: dict, context_col: str | None, instructions: str = "goal") -> tu
     """(goal, context, steps) of a sample row as the model reads them: `Goal [<SEP> Steps] [<SEP> Context] <BOS>`."""
     if instructions not in INSTRUCTIONS:
         raise ValueError(f"instructions must be one of {', '.join(INSTRUCTIONS)}, not {instructions!r}")
-    if instructions == "steps" and STEPS_COLUMN not in row:
-        raise KeyError(f"the prepared data has no {STEPS_COLUMN!r} column: run roblm prepare again")
-    return row["goal"], row[context_col] if context_col else "", row[STEPS_COLUMN] if instructions == "steps" else ""
+    col = INSTRUCTION_COLUMNS.get(instructions)
+    if col and col not in row:
+        raise KeyError(f"the prepared data has no {col!r} column: run roblm prepare again")
+    return row["goal"], row[context_col] if context_col else "", row[col] if col else ""
 
 
 def context_column(mode: str, symbols: bool = False) -> str | None:

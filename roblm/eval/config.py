@@ -51,7 +51,7 @@ class EvalConfig:
     splits: tuple[str, ...] = ("valid_seen", "valid_unseen")
     context: str = "none"
     symbols: bool = False
-    instructions: str = "goal"            # roblm.dataset.samples.INSTRUCTIONS: goal, or goal and step descriptions
+    instructions: str = "goal"            # roblm.dataset.samples.INSTRUCTIONS: goal, steps or the first step's
     decoding: str = "greedy"
     num_samples: int = 1
     top_k: int = 10

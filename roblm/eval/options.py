@@ -45,7 +45,8 @@ class ConfigOptions:
     context: str | None = opt(None, "context mode (default: the checkpoint's training setting; none for other "
                               "planners)", choices=CONTEXT_MODES)
     symbols: bool = opt(None, "context as 3-letter relation symbols (default: the checkpoint's training setting)")
-    instructions: str | None = opt(None, "goal, or steps (the goal and ALFRED's step descriptions); default: the "
+    instructions: str | None = opt(None, "goal, steps (the goal and ALFRED's step descriptions) or first (the goal and "
+                                   "the first step's description); default: the "
                                    "checkpoint's training setting", choices=INSTRUCTIONS)
     force_context: bool = opt(False, "allow --context/--symbols/--instructions other than the checkpoint's training")
     select: str = opt("first", "first: a row per generated plan; feasible: per sample the first candidate the "

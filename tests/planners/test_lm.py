@@ -208,6 +208,22 @@ def test_steps_instructions_are_read_trained_on_and_read_back(prepared, tmp_path
         resolve_context(str(out), None, None, False, "goal")
 
 
+def test_first_instruction_is_the_goal_and_the_first_steps_description(prepared, tmp_path):
+    """`--instructions first` (the paper's first-instruction model): the first of the annotation's step
+    descriptions, where `steps` puts them all; trained on and read back as the checkpoint's setting."""
+    from roblm.dataset.samples import FIRST_COLUMN, STEPS_COLUMN, prompt
+    from roblm.eval.config import resolve_context
+    df = pd.read_parquet(prepared / "valid_seen.parquet")
+    for row in df.to_dict("records"):
+        goal, _, first = prompt(row, None, "first")
+        assert first == row[FIRST_COLUMN] and first and row[STEPS_COLUMN].startswith(first)
+        assert first.count(".") <= row[STEPS_COLUMN].count(".")
+    out = tmp_path / "first"
+    train(TrainOptions(str(prepared), str(out), instructions="first", model_config="tiny", vocab_size=400,
+                       epochs=1, batch_size=16, progress=False, max_train_samples=32))
+    assert resolve_context(str(out), None, None, False) == ("none", False, "first")
+
+
 def test_continuations_start_after_the_prefix_and_never_write_the_ban(prepared, checkpoint):
     """Replanning's decoding: the plan's first steps in the prompt tokenize as in training; the continuation
     starts at the next step number and never writes the banned step at its position."""

@@ -7,6 +7,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 from roblm.dataset.graph2nl import CONTEXT_MODES
+from roblm.dataset.samples import INSTRUCTIONS
 from roblm.options import add_options
 from roblm.planners.llm.options import LLMOptions
 
@@ -21,8 +22,8 @@ def register_prompts(sub) -> None:
                 defaults={"prompt_template": "fewshot"})
     p.add_argument("--context", default="none", choices=list(CONTEXT_MODES), help="the Graph2NL context in the prompt")
     p.add_argument("--symbols", action="store_true", help="context in 3-letter relation symbols")
-    p.add_argument("--instructions", default="goal", choices=["goal", "steps"],
-                   help="goal, or goal and ALFRED's step descriptions")
+    p.add_argument("--instructions", default="goal", choices=list(INSTRUCTIONS),
+                   help="goal; steps: the goal and ALFRED's step descriptions; first: the goal and the first of them")
     p.add_argument("--max-samples", type=int, default=None, help="only the first N samples of each split")
     p.add_argument("--out", required=True, help="the JSONL file to write")
 

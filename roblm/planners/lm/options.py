@@ -54,7 +54,8 @@ class TrainOptions:
     context: str = opt("none", "the Graph2NL context the model reads", choices=CONTEXT_MODES)
     symbols: bool = opt(False, "context in 3-letter relation symbols instead of words")
     instructions: str = opt("goal", "goal: the goal sentence; steps: the goal and ALFRED's step-by-step descriptions "
-                            "(Goal <SEP> Steps [<SEP> Context] <BOS> Plan)", choices=INSTRUCTIONS)
+                            "(Goal <SEP> Steps [<SEP> Context] <BOS> Plan); first: the goal and the first step's "
+                            "description alone, in the same place", choices=INSTRUCTIONS)
     model: str | None = opt(None, "pretrained weights: HF id (gpt2) or local folder (or --model-config)")
     model_config: str | None = opt(None, "build GPT-2 from a preset: tiny, small, medium, gpt2-124m (or --model)")
     symbol_tokens: bool = opt(False, "add the 64 relation symbols as single tokens")

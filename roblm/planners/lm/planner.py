@@ -6,7 +6,7 @@ from collections import OrderedDict
 from dataclasses import astuple, replace
 
 from roblm import storage
-from roblm.dataset.samples import context_column, splits_domain
+from roblm.dataset.samples import FIRST_COLUMN, STEPS_COLUMN, context_column, splits_domain
 from roblm.planners.base import Planned, Planner
 from roblm.planners.lm.options import GenerationConfig
 
@@ -71,7 +71,7 @@ class RobLMPlanner(Planner):
         from roblm.planners.lm.generate import generate_for
         key = (id(self.m), astuple(gen), self.col, self.cfg.instructions, self.domain, prefixes and tuple(prefixes),
                bans and tuple(bans), tuple((r["split"], r["trial_id"], r["annotation"], r.get("goal"),
-                                            r.get(self.col) if self.col else None, r.get("instructions_steps"),
+                                            r.get(self.col) if self.col else None, r.get(STEPS_COLUMN), r.get(FIRST_COLUMN),
                                             r.get("context_scene_knowledge_words")) for r in rows))
         if key in _GENERATED:
             _GENERATED.move_to_end(key)
