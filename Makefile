@@ -18,7 +18,7 @@ OUT ?= results/$(RUN)
 
 LLAMA_CMAKE ?= -DGGML_NATIVE=OFF -DLLAMA_BUILD_TESTS=OFF -DLLAMA_BUILD_EXAMPLES=OFF
 
-.PHONY: install data demo prepare expert model test bench
+.PHONY: install data demo prepare expert model test bench paper
 install: $(OWN_VENV)
 	@echo "roblm installs into $$($(PY) -c 'import sys; print(sys.prefix, "(Python", sys.version.split()[0] + ")")')"
 	$(PY) -m pip install -q torch==2.13.0
@@ -93,6 +93,11 @@ test: install
 	$(PY) -m pytest -q --durations=25 -n $(TEST_WORKERS) --dist loadgroup -m "not ray" \
 		$(addprefix --ignore=,$(NICE_TESTS)) || status=1; \
 	rm -rf $$shared; exit $$status
+
+# The paper's tables and figures, made again (benchmarks/paper.py): results/paper/paper.json and paper.md; resumes
+# where it stopped. PAPER_MODEL=gpt2 PAPER_EPOCHS=2: the paper's own pretrained 124M model (weights and a GPU).
+paper: install
+	ROBLM_ALFRED=$(ALFRED) $(PY) benchmarks/paper.py --out results/paper --alfred $(ALFRED)
 
 # Measurements, not tests (minutes each); the eval and generation benchmarks use the demo's data and model.
 bench: install

@@ -1,0 +1,39 @@
+"""`make paper`'s pipeline (benchmarks/paper.py) end to end at smoke scale: every step's command runs, paper.json and
+paper.md hold every table, a second run resumes (nothing runs again), and PAPER_MODEL trains from a local GPT-2
+folder. The figures at paper scale are benchmarks/results/paper.json's."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SECTIONS = ("## Accuracy", "## Sub-task success per action", "## Sampling", "## First instruction",
+            "## Inference speed", "## Beyond the paper")
+
+
+def _paper(out: Path, *args, **env) -> subprocess.CompletedProcess:
+    e = dict(os.environ, PAPER_THREADS="1", PATH=f"{Path(sys.executable).parent}:{os.environ['PATH']}", **env)
+    return subprocess.run([sys.executable, "benchmarks/paper.py", "--smoke", "--out", str(out), *args], cwd=ROOT,
+                          env=e, capture_output=True, text=True, timeout=900)
+
+
+def test_make_paper_runs_every_step_writes_every_table_and_resumes(tmp_path):
+    out = tmp_path / "paper"
+    r = _paper(out)
+    assert r.returncode == 0, r.stderr[-3000:]
+    doc = json.loads((out / "paper.json").read_text())
+    assert set(doc["runs"]) >= {"none", "scene_knowledge", "scene_graph", "full", "first_instruction",
+                                "steps_scene_graph", "fd", "none_sampled_0", "speed_none", "speed_full"}
+    assert all(set(v) == {"valid_seen", "valid_unseen"} for k, v in doc["runs"].items() if not k.startswith("speed"))
+    md = (out / "paper.md").read_text()
+    assert all(s in md for s in SECTIONS) and (out / "accuracy.png").stat().st_size > 1000
+    assert md.count("tiny` preset") >= 5   # the scale said on every table
+    again = _paper(out)
+    assert again.returncode == 0 and "$ " not in again.stdout   # everything was there: nothing ran again
+    user = _paper(tmp_path / "user", "--models", "none", PAPER_MODEL=str(out / "models" / "none"), PAPER_EPOCHS="1")
+    assert user.returncode == 0, user.stderr[-3000:]
+    assert f"--model {out / 'models' / 'none'} --epochs 1" in user.stdout
+    assert json.loads((tmp_path / "user" / "paper.json").read_text())["model"] == str(out / "models" / "none")
