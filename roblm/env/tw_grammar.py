@@ -293,53 +293,40 @@ class Grammar:
             self._parsed[start] = symbols(start, f"{self.source}: {start!r}")
         return self._parsed[start]
 
-    def reads(self, start: str) -> set[str]:
-        """Every predicate the derivation of `start` may query (its rules' conditions, lists, nested rules)."""
-        seen, preds = set(), set()
+    def _reached(self, start: str) -> tuple[list, list]:
+        """The queries (rules' conditions and `|` clauses) and expressions the derivation of `start` may reach,
+        through its rules, lists and nested rules."""
+        seen, queries, exprs = set(), [], []
 
         def walk(syms):
             for sym in syms:
                 if sym[0] == "N" and sym[1] not in seen:
                     seen.add(sym[1])
                     for cond, rhs in self.rules.get(sym[1], ()):
-                        preds.update(p for p, _ in cond or ())
+                        queries.append(cond or ())
                         walk(rhs)
+                elif sym[0] == "E":
+                    exprs.append(sym[1])
                 elif sym[0] == "C":
-                    preds.update(p for p, _ in sym[2] or ())
+                    queries.append(sym[2] or ())
                     walk([sym[1]])
                 elif sym[0] == "L":
                     walk([sym[1]])
                     walk([("N", "list_empty"), ("N", "list_separator"), ("N", "list_last_separator")])
 
         walk(self.parsed(start))
-        return preds
+        return queries, exprs
+
+    def reads(self, start: str) -> set[str]:
+        """Every predicate the derivation of `start` may query."""
+        return {p for q in self._reached(start)[0] for p, _ in q}
 
     def variables(self, start: str) -> set[str]:
         """Every name the derivation of `start` may read of a binding: its expressions' names and its queries'
-        placeholders, through its rules (a text depends on the binding's values of these alone)."""
-        seen, names = set(), set()
-
-        def query_names(q):
-            names.update(ph for _, phs in q or () for ph, _ in phs)
-
-        def walk(syms):
-            for sym in syms:
-                if sym[0] == "N" and sym[1] not in seen:
-                    seen.add(sym[1])
-                    for cond, rhs in self.rules.get(sym[1], ()):
-                        query_names(cond)
-                        walk(rhs)
-                elif sym[0] == "E":
-                    names.update(n.id for n in ast.walk(sym[1]) if isinstance(n, ast.Name))
-                elif sym[0] == "C":
-                    query_names(sym[2])
-                    walk([sym[1]])
-                elif sym[0] == "L":
-                    walk([sym[1]])
-                    walk([("N", "list_empty"), ("N", "list_separator"), ("N", "list_last_separator")])
-
-        walk(self.parsed(start))
-        return names
+        placeholders (a text depends on the binding's values of these alone)."""
+        queries, exprs = self._reached(start)
+        return ({ph for q in queries for _, phs in q for ph, _ in phs}
+                | {n.id for e in exprs for n in ast.walk(e) if isinstance(n, ast.Name)})
 
     def command(self, name: str, binding: dict, game) -> str:
         """An applicable action's command: its template derived with the action's binding (a template of text and
