@@ -300,7 +300,7 @@ class SceneBuilder:
         self.layouts = str(layouts)
         self.types = object_types if isinstance(object_types, ObjectTypes) else load_object_types(str(object_types))
         self.evidence: dict[str, list[Evidence]] = defaultdict(list)
-        # Fixed receptacles that layouts do not list (StoveBurner, CoffeeMachine, ...) and lamps, seen in plans: id -> pose
+        # Fixed receptacles that layouts do not list (StoveBurner, CoffeeMachine, ...), seen in plans: id -> pose
         self.extra_receptacles: dict[str, dict[str, Pose]] = defaultdict(dict)
         # Poses the floor plan's trajectories stood at to act on each fixed object: id -> poses
         self.view_poses: dict[str, dict[str, set[Pose]]] = defaultdict(lambda: defaultdict(set))
@@ -336,9 +336,9 @@ class SceneBuilder:
                 rid = self.canonical(fp, object_id(*s.source_receptacle))
                 if rid not in known and s.source_receptacle[0] not in MOVABLE_RECEPTACLES:
                     self.extra_receptacles[fp].setdefault(rid, loc)
-            if s.action == "ToggleObject" and s.object_id and parse_object_id(s.object_id)[0] in LAMP_TYPES:
-                # a lamp is fixed: one plan's lamp is in every scene of the floor plan (as its receptacles are)
-                self.extra_receptacles[fp].setdefault(self.canonical(fp, s.object_id), loc)
+            # (a lamp another plan of the house toggles is left out of this scene: a plan in words cannot say which
+            # of two lamps it means, and Fast Downward's look-at plans, which light one and come back to "the"
+            # lamp, failed on 26 of valid_unseen's samples with them; benchmarks/README.md)
 
     def add_state(self, state: InitialState) -> None:
         """Record a trial's `initial_state.pddl` for its floor plan: its fixed receptacles (and whether each opens)
