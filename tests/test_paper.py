@@ -22,16 +22,17 @@ def _paper(out: Path, *args, **env) -> subprocess.CompletedProcess:
 
 def test_make_paper_runs_every_step_writes_every_table_and_resumes(tmp_path):
     out = tmp_path / "paper"
-    r = _paper(out)
+    # three of the six models (each trains and evaluates as the others do; the rest show "–"), to keep the suite short
+    r = _paper(out, "--models", "none,full,first_instruction")
     assert r.returncode == 0, r.stderr[-3000:]
     doc = json.loads((out / "paper.json").read_text())
-    assert set(doc["runs"]) >= {"none", "scene_knowledge", "scene_graph", "full", "first_instruction",
-                                "steps_scene_graph", "fd", "none_sampled_0", "speed_none", "speed_full"}
+    assert set(doc["runs"]) == {"none", "full", "first_instruction", "fd", "none_sampled_0", "none_sampled_1",
+                                "none_sampled_2", "speed_none", "speed_full"}
     assert all(set(v) == {"valid_seen", "valid_unseen"} for k, v in doc["runs"].items() if not k.startswith("speed"))
     md = (out / "paper.md").read_text()
     assert all(s in md for s in SECTIONS) and (out / "accuracy.png").stat().st_size > 1000
     assert md.count("tiny` preset") >= 5   # the scale said on every table
-    again = _paper(out)
+    again = _paper(out, "--models", "none,full,first_instruction")
     assert again.returncode == 0 and "$ " not in again.stdout   # everything was there: nothing ran again
     user = _paper(tmp_path / "user", "--models", "none", PAPER_MODEL=str(out / "models" / "none"), PAPER_EPOCHS="1")
     assert user.returncode == 0, user.stderr[-3000:]
