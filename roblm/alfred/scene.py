@@ -300,6 +300,9 @@ class SceneBuilder:
         self.layouts = str(layouts)
         self.types = object_types if isinstance(object_types, ObjectTypes) else load_object_types(str(object_types))
         self.evidence: dict[str, list[Evidence]] = defaultdict(list)
+        # where ALFWorld's initial_state.pddl files put each object: evidence of containment (rule 2) for the floor
+        # plan's other trials only, never of a receptacle's extent (a trial's own file stays out of its own scene)
+        self.state_evidence: dict[str, list[Evidence]] = defaultdict(list)
         # Fixed receptacles that layouts do not list (StoveBurner, CoffeeMachine, ...), seen in plans: id -> pose
         self.extra_receptacles: dict[str, dict[str, Pose]] = defaultdict(dict)
         # Poses the floor plan's trajectories stood at to act on each fixed object: id -> poses
@@ -357,8 +360,8 @@ class SceneBuilder:
             for rid in state.contained.get(oid, ()):
                 if rid in state.receptacles and state.types.get(rid) not in MOVABLE_RECEPTACLES:
                     t, pos = parse_object_id(oid)
-                    self.evidence[fp].append(Evidence(state.trial_id, oid, state.types.get(oid, t), pos,
-                                                      self.canonical(fp, rid)))
+                    self.state_evidence[fp].append(Evidence(state.trial_id, oid, state.types.get(oid, t), pos,
+                                                            self.canonical(fp, rid)))
 
     def grid(self, floor_plan: str) -> frozenset[tuple[int, int]]:
         """The floor plan's reachable cells: the layout's, and every cell its trajectories' agent stood on (the
@@ -396,14 +399,16 @@ class SceneBuilder:
 
     def save_evidence(self, path: str | os.PathLike) -> None:
         """Write the evidence and extra receptacles of every floor plan (so later runs build the same scenes)."""
-        plans = sorted(set(self.evidence) | set(self.extra_receptacles) | set(self.view_poses) | set(self.state_fixed))
+        plans = sorted(set(self.evidence) | set(self.extra_receptacles) | set(self.view_poses) | set(self.state_fixed)
+                       | set(self.state_evidence))
         doc = {fp: {"evidence": [astuple(e) for e in self.evidence.get(fp, [])],
                     "extra_receptacles": {r: asdict(p) if p else None
                                           for r, p in self.extra_receptacles.get(fp, {}).items()},
                     "view_poses": {r: sorted(astuple(p) for p in ps)
                                    for r, ps in sorted(self.view_poses.get(fp, {}).items())},
                     "state_fixed": {r: [t, astuple(p), opens, sorted(trials)]
-                                    for r, (t, p, opens, trials) in sorted(self.state_fixed.get(fp, {}).items())}}
+                                    for r, (t, p, opens, trials) in sorted(self.state_fixed.get(fp, {}).items())},
+                    "state_evidence": [astuple(e) for e in self.state_evidence.get(fp, [])]}
                for fp in plans}
         tmp = Path(f"{path}.tmp")
         tmp.write_text(json.dumps(doc))
@@ -422,6 +427,8 @@ class SceneBuilder:
                     self.view_poses[fp][self.canonical(fp, rid)].update(Pose(*p) for p in ps)
                 for rid, (t, p, opens, trials) in d.get("state_fixed", {}).items():
                     self.state_fixed[fp][rid] = (t, Pose(*p), bool(opens), frozenset(trials))
+                self.state_evidence[fp] += [Evidence(t, o, ty, tuple(pos), r, bool(pk))
+                                            for t, o, ty, pos, r, pk in d.get("state_evidence", [])]
         except (OSError, ValueError, KeyError, TypeError) as e:
             raise DataError(str(path), "evidence", f"unreadable scene evidence: {type(e).__name__}: {e}") from e
 
@@ -503,7 +510,8 @@ class SceneBuilder:
         containment, source = {}, {}
         mine = {e.object_id: e.receptacle_id for e in own_evidence(traj)} if own else {}
         mine = {k: self.canonical(traj.floor_plan, _fix_sink_id(v, objects)) for k, v in mine.items()}
-        others = [e for e in self.evidence.get(traj.floor_plan, []) if e.trial_id != traj.trial_id]
+        others = [e for e in (*self.evidence.get(traj.floor_plan, []), *self.state_evidence.get(traj.floor_plan, []))
+                  if e.trial_id != traj.trial_id]
         ev_pos = np.array([e.position for e in others]) if others else np.zeros((0, 3))
         fixed = [o for o in objects.values() if o.receptacle and not o.movable]
         # ALFRED never starts an episode with its goal met: the inference never places an object where that

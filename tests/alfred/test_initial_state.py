@@ -67,7 +67,7 @@ def test_a_trials_own_file_never_enters_its_own_scene(root):
     state, traj = read_initial_state(folder), load_trajectory(folder / "traj_data.json", "train")
     alone, with_own = SceneBuilder(LAYOUTS, TYPES, [traj]), SceneBuilder(LAYOUTS, TYPES, [traj])
     with_own.add_state(state)
-    assert with_own.build(traj).objects.keys() == alone.build(traj).objects.keys()
+    assert with_own.build(traj) == alone.build(traj)   # every object, extent, pose and containment
     other = type(state)(**{**state.__dict__, "trial_id": "another_trial"})   # the same house, another trial's file
     with_own.add_state(other)
     assert set(with_own.build(traj).objects) - set(alone.build(traj).objects)
