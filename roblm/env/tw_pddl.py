@@ -307,6 +307,17 @@ def ground(atom: tuple, b: dict) -> tuple:
 _COMPILED: dict[str, object] = {}   # JoinPlan source -> its code
 
 
+def _frozen(cache: dict, facts: Facts, preds) -> tuple:
+    """The facts of these predicates as a key, each kept in `cache` until `Game._changed` forgets it."""
+    out = []
+    for p in preds:
+        f = cache.get(p)
+        if f is None:
+            f = cache[p] = frozenset(facts.by_pred.get(p, ()))
+        out.append(f)
+    return tuple(out)
+
+
 class JoinPlan:
     """A clause's join over the facts, ordered once (the action schemas' hot path): each step a lookup of one atom's
     facts by an argument already bound, or a membership test once all are; variables held by index."""
@@ -514,7 +525,6 @@ class Game:
         self._won_cache: dict = {}
         self._cmd_cache: dict = {}
         self._template_vars: dict = {}   # schema -> the binding's values its command reads
-        self._always: dict = {}
         self._plans: dict = {}
         self._holds_plans: dict = {}
         self._typed: dict = {}
@@ -525,21 +535,18 @@ class Game:
         """What every step reads, made once at load (as TextWorld translates the game at reset): each schema's join
         plans (ordered by the initial facts' sizes, as they would be at the first step) compiled, the goal's and
         the conditional effects' plans, and what each action's feedback reads."""
-        for s in self.domain.schemas.values():
-            plans = self._plans[s.name] = [(c, JoinPlan(c, s.params, self.facts, self.objects_of, self.typed_set))
-                                           for c in s.pre]
-            for c, plan in plans:
+        for s in self.domain.schemas.values():   # per clause: its join and Fast Downward's operator test
+            plans = [(c, JoinPlan(c, s.params, self.facts, self.objects_of, self.typed_set)) for c in s.pre]
+            self._plans[s.name] = [(c, plan, self._keeps(s, c, plan)) for c, plan in plans]
+            for _, plan in plans:
                 plan.all(self.facts)
-                self._always[(s.name, id(c))] = self._keeps(s, c, plan)
         self._holds_plans_of(self.problem.goal, ())
         for s in self.domain.schemas.values():   # conditional effects, read with the action's binding
             for e in s.effects:
                 if e.cond is not None:
                     self._holds_plans_of(e.cond, tuple(n for n, _ in s.params))
-        for name, a in self.grammar.actions.items():
-            if a.feedback not in self._text_reads:
-                self._text_reads[a.feedback] = (self._reads_of([], a.feedback),
-                                                tuple(sorted(self.grammar.variables(a.feedback))))
+        for a in self.grammar.actions.values():
+            self._text_reads_of(a.feedback)
 
     def entity(self, x: str):
         e = self._entities.get(x)
@@ -592,22 +599,19 @@ class Game:
         """The current facts, and deleted facts, of what `reads` names: what a cached result depends on."""
         pos, neg = reads
         key = self.frozen(pos)
-        if neg:
-            out = []
-            for p in neg:
-                f = self._frozen_negs.get(p)
-                if f is None:
-                    f = self._frozen_negs[p] = frozenset(self.negs.by_pred.get(p, ()))
-                out.append(f)
-            key += tuple(out)
-        return key
+        return key + _frozen(self._frozen_negs, self.negs, neg) if neg else key
+
+    def _text_reads_of(self, start: str) -> tuple:
+        """What the text of `start` reads of the state, and of the binding (`You arrive at {r.name}`: r, not
+        lstart)."""
+        reads = self._text_reads.get(start)
+        if reads is None:
+            reads = self._text_reads[start] = (self._reads_of([], start), tuple(sorted(self.grammar.variables(start))))
+        return reads
 
     def text(self, start: str, binding: dict, schema: str | None = None) -> str:
         """The grammar's text of `start` now (derived once per state of what it reads)."""
-        reads = self._text_reads.get(start)
-        if reads is None:   # what it reads of the state, and of the binding (`You arrive at {r.name}`: r, not lstart)
-            reads = self._text_reads[start] = (self._reads_of([], start),
-                                               tuple(sorted(self.grammar.variables(start))))
+        reads = self._text_reads_of(start)
         key = (start, schema, tuple(binding.get(v) for v in reads[1]), self.state_key(reads[0]))
         out = self._text_cache.get(key)
         if out is None:
@@ -618,13 +622,7 @@ class Game:
 
     def frozen(self, preds) -> tuple:
         """The current facts of these predicates, as a key (what an action's applicability or the goal reads)."""
-        out = []
-        for p in preds:
-            f = self._frozen.get(p)
-            if f is None:
-                f = self._frozen[p] = frozenset(self.facts.by_pred.get(p, ()))
-            out.append(f)
-        return tuple(out)
+        return _frozen(self._frozen, self.facts, preds)
 
     def typed_set(self, t: str) -> frozenset:
         if t not in self._typed:
@@ -673,15 +671,8 @@ class Game:
     def _ground(self, s: Schema) -> list[tuple[str, dict]]:
         out, seen = [], set()
         params = [n for n, _ in s.params]
-        plans = self._plans.get(s.name)
-        if plans is None:
-            plans = self._plans[s.name] = [(c, JoinPlan(c, s.params, self.facts, self.objects_of, self.typed_set))
-                                           for c in s.pre]
         n = len(params)
-        for clause, plan in plans:
-            keeps = self._always.get((s.name, id(clause)))
-            if keeps is None:
-                keeps = self._always[(s.name, id(clause))] = self._keeps(s, clause, plan)
+        for _, plan, keeps in self._plans[s.name]:   # (made at load)
             for vals in plan.all(self.facts):
                 key = vals[:n]
                 if key not in seen and (keeps is True or keeps(vals)):

@@ -90,13 +90,12 @@ def test_the_compiled_join_finds_what_the_join_finds_in_every_state(root):
             for row in rec["walks"][1][:12]:
                 if row[0]:
                     g.step(row[0])
-                g.admissible   # the plans exist once the actions were grounded
-                for name, plans in g._plans.items():
+                for name, plans in g._plans.items():   # (made at load)
                     s = g.domain.schemas[name]
-                    for clause, plan in plans:
+                    for clause, plan, keeps in plans:
                         found = plan.all(g.facts)
                         assert found == list(plan.run(g.facts)), (rec["game"], row[0])
-                        keeps = g._keeps(s, clause, plan)   # and the compiled `_changes`, on each grounding
+                        # and the compiled `_changes`, on each grounding
                         assert [keeps is True or keeps(v) for v in found] == [
                             g._changes(s, clause, dict(zip(plan.names, v))) for v in found], (rec["game"], name)
                         checked += 1
