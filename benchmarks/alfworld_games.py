@@ -9,7 +9,7 @@
 ALFWorld's goal (its goal library) into each problem, runs ALFWorld's generator unchanged (`alfworld-generate
 --end 100000`: its default end drops the last trial), plays every game it made in ALFWorld's engine (first
 observation, admissible commands, and the observation after each of the expert's commands, then the same along
-ALFWorld's own walkthrough and `--walks` seeded random walks of 30 commands) and writes the transcripts to tests/data/alfworld_transcripts.json, which the suite
+ALFWorld's own walkthrough and `--walks` seeded random walks of 30 commands) and writes the transcripts to tests/data/alfworld_transcripts.json.xz, which the suite
 checks the dialect against without ALFWorld. ALFWorld's venv: `python -m venv V && V/bin/pip install
 alfworld==0.4.2` (its TextWorld builds from source, minutes); `record` and `speed` import no roblm."""
 from __future__ import annotations
@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-TRANSCRIPTS = ROOT / "tests" / "data" / "alfworld_transcripts.json"
+TRANSCRIPTS = ROOT / "tests" / "data" / "alfworld_transcripts.json.xz"
 SPLITS = ("valid_seen", "valid_unseen")
 WALK_STEPS = 30   # commands per seeded random walk
 NOT_ADMITTED = ("jump", "go to the moon", "take everything", "look around", "")
@@ -162,7 +162,9 @@ def record(games: Path, out: Path, walks: int = 10) -> None:
            "games": len(records), "skipped_by_generator": sorted(set(trials) - {r["trial_id"] for r in records}),
            "records": records}
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(doc, indent=1, ensure_ascii=False) + "\n")
+    import lzma   # (xz: 6 MB of JSON is 0.2 MB)
+    with lzma.open(out, "wt", encoding="utf-8", preset=9 | lzma.PRESET_EXTREME) as f:
+        json.dump(doc, f, separators=(",", ":"), ensure_ascii=False)
     print(f"{len(records)} games of {len(trials)} trials recorded in {out}")
 
 

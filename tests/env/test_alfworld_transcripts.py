@@ -1,5 +1,5 @@
 """The `alfworld` dialect against ALFWorld's own engine, without ALFWorld installed: transcripts its engine gave on
-the games its generator made from roblm's scenes (tests/data/alfworld_transcripts.json, recorded by
+the games its generator made from roblm's scenes (tests/data/alfworld_transcripts.json.xz, recorded by
 benchmarks/alfworld_games.py): the first observation, the admissible commands and the observation after each of
 the expert's commands and along seeded random walks, on every game made from the sample's validation trials; both
 experts win in both engines."""
@@ -17,13 +17,15 @@ from roblm.sim.goals import goal_conditions
 from roblm.sim.symbolic import SymbolicSimulator
 from tests.conftest import ALFRED, LAYOUTS, SAMPLE
 
-DATA = Path(__file__).resolve().parents[1] / "data" / "alfworld_transcripts.json"
+DATA = Path(__file__).resolve().parents[1] / "data" / "alfworld_transcripts.json.xz"
 VALID = ("valid_seen", "valid_unseen")
 
 
 @pytest.fixture(scope="module")
 def doc() -> dict:
-    return json.loads(DATA.read_text())
+    import lzma
+    with lzma.open(DATA, "rt", encoding="utf-8") as f:
+        return json.load(f)
 
 
 @pytest.fixture(scope="module")
