@@ -27,6 +27,7 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from benchmarks.common import ALFRED, machine  # noqa: E402
+from roblm.eval.summary import read_samples  # noqa: E402
 
 SPLITS = ("valid_seen", "valid_unseen")
 THREADS = int(os.environ.get("PAPER_THREADS", "2"))   # training and decoding: the same figures on every machine
@@ -109,11 +110,6 @@ def evaluate(out: Path, data: Path, alfred: Path, models: dict[str, Path], smoke
     return {name: runs / f"paper-{name}" for name in todo}
 
 
-def rows_of(run: Path) -> pd.DataFrame:
-    from roblm.eval.summary import read_samples
-    return read_samples(run)
-
-
 def per_action(rows: pd.DataFrame, column: str) -> dict[str, float]:
     """The share of ok steps per action over the rows' `column` lists (step_acc: the plan's steps against the
     expert's; subtask: each step's own sub-goal in the simulator)."""
@@ -138,12 +134,12 @@ def figures(runs: dict[str, Path]) -> dict:
                                                  for t, x in v["by_task_type"].items()},
                                 "subtask_success_by_action": v.get("subtask_success_by_action", {})}
                              for split, v in s["by_split"].items()}
-        rows = rows_of(run)
+        rows = read_samples(run)
         ok = rows[rows.error.isna()]
         out["speed"][name] = {"samples": len(ok), "planner_s_per_sample": round(float(ok.gen_seconds.mean()), 4),
                               "it_per_s": round(1 / float(ok.gen_seconds.mean()), 2) if ok.gen_seconds.mean() else None}
     for s in SAMPLING_SEEDS if f"none_sampled_{s}" in runs else ():
-        rows = rows_of(runs[f"none_sampled_{s}"])
+        rows = read_samples(runs[f"none_sampled_{s}"])
         pick = rows[(rows.task_type == PICK_SIMPLE) & rows.error.isna()]
         out["sampling"][str(s)] = {split: {"n": int(len(g)), "action_acc": round(float(g.action_acc.mean()), 4),
                                            "argument_acc": round(float(g.argument_acc.mean()), 4),
