@@ -22,7 +22,7 @@ from benchmarks.common import ALFRED, ROOT, save  # noqa: E402
 from roblm.dataset.plan import parse_plan  # noqa: E402
 from roblm.dataset.samples import splits_domain  # noqa: E402
 from roblm.eval.config import EvalConfig  # noqa: E402
-from roblm.eval.run import run_local  # noqa: E402
+from roblm.eval.execute import run_local  # noqa: E402
 from benchmarks.answer_suite import SUITE  # noqa: E402
 
 SPLITS = ("valid_seen", "valid_unseen")

@@ -10,7 +10,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks.common import ALFRED, save  # noqa: E402
 from roblm.eval.config import EvalConfig  # noqa: E402
-from roblm.eval.run import run_local  # noqa: E402
+from roblm.eval.execute import run_local  # noqa: E402
 
 PAPER_PROBLEMS_PER_S = 2.9
 
@@ -22,8 +22,8 @@ def main() -> None:
     per_type = int(os.environ.get("FD_VALIDATE_PER_TYPE", 10))
     # `roblm baseline`'s preset of the evaluation core
     cfg = EvalConfig(data=os.environ.get("ROBLM_DATA"), alfred=str(ALFRED), layouts=str(ALFRED / "layouts"),
-                     planner="fd", per_trajectory=True, fd_time_limit=30.0, validate=per_type > 0,
-                     validate_per_type=per_type or None, shard_size=8, reach=os.environ.get("FD_REACH", "visible"))
+                     planner="fd", per_trajectory=True, fd_time_limit=30.0, fd_validate=per_type > 0,
+                     validate_per_type=per_type, shard_size=8, reach=os.environ.get("FD_REACH", "visible"))
     info = run_local(cfg, out.parent, out.name, workers=workers, progress=True)
     s = info.summary
     solve_s = s["provenance"]["timings"]["shards_s"]   # solving, validating and simulating; not loading

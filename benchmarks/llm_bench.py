@@ -18,7 +18,7 @@ import pandas as pd
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks.common import ALFRED, ROOT, save  # noqa: E402
 from roblm.eval.config import EvalConfig  # noqa: E402
-from roblm.eval.run import run_local  # noqa: E402
+from roblm.eval.execute import run_local  # noqa: E402
 from benchmarks.servers import Served  # noqa: E402
 
 WORK = ROOT / "results" / "bench" / "llm"

@@ -38,7 +38,9 @@ MODELS = {
     "none": (["--context", "none"], 2000),
     "scene_knowledge": (["--context", "scene_knowledge"], 2000),
     "scene_graph": (["--context", "scene_graph", "--symbols"], 2000),
-    "full": (["--context", "full", "--symbols"], 1000),
+    # (its learning-rate schedule ends with its steps: 1.6 epochs of 625 batches; cut at 1,000 of a 4-epoch schedule,
+    # the rate still high, it reached exact 0.012)
+    "full": (["--context", "full", "--symbols", "--epochs", "1.6"], 1000),
     "first_instruction": (["--instructions", "first"], 2000),
     "steps_scene_graph": (["--instructions", "steps", "--context", "scene_graph", "--symbols"], 2000),
 }
@@ -54,14 +56,33 @@ PAPER = {
     "sampling_action_acc_pick_simple": [0.7746, 0.8169, 0.7817],
     "speed_it_per_s": {"fd": 2.9, "none": 1.0, "full": 0.2, "machine": "RTX 2080 SUPER"},
 }
+# where roblm's figure differs from the paper's by more than noise, why (one line each, under the table)
+WHY = {
+    "accuracy": "Lower than the paper's: the model size (a tiny preset trained from scratch at fixed steps on 2 CPU "
+                "cores, not 124M pretrained GPT-2 for 2 epochs); the paper reports no whole-task success.",
+    "subtask": "The judge and the grounding: a sub-task succeeds here when the simulated step does, under the "
+               "`visible` reach rule (THOR's 1.5 m camera view) and ALFRED's own goal conditions, with each word "
+               "grounded to an instance by roblm; the paper's simulator and grounding are its own, and its baseline's "
+               "PutObject / ToggleObject figures (0.331 / 0) are of its grounding, not of Fast Downward's plans.",
+    "sampling": "The model size: the paper's pretrained 124M model samples nearly as it decodes greedily; a tiny "
+                "model trained here spreads its mass wider, so top-k 10 / top-p 0.9 draws differ more from its "
+                "greedy plan.",
+    "speed": "The machine and the model: 2 CPU cores against the paper's RTX 2080 SUPER, and a tiny model against "
+             "124M parameters (so RobLM is faster here and Fast Downward, a CPU program, is timed on the same CPU).",
+}
 SCALE_NOTE = ("Offline: roblm's GPT-2 `tiny` preset with ALFRED's own tokenizer, trained from scratch at fixed "
               "optimizer steps on 2 CPU cores, not the paper's 124M pretrained GPT-2 (`PAPER_MODEL=gpt2 "
               "PAPER_EPOCHS=2 make paper` runs that); judged by ALFRED's own goal conditions.")
 
 
+STEPS: list[dict] = []   # the commands this call ran, with their seconds (to <out>/steps.jsonl: a resumed run adds up)
+
+
 def sh(cmd: list[str]) -> None:
     print("$ " + " ".join(cmd), flush=True)
+    t = time.perf_counter()
     subprocess.run(cmd, check=True, cwd=ROOT)
+    STEPS.append({"command": " ".join(cmd), "seconds": round(time.perf_counter() - t, 1)})
 
 
 def prepare(out: Path, alfred: Path, smoke: bool) -> Path:
@@ -69,7 +90,7 @@ def prepare(out: Path, alfred: Path, smoke: bool) -> Path:
     if not (data / "valid_unseen.parquet").exists():
         src = alfred / "sample" if smoke else alfred
         sh([sys.executable, "-m", "roblm.cli", "prepare", "--alfred", str(src), "--layouts", str(alfred / "layouts"),
-            "--out", str(data), "--summary-json", str(out / "prepare.json"), "--no-progress"])
+            "--out", str(data), "--summary-json", str(out / "prepare.json")])
     return data
 
 
@@ -85,7 +106,7 @@ def train(out: Path, data: Path, smoke: bool, names: tuple[str, ...]) -> dict[st
         base = (["--model", user, "--epochs", os.environ.get("PAPER_EPOCHS", "2")] if user else
                 ["--model-config", "tiny", "--max-steps", str(8 if smoke else steps)])
         sh([sys.executable, "-m", "roblm.cli", "train", "--data", str(data), "--out", str(m), *args, *base,
-            "--seed", str(SEED), "--threads", str(THREADS), "--card-samples", "0", "--no-progress",
+            "--seed", str(SEED), "--threads", str(THREADS), "--card-samples", "0",
             *(["--eval-samples", "16", "--max-train-samples", "64"] if smoke else [])])
     return models
 
@@ -94,13 +115,17 @@ def evaluate(out: Path, data: Path, alfred: Path, models: dict[str, Path], smoke
     """One run folder per model, Fast Downward's, and the no-context model's sampled ones."""
     runs = out / "runs"
     common = ["--data", str(data), "--alfred", str(alfred / "sample" if smoke else alfred), "--layouts",
-              str(alfred / "layouts"), "--splits", ",".join(SPLITS), "--out", str(runs), "--resume", "--no-progress",
+              str(alfred / "layouts"), "--splits", ",".join(SPLITS), "--out", str(runs), "--resume",
               *(["--local", "--max-samples", "4"] if smoke else [])]
     todo = {name: ["--planner", "roblm", "--checkpoint", str(m)] for name, m in models.items()}
     todo["fd"] = ["--planner", "fd", "--planner-actors", "2", "--ray-num-cpus", "3", "--shard-size", "16"]
     for s in SAMPLING_SEEDS if "none" in models else ():
         todo[f"none_sampled_{s}"] = ["--planner", "roblm", "--checkpoint", str(models["none"]), "--decoding", "sample",
                                      "--top-k", "10", "--top-p", "0.9", "--seed", str(s)]
+    if "scene_graph" in models:   # beyond the paper: feasibility-checked decoding (8 candidates, the greedy plan first)
+        todo["scene_graph_feasible"] = ["--planner", "roblm", "--checkpoint", str(models["scene_graph"]), "--decoding",
+                                        "sample", "--candidates", "8", "--select", "feasible", "--greedy-first",
+                                        "--constrained"]
     for name in [n for n in SPEED if n in models]:   # one sample at a time, as the paper times it (the runs above decode batches of 64)
         todo[f"speed_{name}"] = ["--planner", "roblm", "--checkpoint", str(models[name]), "--batch-size", "1",
                                  "--no-simulate", "--local", "--max-samples", str(2 if smoke else SPEED_SAMPLES)]
@@ -138,7 +163,7 @@ def figures(runs: dict[str, Path]) -> dict:
         ok = rows[rows.error.isna()]
         out["speed"][name] = {"samples": len(ok), "planner_s_per_sample": round(float(ok.gen_seconds.mean()), 4),
                               "it_per_s": round(1 / float(ok.gen_seconds.mean()), 2) if ok.gen_seconds.mean() else None}
-    for s in SAMPLING_SEEDS if f"none_sampled_{s}" in runs else ():
+    for s in [x for x in SAMPLING_SEEDS if f"none_sampled_{x}" in runs]:
         rows = read_samples(runs[f"none_sampled_{s}"])
         pick = rows[(rows.task_type == PICK_SIMPLE) & rows.error.isna()]
         out["sampling"][str(s)] = {split: {"n": int(len(g)), "action_acc": round(float(g.action_acc.mean()), 4),
@@ -146,6 +171,33 @@ def figures(runs: dict[str, Path]) -> dict:
                                            "action_acc_by_action": per_action(g, "step_acc")}
                                    for split, g in pick.groupby("split")}
     return out
+
+
+def rates(doc: dict) -> dict:
+    """What two runs must give alike: every accuracy, success and count of every run and the sampling table (not
+    times, speeds or the machine)."""
+    return {"runs": {n: v for n, v in doc["runs"].items() if not n.startswith("speed_")}, "sampling": doc["sampling"]}
+
+
+def differences(a, b, where: str = "") -> list[str]:
+    """Where two documents' values differ, by path."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return [d for k in sorted(set(a) | set(b), key=str) for d in differences(a.get(k), b.get(k), f"{where}/{k}")]
+    return [] if a == b else [f"{where}: {a!r} != {b!r}"]
+
+
+def check(doc: dict, committed: Path) -> int:
+    """A run's rates against the committed run's, for the runs this one made (`--models` may make fewer): 0 where
+    every one is equal, else 1 naming each that is not."""
+    old, new = rates(json.loads(committed.read_text())), rates(doc)
+    absent = sorted(set(old["runs"]) - set(new["runs"]))
+    old["runs"] = {n: v for n, v in old["runs"].items() if n in new["runs"]}
+    diff = differences(old, new)
+    for d in diff[:40]:
+        print(d)
+    print(f"{len(new['runs'])} runs held to {committed}" + (f" ({', '.join(absent)} not made here)" if absent else ""))
+    print(f"{len(diff)} rates differ" if diff else "every rate equals the committed run's")
+    return 1 if diff else 0
 
 
 def table(header: list[str], rows: list[list]) -> str:
@@ -184,6 +236,7 @@ def markdown(doc: dict) -> str:
                                           [[n, *(r[n].get(split, {}).get(m) for m in ("action_acc", "argument_acc",
                                                                                        "full_acc", "success"))]
                                            for n in (*PAPER_MODELS, "fd", "first_instruction", "steps_scene_graph")]), ""]
+    out += [WHY["accuracy"], ""]
     out += ["## Sub-task success per action (paper: its success table)", "", SCALE_NOTE, ""]
     for split in SPLITS:
         rows = []
@@ -194,12 +247,14 @@ def markdown(doc: dict) -> str:
             if paper:
                 rows.append([f"{n} (paper)", *(paper.get(a) for a in SUBTASKS), None])
         out += [f"### {split}", "", table(["planner", *SUBTASKS, "whole task (ALFRED's judge)"], rows), ""]
+    out += [WHY["subtask"], ""]
     out += ["## Sampling, no context, Pick Simple (paper: top-k 10, top-p 0.9, three seeds)", "", SCALE_NOTE, ""]
     rows = [[f"seed {s}", *(doc["sampling"].get(str(s), {}).get(split, {}).get(m) for split in SPLITS
                             for m in ("action_acc", "argument_acc"))] for s in SAMPLING_SEEDS]
     rows.append(["paper (action acc, unseen)", None, None, ", ".join(map(str, PAPER["sampling_action_acc_pick_simple"])),
                  None])
-    out += [table(["", "seen action", "seen argument", "unseen action", "unseen argument"], rows), ""]
+    out += [table(["", "seen action", "seen argument", "unseen action", "unseen argument"], rows), "",
+            WHY["sampling"], ""]
     out += ["## First instruction (the goal and the first step's description)", "", SCALE_NOTE, ""]
     out += [table(["model", *(f"{s} {m}" for s in SPLITS for m in ("action", "argument", "success"))],
                   [[n, *(r[n].get(s, {}).get(m) for s in SPLITS for m in ("action_acc", "argument_acc", "success"))]
@@ -212,11 +267,14 @@ def markdown(doc: dict) -> str:
     out += [table(["planner", "it/s here", "it/s paper", "samples/s in batches of 64"],
                   [["fd", sp.get("fd", {}).get("it_per_s"), PAPER["speed_it_per_s"]["fd"], None]]
                   + [[n, sp.get(f"speed_{n}", {}).get("it_per_s"), PAPER["speed_it_per_s"].get(n),
-                      sp.get(n, {}).get("it_per_s")] for n in SPEED]), ""]
-    out += ["## Beyond the paper: steps + scene graph", "", SCALE_NOTE, "",
+                      sp.get(n, {}).get("it_per_s")] for n in SPEED]), "", WHY["speed"], ""]
+    out += ["## Beyond the paper: steps + scene graph, feasibility-checked decoding", "", SCALE_NOTE,
+            "`scene_graph_feasible`: the scene-graph model, 8 candidates a sample (constrained, top-k 10 / top-p 0.9), "
+            "the greedy plan first, the first the simulator can carry out step by step kept (`--select feasible "
+            "--greedy-first`; it never checks the goal).", "",
             table(["model", *(f"{s} {m}" for s in SPLITS for m in ("exact", "success"))],
                   [[n, *(r[n].get(s, {}).get(m) for s in SPLITS for m in ("full_acc", "success"))]
-                   for n in ("steps_scene_graph", "scene_graph", "none")]), ""]
+                   for n in ("scene_graph_feasible", "steps_scene_graph", "scene_graph", "none")]), ""]
     return "\n".join(out) + "\n"
 
 
@@ -226,6 +284,9 @@ def main() -> None:
     ap.add_argument("--alfred", type=Path, default=ALFRED)
     ap.add_argument("--smoke", action="store_true", help="a few samples and steps: the plumbing, not the figures")
     ap.add_argument("--models", default=",".join(MODELS), help=f"the models to train and evaluate (of {', '.join(MODELS)})")
+    ap.add_argument("--check", type=Path, default=None, metavar="PAPER_JSON",
+                    help="then hold the run's rates to another run's paper.json (benchmarks/results/paper.json): exit 1 "
+                         "naming each that differs")
     a = ap.parse_args()
     names = tuple(a.models.split(","))
     unknown = sorted(set(names) - set(MODELS))
@@ -236,15 +297,23 @@ def main() -> None:
     data = prepare(a.out, a.alfred, a.smoke)
     models = train(a.out, data, a.smoke, names)
     runs = evaluate(a.out, data, a.alfred, models, a.smoke)
+    with open(a.out / "steps.jsonl", "a") as f:
+        f.writelines(json.dumps(step) + "\n" for step in STEPS)
+    steps = [json.loads(line) for line in (a.out / "steps.jsonl").read_text().splitlines()]
     m = machine()
     doc = {"machine": f"{m['cpu']}, {m['cores']} cores, Python {m['python']}, commit {m['commit']}",
            "scale": "smoke" if a.smoke else "paper", "model": os.environ.get("PAPER_MODEL")
            or "tiny preset", "steps": {n: s for n, (_, s) in MODELS.items()}, "threads": THREADS, "seed": SEED,
-           **figures(runs), "paper": PAPER, "seconds_total": round(time.perf_counter() - t0, 1)}
+           **figures(runs), "paper": PAPER, "commands": len(steps),
+           # every command's time, over every call that ran one (a stopped run resumed adds up), and this call's rest
+           "seconds_total": round(sum(x["seconds"] for x in steps) + time.perf_counter() - t0
+                                  - sum(x["seconds"] for x in STEPS), 1)}
     (a.out / "paper.json").write_text(json.dumps(doc, indent=2) + "\n")
     plot(doc, a.out / "accuracy.png")
     (a.out / "paper.md").write_text(markdown(doc))
     print(f"wrote {a.out / 'paper.json'}, {a.out / 'paper.md'} ({doc['seconds_total']:.0f} s)")
+    if a.check:
+        sys.exit(check(doc, a.check))
 
 
 if __name__ == "__main__":

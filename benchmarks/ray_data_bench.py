@@ -39,12 +39,14 @@ NUM_CPUS = 3
 
 
 def config(mode: str):
+    """The configuration jobs/eval.py makes of the mode's command line."""
     spec = importlib.util.spec_from_file_location("eval_job", ROOT / "jobs" / "eval.py")
     job = sys.modules["eval_job"] = importlib.util.module_from_spec(spec)   # its dataclasses look their module up
     spec.loader.exec_module(job)
-    o, _ = job.parse(["--data", str(DATA), "--alfred", str(ALFRED), "--checkpoint", str(CKPT), "--splits",
-                      "valid_seen", *MODES[mode][0]])
-    return o.config
+    from roblm.eval.options import parse
+    args = job.build_parser().parse_args(["--data", str(DATA), "--alfred", str(ALFRED), "--checkpoint", str(CKPT),
+                                          "--splits", "valid_seen", *MODES[mode][0]])
+    return parse(vars(args), "ray_data_bench").config
 
 
 class PlanStage:

@@ -12,6 +12,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the working dir 
 
 from roblm import storage  # noqa: E402
 from roblm.eval.options import Options, add_option_groups, parse  # noqa: E402
+from roblm.options import add_manners  # noqa: E402
 
 PROG = "jobs/eval.py"
 
@@ -20,9 +21,7 @@ def build_parser() -> argparse.ArgumentParser:
     """Options' command line (roblm.eval.options), and how the job speaks."""
     ap = argparse.ArgumentParser(prog=PROG, description=__doc__)
     add_option_groups(ap)
-    ap.add_argument("-q", "--quiet", action="store_const", const=-1, dest="verbosity", default=0, help="warnings only")
-    ap.add_argument("-v", "--verbose", action="store_const", const=1, dest="verbosity", help="debug messages")
-    ap.add_argument("--debug", action="store_true", help="show the traceback of a user's error too")
+    add_manners(ap)
     return ap
 
 
@@ -53,22 +52,20 @@ def too_many_errors(runs: list[dict], limit: float) -> list[str]:
 
 
 def run(values: dict, progress: bool) -> int:
-    """The job: one configuration, or a sweep's; on Ray (the one scheduler) or, with --local, in this process."""
-    from roblm.eval.ray_runner import RunEntry, schedule
-    from roblm.eval.run import run_local
-    from roblm.eval.sweep import run_sweep_local, sweep_entries, write_index
+    """The job: one configuration, or a sweep's; through the one executor, on Ray or, with --local, here."""
+    from roblm.eval.execute import RunEntry, run_all_local
+    from roblm.eval.ray_runner import schedule
+    from roblm.eval.sweep import sweep_entries, write_index
     if values["sweep"]:   # the command line is the sweep's base: each configuration is checked whole
         name, options, entries = sweep_entries(values["sweep"], values)
         o = options[0]
     else:
         o = parse(values, PROG)
-        cfg = o.eval_config
+        cfg = o.config
         name, entries = None, [RunEntry(cfg, o.job.run_id or f"{cfg.planner}-{cfg.hash()}")]
     t0, job = time.perf_counter(), o.job
     if o.ray.local:
-        infos = (run_sweep_local(entries, job.out, job.resume, progress, job.retry_errors) if name else
-                 [run_local(entries[0].cfg, job.out, entries[0].run_id, job.resume, progress=progress,
-                            retry=job.retry_errors)])
+        infos = run_all_local(entries, job.out, job.resume, progress, job.retry_errors)
     else:
         timings = _init_ray(o)
         infos = schedule(entries, job.out, job.resume, o.ray, name or entries[0].run_id, progress,

@@ -12,16 +12,14 @@ import sys
 
 
 
-def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--alfred", default=os.environ.get("ROBLM_ALFRED"),
-                   help="folder holding json_2.1.0/ or json_2.1.0.tar.xz (env ROBLM_ALFRED)")
-    p.add_argument("--layouts", default=os.environ.get("ROBLM_LAYOUTS"),
-                   help="folder of FloorPlanN-layout.npy/-openable.json/-objects.json (env ROBLM_LAYOUTS; "
-                        "default: <alfred>/layouts)")
-    p.add_argument("--object-types", default="", help="ai2thor_object_types.csv (default: beside the layouts)")
-    p.add_argument("--splits", default="train,valid_seen,valid_unseen", help="comma-separated splits")
-    p.add_argument("--summary-json", default=None, help="write the run's summary here as JSON")
-    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+def _common(p: argparse.ArgumentParser, every_split: bool = False) -> None:
+    """Where ALFRED's files are and which splits (every split for `every_split`), the summary file, progress."""
+    from roblm.dataset.options import ALL_SPLITS, SampleOptions
+    from roblm.options import add_options, add_progress_flag, add_summary_flag
+    add_options(p, SampleOptions, only=("alfred", "layouts", "object_types", "splits"),
+                defaults={"splits": ALL_SPLITS} if every_split else None)
+    add_summary_flag(p)
+    add_progress_flag(p)
 
 
 def _locations(args: argparse.Namespace) -> tuple[str, str]:
@@ -36,17 +34,6 @@ def _locations(args: argparse.Namespace) -> tuple[str, str]:
     return args.alfred, layouts
 
 
-def _manners(p: argparse.ArgumentParser, top: bool = False) -> None:
-    """-q, -v and --debug, before or after the subcommand (a subcommand's own copy never resets the main one's)."""
-    d = (lambda v: v) if top else (lambda v: argparse.SUPPRESS)
-    p.add_argument("-q", "--quiet", action="store_const", const=-1, dest="verbosity", default=d(0),
-                   help="warnings only")
-    p.add_argument("-v", "--verbose", action="store_const", const=1, dest="verbosity", default=d(0),
-                   help="debug messages")
-    p.add_argument("--debug", action="store_true", default=d(False),
-                   help="show the traceback of a user's error too (a bug always shows its own)")
-
-
 def cmd_fetch(args: argparse.Namespace) -> int:
     from roblm.alfred.fetch import fetch
     r = fetch(args.dest, args.json_url, args.layouts_url, args.sha256, progress=not args.no_progress)
@@ -57,7 +44,7 @@ def cmd_fetch(args: argparse.Namespace) -> int:
 def cmd_prepare(args: argparse.Namespace) -> int:
     from roblm.dataset.prepare import PrepareOptions, prepare
     alfred, layouts = _locations(args)
-    s = prepare(PrepareOptions(alfred, layouts, args.out, args.object_types, tuple(args.splits.split(",")),
+    s = prepare(PrepareOptions(alfred, layouts, args.out, args.object_types, tuple(args.splits),
                                args.summary_json, not args.no_progress, args.alfworld_data or ""))
     brief = {k: s[k] for k in ("rows", "skipped", "skipped_by_reason", "alfworld_states", "seconds") if k in s}
     brief["containment_agreement"] = {k: v["agreement"] for k, v in s["containment_leave_one_out"].items()}
@@ -88,9 +75,11 @@ def build_parser() -> argparse.ArgumentParser:
     from roblm.planners.lm import cli as lm_cli
     from roblm.sim import check_simulator
     from roblm.eval.config import version_string
+    from roblm.dataset.options import SampleOptions
+    from roblm.options import add_manners, add_options, add_progress_flag
     ap = argparse.ArgumentParser(prog="roblm", description="RobLM: GPT-2 robot task planning on ALFRED")
     ap.add_argument("--version", action="version", version=version_string())
-    _manners(ap, top=True)
+    add_manners(ap, top=True)
     sub = ap.add_subparsers(dest="command", required=True)
 
     data = sub.add_parser("data", help="data management").add_subparsers(dest="data_command", required=True)
@@ -99,16 +88,14 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--json-url", default=fetch_mod.ALFRED_JSON_TAR_URL, help="trajectory archive URL (file:// works)")
     f.add_argument("--layouts-url", default=fetch_mod.LAYOUTS_URL, help="layouts archive URL (zip or tar)")
     f.add_argument("--sha256", default=None, help="expected sha256 of the trajectory archive")
-    f.add_argument("--no-progress", action="store_true", help="no progress bars")
-    _manners(f)
+    add_progress_flag(f)
+    add_manners(f, top=False)
     f.set_defaults(func=cmd_fetch)
 
     p = sub.add_parser("prepare", help="build the RobLM dataset: <out>/<split>.parquet")
-    _common(p)
+    _common(p, every_split=True)
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--alfworld-data", default=None, metavar="DIR",
-                   help="ALFWorld's data (json_2.1.1/ below it): each trial's initial_state.pddl, THOR's metadata, "
-                        "gives the floor plan's receptacles and where objects lie in the scenes of its other trials")
+    add_options(p, SampleOptions, only=("alfworld_data",))
     p.set_defaults(func=cmd_prepare)
 
     commands.register_simulate(sub, _common)
@@ -122,7 +109,7 @@ def build_parser() -> argparse.ArgumentParser:
     compare.register_cli(sub)
     for name, p in sub.choices.items():
         if name != "data":
-            _manners(p)
+            add_manners(p, top=False)
     return ap
 
 

@@ -116,3 +116,23 @@ def pick(cls, namespace, only=None, prefix: str = "") -> dict:
     """The values of `cls`'s option fields in a parsed command line (or a mapping of them)."""
     ns = vars(namespace) if not isinstance(namespace, dict) else namespace
     return {f.name: ns[prefix + f.name] for f in option_fields(cls, only) if prefix + f.name in ns}
+
+
+def add_manners(p, top: bool = True) -> None:
+    """-q, -v and --debug; `top=False`: a subcommand's copy, which never resets what the main parser was given (so
+    they go before or after the subcommand)."""
+    d = (lambda v: v) if top else (lambda v: argparse.SUPPRESS)
+    p.add_argument("-q", "--quiet", action="store_const", const=-1, dest="verbosity", default=d(0),
+                   help="warnings only")
+    p.add_argument("-v", "--verbose", action="store_const", const=1, dest="verbosity", default=d(0),
+                   help="debug messages")
+    p.add_argument("--debug", action="store_true", default=d(False),
+                   help="show the traceback of a user's error too (a bug always shows its own)")
+
+
+def add_progress_flag(p) -> None:
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (or log lines)")
+
+
+def add_summary_flag(p) -> None:
+    p.add_argument("--summary-json", default=None, help="write the run's summary here as JSON")

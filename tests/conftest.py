@@ -109,7 +109,7 @@ def tiny_reference(prepared_sample, tiny_checkpoint, tmp_path_factory):
     """The tiny checkpoint's greedy run over both validation splits in this process (shards of 8): the rows the
     distributed runs of the same configuration must equal (whatever their shard size: only the hash differs)."""
     from roblm.eval.config import EvalConfig
-    from roblm.eval.run import run_local
+    from roblm.eval.execute import run_local
     cfg = EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="roblm",
                      checkpoint=str(tiny_checkpoint), shard_size=8)
     return run_local(cfg, tmp_path_factory.mktemp("reference"), "reference").out

@@ -157,3 +157,54 @@ def test_make_uses_a_project_venv_unless_one_is_active(tmp_path):
                             env=env | {"VIRTUAL_ENV": str(Path(sys.executable).parents[1]),
                                        "PATH": f"{BIN}:/usr/bin:/bin"})
     assert "-m venv" not in active.stdout and "python -m pip install" in active.stdout
+
+
+# flags whose name means each command's own thing (what it writes, what its seed or batch is, how long it runs)
+OWN_FLAGS = {"--out": "what each command writes", "--seed": "train's initialisation, the corruptions, sampling",
+             "--batch-size": "train's optimizer batch, a generation batch", "--max-steps": "train's optimizer steps, "
+             "an episode's actions", "--layouts": "report: the maps' layouts, the run's own by default"}
+
+
+def _parsers() -> dict:
+    import argparse
+    import importlib.util
+    from roblm.cli import build_parser
+    spec = importlib.util.spec_from_file_location("jobs_eval_flags", ROOT / "jobs" / "eval.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    out = {"jobs/eval.py": mod.build_parser()}
+
+    def walk(p, name):
+        for a in p._actions:
+            if isinstance(a, argparse._SubParsersAction):
+                for n, sp in a.choices.items():
+                    out[f"{name} {n}"] = sp
+                    walk(sp, f"{name} {n}")
+    walk(build_parser(), "roblm")
+    return out
+
+
+def test_each_flag_is_declared_once():
+    """Where commands share a flag it is one declaration: the same help text and choices everywhere (a command may
+    state another default: prepare's every split); and no `--flag` string is written twice in an add_argument."""
+    import ast
+    import re
+    seen: dict = {}
+    for cmd, p in _parsers().items():
+        for a in p._actions:
+            for s in a.option_strings:
+                if s.startswith("--") and s not in ("--help", *OWN_FLAGS):
+                    said = (re.sub(r" \(default: [^)]*\)$", "", a.help or ""), tuple(a.choices or ()))
+                    seen.setdefault(s, {}).setdefault(said, []).append(cmd)
+    assert len(seen) > 120
+    twice = {f: list(v.values()) for f, v in seen.items() if len(v) > 1}
+    assert twice == {}
+    written = {}
+    for f in [*(ROOT / "roblm").rglob("*.py"), *(ROOT / "jobs").glob("*.py")]:
+        for n in ast.walk(ast.parse(f.read_text())):
+            if isinstance(n, ast.Call) and ast.unparse(n.func).endswith("add_argument"):
+                for s in (a.value for a in n.args if isinstance(a, ast.Constant) and str(a.value).startswith("--")):
+                    written.setdefault(s, []).append(f"{f.relative_to(ROOT)}:{n.lineno}")
+    assert {s: w for s, w in written.items() if len(w) > 1 and s not in OWN_FLAGS} == {}
+    assert seen["--splits"] and len({c for v in seen["--splits"].values() for c in v}) >= 7

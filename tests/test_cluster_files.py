@@ -76,7 +76,7 @@ def test_jobs_eval_takes_the_sampling_options_roblm_evaluate_takes(prepared_samp
     from roblm.eval.options import parse
     config = lambda *a: parse(vars(mod.build_parser().parse_args(  # noqa: E731
         ["--planner", "expert", "--data", str(prepared_sample), "--alfred", str(SAMPLE), "--layouts", str(LAYOUTS),
-         "--local", *a])), "jobs/eval.py").eval_config
+         "--local", *a])), "jobs/eval.py").config
     c = config("--top-p", "0.5", "--top-k", "3", "--num-beams", "2", "--batch-size", "8")
     assert (c.top_p, c.top_k, c.num_beams, c.batch_size) == (0.5, 3, 2, 8)
     d = config()

@@ -92,3 +92,34 @@ print("TORCH", "torch" in sys.modules, "transformers" in sys.modules)
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     assert "TORCH False False" in r.stdout
+
+
+def test_one_run_configuration():
+    """The run's configuration is one tree: EvalConfig is its option groups (ConfigOptions, LoopOptions,
+    GenerationConfig) with the LLM's and THOR's nested, declaring no field of its own beside them, and no other
+    dataclass copies ten or more of its options (a second config class, the bug of issue 43)."""
+    classes = {}
+    for f in (ROOT / "roblm").rglob("*.py"):
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.ClassDef) and any("dataclass" in ast.unparse(d) for d in node.decorator_list):
+                classes[node.name] = ({s.target.id for s in node.body if isinstance(s, ast.AnnAssign)},
+                                      [ast.unparse(b) for b in node.bases])
+    assert classes["EvalConfig"] == ({"llm", "thor"}, ["ConfigOptions", "LoopOptions", "GenerationConfig"])
+    groups, todo = set(), ["EvalConfig"]
+    while todo:   # the groups EvalConfig is made of, and theirs
+        todo += [b for b in classes[todo.pop()][1] if b in classes and b not in groups]
+        groups |= set(todo)
+    options = set().union(*(classes[g][0] for g in groups))
+    assert len(options) > 45
+    copies = {name: sorted(fs & options) for name, (fs, _) in classes.items()
+              if name not in groups | {"EvalConfig"} and len(fs & options) >= 10}
+    assert copies == {}, copies
+
+
+def test_no_function_over_60_lines():
+    long = []
+    for f in (ROOT / "roblm").rglob("*.py"):
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.end_lineno - node.lineno >= 60:
+                long.append(f"{f.relative_to(ROOT)}:{node.lineno} {node.name} ({node.end_lineno - node.lineno + 1})")
+    assert long == []

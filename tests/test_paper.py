@@ -29,6 +29,7 @@ def test_make_paper_runs_every_step_writes_every_table_and_resumes(tmp_path):
     assert set(doc["runs"]) == {"none", "full", "first_instruction", "fd", "none_sampled_0", "none_sampled_1",
                                 "none_sampled_2", "speed_none", "speed_full"}
     assert all(set(v) == {"valid_seen", "valid_unseen"} for k, v in doc["runs"].items() if not k.startswith("speed"))
+    assert set(doc["sampling"]) == {"0", "1", "2"}   # the sampling table's runs read (each seed's Pick Simple rows)
     md = (out / "paper.md").read_text()
     assert all(s in md for s in SECTIONS) and (out / "accuracy.png").stat().st_size > 1000
     assert md.count("tiny` preset") >= 5   # the scale said on every table
@@ -38,3 +39,10 @@ def test_make_paper_runs_every_step_writes_every_table_and_resumes(tmp_path):
     assert user.returncode == 0, user.stderr[-3000:]
     assert f"--model {out / 'models' / 'none'} --epochs 1" in user.stdout
     assert json.loads((tmp_path / "user" / "paper.json").read_text())["model"] == str(out / "models" / "none")
+    # a second run's rates held to a first's: equal ones pass, one rate changed fails naming it
+    same = _paper(out, "--models", "none,full,first_instruction", "--check", str(out / "paper.json"))
+    assert same.returncode == 0 and "every rate equals the committed run's" in same.stdout
+    doc["runs"]["fd"]["valid_seen"]["success"] = -1.0
+    (tmp_path / "other.json").write_text(json.dumps(doc))
+    other = _paper(out, "--models", "none,full,first_instruction", "--check", str(tmp_path / "other.json"))
+    assert other.returncode == 1 and "/runs/fd/valid_seen/success: -1.0 !=" in other.stdout

@@ -9,7 +9,7 @@ import pytest
 
 from roblm import storage
 from roblm.eval.config import EvalConfig, OptionError
-from roblm.eval.run import run_local
+from roblm.eval.execute import run_local
 from tests.conftest import LAYOUTS, SAMPLE
 
 

@@ -14,16 +14,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from roblm.env.alfworld_files import LOGICS, TASK_TYPES, load, why_not_played
+from roblm.env.alfworld_files import LOGICS, TASK_TYPES, game_data, load, why_not_played
 
 SPLITS = {"train": "data_path", "eval_in_distribution": "eval_id_data_path",
           "eval_out_of_distribution": "eval_ood_data_path"}
 # what a game state can tell (TextWorld's EnvInfos fields roblm fills); any other asked for is refused at once
 SUPPORTED = ("feedback", "won", "lost", "score", "moves", "max_score", "last_command", "command_templates",
-             "admissible_commands")
+             "admissible_commands", "policy_commands")
+EXTRAS = ("gamefile", "expert_plan")   # extra.expert_plan: the planner expert's (AlfredExpert)
 ALL_INFOS = SUPPORTED + ("description", "inventory", "location", "facts", "win_facts", "fail_facts", "last_action",
                          "game", "objective", "entities", "typed_entities", "verbs", "possible_admissible_commands",
-                         "possible_commands", "extras", "intermediate_reward", "policy_commands")
+                         "possible_commands", "extras", "intermediate_reward")
 
 
 @dataclass
@@ -39,6 +40,7 @@ class EnvInfos:
     last_command: bool = False
     command_templates: bool = False
     admissible_commands: bool = False
+    policy_commands: bool = False     # the planner's commands from the game's state (as extra.expert_plan)
     extras: list = field(default_factory=list)
 
     @property
@@ -58,9 +60,9 @@ def _infos_of(request) -> EnvInfos:
     if unknown:
         raise ValueError(f"roblm's ALFWorld env does not give {', '.join(unknown)} (it gives {', '.join(SUPPORTED)})")
     extras = list(get("extras", []) or [])
-    bad = [e for e in extras if e not in ("gamefile",)]
+    bad = [e for e in extras if e not in EXTRAS]
     if bad:
-        raise ValueError(f"roblm's ALFWorld env gives the extra 'gamefile' only, not {', '.join(bad)}")
+        raise ValueError(f"roblm's ALFWorld env gives the extras {', '.join(EXTRAS)}, not {', '.join(bad)}")
     return EnvInfos(**{k: True for k in asked}, extras=extras)
 
 
@@ -78,6 +80,25 @@ class AlfredInfos:
     """ALFWorld's wrapper adding `extra.gamefile`: a marker (roblm always knows the game file)."""
 
 
+class AlfredExpert:
+    """ALFWorld's expert wrapper, as a marker for `register_games(wrappers=...)`: `extra.expert_plan` in the infos.
+    Its planner expert (`expert_type="planner"`: Fast Downward's plan from the game's state, TextWorld's
+    `policy_commands`); ALFWorld's handcoded expert (a rule-based agent of its own) is not reproduced."""
+
+    def __init__(self, expert_type: str = "planner", *args, **kwargs):
+        check_expert_type(expert_type)
+        self.expert_type = expert_type
+
+
+def check_expert_type(expert_type: str) -> None:
+    if expert_type == "handcoded":
+        raise ValueError("env.expert_type 'handcoded': ALFWorld's handcoded expert (its own rule-based agent) is not "
+                         "reproduced; set env.expert_type: planner (Fast Downward's optimal plan from the game's state, "
+                         "TextWorld's policy_commands, as ALFWorld's planner expert gives it)")
+    if expert_type != "planner":
+        raise ValueError(f"Unknown type of AlfredExpert: {expert_type!r} (planner)")
+
+
 class TextWorldGame:
     """One game file as TextWorld's wrapped env plays it: `load`, `reset` -> (obs, infos), `step` -> (obs, score,
     done, infos), with TextWorld's step limit (done once `max_episode_steps` commands were sent)."""
@@ -86,31 +107,48 @@ class TextWorldGame:
         self.request, self.max_steps, self.logic = request, max_episode_steps, logic
         self.game = None
         self.gamefile = None
+        self.expert = "expert_plan" in request.extras or request.policy_commands
+        self.plan: list[str] = []
+        self._start_plan: list[str] | None = None
 
     def load(self, gamefile: str) -> None:
         if self.gamefile != gamefile:
             self.game, self.gamefile = load(gamefile, self.logic), gamefile
+            self._start_plan = None
 
     def _infos(self, won: bool, command: str | None) -> dict:
         g, r = self.game, self.request
         values = {"feedback": g.feedback, "won": won, "lost": False, "score": int(won), "moves": g.moves,
                   "max_score": 1, "last_command": command,
                   "command_templates": sorted({a.template for a in g.grammar.actions.values()})}
-        out = {k: values[k] for k in r.basics if k != "admissible_commands"}
+        out = {k: values[k] for k in r.basics if k not in ("admissible_commands", "policy_commands")}
         if r.admissible_commands:
             out["admissible_commands"] = g.admissible
+        if r.policy_commands:
+            out["policy_commands"] = list(self.plan)
         for e in r.extras:
-            out[f"extra.{e}"] = self.gamefile if e == "gamefile" else None
+            out[f"extra.{e}"] = self.gamefile if e == "gamefile" else list(self.plan)
         return out
 
     def reset(self) -> tuple[str, dict]:
         self.steps = 0
         obs = self.game.reset()
+        if self.expert:   # the plan from the start, made once per game file
+            if self._start_plan is None:
+                self._start_plan = self._replanned()
+            self.plan = list(self._start_plan)
         return obs, self._infos(self.game.won, None)
 
+    def _replanned(self) -> list[str]:
+        from roblm.env.alfworld_expert import plan_from
+        return plan_from(self.game, game_data(self.gamefile, self.logic)) or []
+
     def step(self, command: str) -> tuple[str, int, bool, dict]:
+        admitted = self.expert and str(command).strip() in self.game.admissible
         obs = self.game.step(str(command))
         self.steps += 1
+        if admitted:   # the plan's own next step leaves the rest of it valid; another changed what holds
+            self.plan = self.plan[1:] if self.plan and self.plan[0] == str(command).strip() else self._replanned()
         won = self.game.won
         done = won or (self.max_steps is not None and self.steps >= self.max_steps)
         return obs, int(won), done, self._infos(won, str(command).strip())
@@ -196,16 +234,21 @@ def register_games(gamefiles, request_infos=None, batch_size: int | None = None,
     (AlfredDemangler, AlfredInfos, textworld's or these) are what roblm does anyway; any other is refused."""
     if auto_reset:
         raise ValueError("auto_reset=True is not supported (each game gives one episode)")
+    request = _infos_of(request_infos)
     for w in wrappers:
         wname = getattr(w, "__name__", type(w).__name__)
-        if wname not in ("AlfredDemangler", "AlfredInfos"):
-            raise ValueError(f"wrapper {wname} is not supported (roblm plays as AlfredDemangler + AlfredInfos)")
+        if wname not in ("AlfredDemangler", "AlfredInfos", "AlfredExpert"):
+            raise ValueError(f"wrapper {wname} is not supported (roblm plays as AlfredDemangler + AlfredInfos, and "
+                             f"AlfredExpert)")
         if getattr(w, "shuffle", False):
             raise ValueError("AlfredDemangler(shuffle=True) (domain randomization) is not supported")
+        if wname == "AlfredExpert":
+            check_expert_type(getattr(w, "expert_type", "handcoded"))
+            request.extras = list(dict.fromkeys(request.extras + ["expert_plan"]))
     if logic not in LOGICS:
         raise ValueError(f"logic must be one of {', '.join(LOGICS)}, not {logic!r}")
     env_id = f"tw-roblm-{name or len(_REGISTERED)}-v0"
-    _REGISTERED[env_id] = dict(gamefiles=[str(g) for g in gamefiles], request=_infos_of(request_infos),
+    _REGISTERED[env_id] = dict(gamefiles=[str(g) for g in gamefiles], request=request,
                                batch_size=batch_size or 1, max_episode_steps=max_episode_steps, logic=logic)
     return env_id
 
@@ -268,10 +311,9 @@ class AlfredTWEnv:
         if method not in ("dqn", "dagger"):
             raise NotImplementedError(f"general.training_method {method!r}")
         steps = cfg["rl" if method == "dqn" else "dagger"]["training"]["max_nb_steps_per_episode"]
-        if method == "dagger" and self.train_eval == "train":
-            # ALFWorld adds its handcoded expert here (extra.expert_plan); roblm has none yet, and says so
-            raise NotImplementedError("ALFWorld's expert (extra.expert_plan, dagger training) is not provided: use "
-                                      "train_eval='eval_in_distribution' / 'eval_out_of_distribution', or dqn")
         request = EnvInfos(won=True, admissible_commands=True, extras=["gamefile"])
+        if method == "dagger" and self.train_eval == "train":   # as ALFWorld: its expert for DAgger's training
+            check_expert_type(cfg["env"].get("expert_type", "handcoded"))
+            request.extras.append("expert_plan")
         return BatchEnv(self.game_files, request, batch_size, steps, self.logic)
 

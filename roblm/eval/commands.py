@@ -8,8 +8,9 @@ from pathlib import Path
 
 from roblm import storage
 from roblm.errors import UserError
-from roblm.eval.options import ConfigOptions, JobOptions, Options, add_option_groups, parse
-from roblm.options import OptionError, add_options, pick
+from roblm.eval.config import ConfigOptions, EvalConfig
+from roblm.eval.options import JobOptions, Options, add_option_groups, parse
+from roblm.options import OptionError, add_options, add_summary_flag, pick
 
 # the options of the presets, as the one dataclass states them (their own defaults apart)
 PRESET = ("data", "candidate_cap", "reach", "goal_rules", "max_samples")
@@ -27,12 +28,12 @@ def _run_options(p, workers_default: int | None) -> None:
 def run_preset(o: Options, args, brief) -> int:
     """Run the core in this process into the run folder --out, print a brief summary, copy it to --summary-json
     (a bad option has stopped it already: Options' checks, a UserError)."""
-    from roblm.eval.run import run_local
+    from roblm.eval.execute import run_local
     if getattr(args, "workers", 1) < 1:
         raise OptionError(f"--workers {args.workers}: at least 1")
     parent, name = (str(args.out).rstrip("/").rsplit("/", 1) if storage.is_uri(args.out)
                     else (Path(args.out).resolve().parent, Path(args.out).resolve().name))
-    info = run_local(o.eval_config, parent, name, o.job.resume, getattr(args, "workers", 1), not args.no_progress,
+    info = run_local(o.config, parent, name, o.job.resume, getattr(args, "workers", 1), not args.no_progress,
                      o.job.retry_errors)
     if args.summary_json:
         Path(args.summary_json).parent.mkdir(parents=True, exist_ok=True)
@@ -43,11 +44,11 @@ def run_preset(o: Options, args, brief) -> int:
 
 def _preset(args, **fixed) -> Options:
     """A preset's Options: what its command line gives (the common location options too), and what it fixes."""
-    given = pick(ConfigOptions, args) | {"splits": tuple(args.splits.split(",")), "data": args.data or ""}
+    given = pick(ConfigOptions, args) | {"data": args.data or ""}
     given |= {"alfred": args.alfred or "", "layouts": args.layouts or ""}
     if not given["alfred"] and not given["layouts"]:
         raise UserError("no data location: pass --alfred or set ROBLM_ALFRED")
-    return Options(config=ConfigOptions(**given | fixed), job=JobOptions(out=str(args.out), resume=args.resume,
+    return Options(config=EvalConfig(**given | fixed), job=JobOptions(out=str(args.out), resume=args.resume,
                                                                          retry_errors=args.retry_errors))
 
 
@@ -57,12 +58,15 @@ def _per_split(s: dict, keys) -> dict:
 
 def register_simulate(sub, common) -> None:
     p = sub.add_parser("simulate", help="execute every ground-truth plan in the symbolic simulator (one row each)")
-    common(p)
+    common(p, every_split=True)
     add_options(p, ConfigOptions, only=(*PRESET, "use_ids"), defaults={"data": None})
-    p.add_argument("--planner", default="expert", choices=["expert"], help="whose plans to execute: the expert's")
+    add_options(p, ConfigOptions, only=("planner",), defaults={"planner": "expert"})   # (the expert's, always)
     _run_options(p, os.cpu_count() or 1)
 
     def run(args) -> int:
+        if args.planner != "expert":
+            raise OptionError(f"--planner {args.planner}: roblm simulate executes the expert's plans (roblm evaluate "
+                              f"and jobs/eval.py run any planner)")
         return run_preset(_preset(args, planner="expert", per_trajectory=True), args, lambda s: {
             "rows": s["rows"], "errors": s["errors"], "success": _per_split(s, ("n", "success")),
             "failure_reasons": s["failure_reasons"], "seconds": s["provenance"]["timings"]})
@@ -72,7 +76,6 @@ def register_simulate(sub, common) -> None:
 def register_baseline(sub, common) -> None:
     p = sub.add_parser("baseline", help="Fast Downward baseline: solve, score, simulate, validate")
     common(p)
-    p.set_defaults(splits="valid_seen,valid_unseen")
     add_options(p, ConfigOptions, only=(*PRESET, "fd_time_limit", "fd_search", "fd_domain", "fd_validate",
                                         "validate_per_type"), defaults={"data": None, "fd_validate": True})
     _run_options(p, os.cpu_count() or 1)
@@ -91,7 +94,7 @@ def register_evaluate(sub, common) -> None:
                                         "checkpoint, plans from a file, a prompted LLM or a planner class (the options "
                                         "of jobs/eval.py, without Ray's)")
     add_option_groups(p, job=False)
-    p.add_argument("--summary-json", default=None, help="write the run's summary here as JSON")
+    add_summary_flag(p)
     _run_options(p, None)
 
     def run(args) -> int:

@@ -7,19 +7,21 @@ import os
 import platform
 import shutil
 import subprocess
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 from roblm.dataset.graph2nl import CONTEXT_MODES
+from roblm.dataset.options import ReadOptions, SampleOptions
 from roblm.dataset.samples import INSTRUCTIONS
 from roblm.sim.grounding import DEFAULT_CANDIDATE_CAP
 from roblm import storage
 from roblm.digest import content_digest, file_digest, text_digest  # noqa: F401  (roblm.eval.config.content_digest: the same digest)
-from roblm.options import OptionError
+from roblm.options import OptionError, opt
 from roblm.planners.llm.options import LLMOptions
-from roblm.planners.lm.options import DECODERS, DECODINGS
+from roblm.planners.lm.options import DECODERS, DECODINGS, CheckpointOptions, GenerationConfig
 from roblm.sim.thor import ThorOptions
 from roblm.sim.goals import GOAL_RULES
+from roblm.sim.options import SimOptions
 from roblm.sim.reach import REACH_MODES
 
 PLANNER_NAMES = ("roblm", "fd", "expert", "file", "llm")   # roblm.planners.PLANNERS, without importing any planner
@@ -34,66 +36,91 @@ AGENT_TEMPLATES = ("plain", "react")
 AGENT_NAMES = ("expert", "random", "llm")         # roblm.planners.agents.AGENTS
 
 
-@dataclass
-class EvalConfig:
-    """Everything that decides a run's results; its hash goes on every row."""
+def planner_help() -> str:
+    """--planner's help: every planner installed here."""
+    from roblm.planners import installed_planners
+    names = ", ".join(installed_planners())
+    return (f"who plans: {names} (installed here: roblm needs --checkpoint, fd is Fast Downward, expert the ground "
+            f"truth, file reads --plans, llm prompts a model), or a planner class as package.module:Class "
+            f"(docs/planners.md)")
 
-    data: str | None                      # `roblm prepare`'s folder (None: per-trajectory runs read `alfred`)
-    alfred: str | None
-    layouts: str | None                   # needed wherever scenes are built (simulation, fd, ids, per-trajectory)
-    planner: str = "roblm"                # a built-in name, an installed entry point, or package.module:Class
-    planner_args: dict = field(default_factory=dict)   # a user's planner's own settings (cfg.planner_args)
-    planner_timeout: float | None = None  # seconds per planner batch (None: 600 for planners from outside, else none)
-    plans: str | None = None              # --planner file: the plans file (its content is in the hash)
+
+@dataclass
+class ConfigOptions(SampleOptions, ReadOptions, SimOptions, CheckpointOptions):
+    """What is evaluated, on what, and how it is scored: the samples, what the model reads, the simulation and the
+    checkpoint as their own groups declare them, and the evaluation's own options."""
+
+    planner: str = opt("roblm", planner_help())
+    plans: str = opt("", "--planner file: the plans file (JSONL, Parquet or CSV: split, trial_id, annotation, plan, "
+                     "optionally sample)")
+    planner_args: dict | str = opt("", "a JSON object of settings for a planner class (its cfg.planner_args; a mapping in a sweep file)")
+    planner_timeout: float = opt(-1.0, "seconds a planner may take for one batch before its samples become error "
+                                 "rows (0: no limit; -1, the default: 600 for planners from outside; roblm's own are "
+                                 "bounded per sample by their own limits: fd by --fd-time-limit, llm by "
+                                 "--request-timeout per attempt, roblm by --max-new-tokens, file and expert look "
+                                 "plans up)")
+    force_context: bool = opt(False, "allow --context/--symbols/--instructions other than the checkpoint's training")
+    select: str = opt("first", "first: a row per generated plan; feasible: per sample the first candidate the "
+                      "simulator can execute step by step (never checking the goal), else the one with most "
+                      "executable steps", choices=SELECTS)
+    candidates: int = opt(0, "with --select feasible: N candidates per sample (sets --num-samples; 0: --num-samples)")
+    greedy_first: bool = opt(False, "with --select feasible: the greedy plan is the first candidate and is executed "
+                             "first; the other N-1 are decoded only for samples where one of its steps fails")
+    replan: int = opt(0, "when a simulated step fails, keep the steps carried out and decode the rest again (greedy, "
+                      "constrained, the failed step banned at its position), at most R times a sample", metavar="R")
+    fd_time_limit: float = opt(30.0, "Fast Downward: seconds per problem (translate + search)",
+                               aliases=("--time-limit",))
+    fd_search: str = opt(FD_SEARCH, "Fast Downward: the search configuration", aliases=("--search",))
+    fd_domain: str = opt("", "Fast Downward: ALFRED's PDDL domain (default: <alfred>/pddl or beside it)",
+                         aliases=("--domain",))
+    fd_validate: bool = opt(False, "Fast Downward: check each plan with unified-planning's validator",
+                            aliases=("--validate",))
+    validate_per_type: int = opt(0, "Fast Downward: validate only the first N problems of each task type (0: all)")
+    use_ids: bool = opt(False, "expert: ground with ALFRED's own instance ids")
+    per_trajectory: bool = opt(False, "one sample per trajectory (its plan and first goal), not per annotation")
+    simulate: bool = opt(True, "execute the plans in the simulator (--no-simulate: score the plans only)")
+    simulator: str = opt("symbolic", "simulator backend: symbolic (embedded) or thor (AI2-THOR, needs ai2thor; "
+                         "--thor-* options)", choices=SIMULATORS)
+    shard_size: int = opt(64, "samples per shard (one unit of work: a Ray task, a finished file)")
+    max_plan_steps: int = opt(MAX_PLAN_STEPS, "a plan of more steps is its sample's error row (PlanTooLong), never "
+                              "scored or simulated (ALFRED's longest expert plans have under 100)")
+
+
+@dataclass
+class LoopOptions:
+    """Step-by-step evaluation: an agent acts in roblm's text environment (roblm.env), one action per turn."""
+
+    loop: str = opt("plan", "plan: the planner writes the whole plan, then the simulator runs it; step: an agent "
+                    "(--planner expert, random, llm, or package.module:Class) acts one step at a time, seeing what "
+                    "each action did (docs/agents.md)", choices=LOOPS)
+    dialect: str = opt("roblm", "--loop step: roblm (actions in the plan grammar, GotoLocation(fridge)) or alfworld "
+                       "(ALFWorld's text game: go to fridge 1, take apple 1 from countertop 1; acts at PDDL "
+                       "locations: sets --reach location)", choices=DIALECTS)
+    max_steps: int = opt(50, "--loop step: actions per episode before it is cut off (stop_reason max_steps)")
+    agent_template: str = opt("plain", "--loop step --planner llm: plain (the observations and the model's actions "
+                              "as a chat) or react (the model may write `think: ...` lines, kept in the trace, not "
+                              "carried out), or a text file holding your own instructions (the system message)")
+    agent_turns: int = opt(0, "--loop step --planner llm: the prompt holds the first observation and the last N "
+                           "turns (a model's context is finite); 0: every turn")
+    alfworld_logic: str = opt("file", "--alfworld-data: each game in its file's own logic (file: what ALFWorld's "
+                              "AlfredTWEnv plays) or in ALFWorld 0.4.2's (0.4.2: `move X to Y`, `help`)",
+                              choices=("file", "0.4.2"))
+
+
+@dataclass
+class EvalConfig(ConfigOptions, LoopOptions, GenerationConfig):
+    """Everything that decides a run's results, one tree: the option groups' fields themselves (no copy, one default
+    each), the LLM's and THOR's groups nested; `__post_init__` resolves (the checkpoint's context, absolute paths,
+    the planner's settings) and validates before any work. Its hash goes on every row."""
+
     llm: LLMOptions | None = None         # --planner llm's settings (a mapping of its fields is read as one)
-    checkpoint: str | None = None
-    ensemble: tuple[str, ...] = ()        # more checkpoints: each token from the mean of all their log-probabilities
-    splits: tuple[str, ...] = ("valid_seen", "valid_unseen")
-    context: str = "none"
-    symbols: bool = False
-    instructions: str = "goal"            # roblm.dataset.samples.INSTRUCTIONS: goal, steps or the first step's
-    decoding: str = "greedy"
-    num_samples: int = 1
-    top_k: int = 10
-    top_p: float = 0.9
-    num_beams: int = 4
-    batch_size: int = 64
-    max_new_tokens: int = 256
-    constrained: bool = False
-    decoder: str = "roblm"                # greedy and sample: roblm's loop, or transformers' generate (the reference)
-    select: str = "first"                 # first: every generated plan is a row; feasible: the first executable one
-    greedy_first: bool = False            # feasible: the greedy plan first, the other candidates only where it fails
-    candidate_cap: int = DEFAULT_CANDIDATE_CAP
-    replan: int = 0                       # after a failed step, decode the rest again (that step banned), R times
-    fd_time_limit: float = 30.0
-    fd_search: str = FD_SEARCH
-    fd_domain: str | None = None          # default: ALFRED's domain in or beside `alfred`
-    validate: bool = False                # fd: check each plan with unified-planning's validator
-    validate_per_type: int | None = None  # fd: validate only the first N trajectories of each task type
-    use_ids: bool = False                 # expert: ground with ALFRED's own instance ids
-    per_trajectory: bool = False          # one sample per trajectory (its plan, its first goal), not per annotation
-    simulate: bool = True                 # execute the plans (else only score them)
-    seed: int = 0
-    simulator: str = "symbolic"           # symbolic | thor
-    reach: str = "visible"                # roblm.sim.reach.REACH_MODES: what the simulated agent can act on
-    goal_rules: str = "alfred"            # roblm.sim.goals.GOAL_RULES: alfred (the leaderboard's names) or exact
     thor: ThorOptions | None = None       # --simulator thor's settings (a mapping of its fields is read as one)
-    shard_size: int = 64
-    max_samples: int | None = None
-    max_plan_steps: int = MAX_PLAN_STEPS  # a longer plan is its sample's error row, never simulated
-    object_types: str = ""
-    loop: str = "plan"                    # plan, or step: an agent acts in roblm.env one action at a time
-    dialect: str = "roblm"                # --loop step: roblm (the plan grammar) or alfworld (ALFWorld's commands)
-    max_steps: int = 50                   # --loop step: actions per episode
-    agent_template: str = "plain"         # --loop step --planner llm: plain or react
-    agent_turns: int = 0                  # --loop step --planner llm: the last N turns in the prompt (0: all)
-    alfworld_data: str | None = None      # --loop step --dialect alfworld: ALFWorld's game files (json_2.1.1/)
-    alfworld_logic: str = "file"          # --alfworld-data: the file's own logic or ALFWorld 0.4.2's
 
     def __post_init__(self):
-        """Choices, ranges and paths (made absolute, so a Ray job's copy of the working dir finds them)."""
+        """What the options leave open, resolved; then choices, ranges and paths (made absolute, so a Ray job's copy
+        of the working dir finds them)."""
+        self._resolve()
         self._check_values()
-        self._typed_groups()
         if self.loop == "step":
             self._check_step()
         if self.decoding == "beam":   # beam search is transformers' (its continuations too)
@@ -117,12 +144,12 @@ class EvalConfig:
         if self.fd_time_limit <= 0:
             raise OptionError(f"--fd-time-limit {self.fd_time_limit}: seconds, more than 0")
         self.splits = tuple(self.splits)
-        self.alfred = absolute(self.alfred, "--alfred") if self.alfred else None
-        self.layouts = absolute(self.layouts, "--layouts") if self.layouts else None
         if self.alfworld_data:
             self._check_alfworld()
             self._check_planner()
             return
+        self.alfred = absolute(self.alfred, "--alfred") if self.alfred else None
+        self.layouts = absolute(self.layouts, "--layouts") if self.layouts else None
         if not self.layouts and (self.simulate or self.planner == "fd" or self.use_ids or self.per_trajectory):
             raise OptionError("--layouts: the scenes need ALFRED's layouts folder (default: <alfred>/layouts)")
         self.data = absolute(self.data, "--data") if self.data else None
@@ -135,17 +162,40 @@ class EvalConfig:
         if not self.data and not self.alfred:
             raise OptionError("--alfred: no trajectories without it (or --data)")
         if self.planner == "roblm":
-            if not self.checkpoint:
-                raise OptionError("--planner roblm needs --checkpoint")
             self.checkpoint = absolute(self.checkpoint, "--checkpoint")
-            if not storage.is_file(storage.join(self.checkpoint, "model.safetensors")):
-                raise OptionError(f"--checkpoint: {self.checkpoint} holds no model.safetensors")
         self.ensemble = tuple(self.ensemble)
         if self.ensemble:
             self._check_ensemble()
         if self.fd_domain:
             self.fd_domain = absolute(self.fd_domain, "--domain")
         self._check_planner()
+
+    def _resolve(self) -> None:
+        """The scenes' folders where they are read (simulation, fd, ids, per trajectory), else where they exist; a
+        planner's settings as a mapping; the candidates as samples; the checkpoint's training context, symbols and
+        instructions unless given (a mismatch is an error unless forced)."""
+        self.planner_args = planner_args(self.planner_args)
+        if self.candidates:
+            self.num_samples = self.candidates
+        scenes = self.simulate or self.planner == "fd" or self.use_ids or self.per_trajectory or not self.data
+        self.alfred = self.alfred if self.alfred and (scenes or os.path.exists(self.alfred)) else None
+        layouts = self.layouts or (os.path.join(self.alfred, "layouts") if self.alfred else "")
+        self.layouts = layouts if layouts and (scenes or os.path.exists(layouts)) else None
+        self.data = self.data or None
+        if self.planner != "roblm":   # (a folder the planner never reads decides nothing)
+            self.checkpoint = self.checkpoint or None
+        elif not (self.checkpoint and storage.is_file(storage.join(absolute(self.checkpoint, "--checkpoint"),
+                                                                     "model.safetensors"))):
+            raise OptionError("--planner roblm needs --checkpoint, a folder from roblm train with model.safetensors"
+                              + (f" ({self.checkpoint} holds none)" if self.checkpoint else ""))
+        self._typed_groups()
+        trained = self.checkpoint if self.planner == "roblm" else llm_checkpoint(self.planner, self.llm)
+        if trained:
+            self.context, self.symbols, self.instructions = resolve_context(
+                absolute(trained, "--checkpoint"), self.context or None, self.symbols, self.force_context,
+                self.instructions or None)
+        else:
+            self.read_defaults()
 
     def _typed_groups(self) -> None:
         """--planner llm's and --simulator thor's settings as their dataclasses (validated there)."""
@@ -221,7 +271,7 @@ class EvalConfig:
         """The planner exists and accepts its options (a user's class is imported here, before any work)."""
         from roblm.planners import PlannerNotFound, is_external, planner_class
         from roblm.planners.base import Planner
-        if self.planner_timeout is None:
+        if self.planner_timeout is None or self.planner_timeout == -1:   # the default: by who wrote the planner
             self.planner_timeout = EXTERNAL_TIMEOUT_S if is_external(self.planner) else 0.0
         if self.planner_timeout < 0:
             raise OptionError(f"--planner-timeout {self.planner_timeout}: seconds per batch, 0 for no limit")
@@ -278,8 +328,11 @@ class EvalConfig:
         the archive) and the layouts (not their paths), so retraining into the same folder gives a new hash."""
         d = asdict(self)
         for k in ("data", "alfred", "layouts", "checkpoint", "ensemble", "object_types", "fd_domain", "planner_timeout",
-                  "plans", "llm"):
+                  "plans", "llm", "candidates", "force_context", "rank"):   # (candidates: in num_samples)
             d.pop(k)
+        # (the names and "unset" values of the configuration before it was one tree: earlier hashes stay)
+        d["validate"], d["validate_per_type"] = d.pop("fd_validate"), d["validate_per_type"] or None
+        d["max_samples"] = d["max_samples"] or None
         for k in ("alfworld_data", "alfworld_logic"):   # (absent where unused: earlier hashes stay as they were)
             d.pop(k)
         if self.loop == "plan":   # (absent for plans: earlier hashes stay as they were)
@@ -319,23 +372,29 @@ class EvalConfig:
         return text_digest(json.dumps(d, sort_keys=True, default=list), "sha1", 12)
 
 
-def llm_checkpoint(planner: str, llm: dict) -> str | None:
+def planner_args(text: dict | str) -> dict:
+    """--planner-args: a JSON object (or, from a sweep file or a run's config, the mapping itself)."""
+    if isinstance(text, dict):
+        return text
+    if not text:
+        return {}
+    try:
+        d = json.loads(text)
+    except ValueError as e:
+        raise OptionError(f"--planner-args {text!r}: not JSON ({e})") from e
+    if not isinstance(d, dict):
+        raise OptionError(f"--planner-args {text!r}: a JSON object is expected")
+    return d
+
+
+def llm_checkpoint(planner: str, llm: LLMOptions | None) -> str | None:
     """--planner llm with the roblm template on a local RobLM checkpoint: the folder whose training settings are the
-    default context, symbols and instructions (`llm`: LLMOptions' fields)."""
-    model = llm.get("llm_model") or ""
-    if planner == "llm" and llm.get("prompt_template", "roblm") == "roblm" and os.path.isfile(
+    default context, symbols and instructions."""
+    model = llm.llm_model if llm else ""
+    if planner == "llm" and llm and llm.prompt_template == "roblm" and os.path.isfile(
             os.path.join(model, "roblm_training.json")):
         return model
     return None
-
-
-def planner_help() -> str:
-    """--planner's help: every planner installed here."""
-    from roblm.planners import installed_planners
-    names = ", ".join(installed_planners())
-    return (f"who plans: {names} (installed here: roblm needs --checkpoint, fd is Fast Downward, expert the ground "
-            f"truth, file reads --plans, llm prompts a model), or a planner class as package.module:Class "
-            f"(docs/planners.md)")
 
 
 def llm_identity(llm: dict) -> dict:

@@ -1,111 +1,18 @@
-"""The options of an evaluation, one dataclass per concern (what is evaluated, decoding, the LLM, THOR, Ray, the
-job), nested in `Options`; one parser (`build_parser`) for `roblm evaluate` and `jobs/eval.py`, and a sweep file's
-configurations read through the same dataclasses (`Options.from_dict`)."""
+"""A job's options: the run's configuration (EvalConfig, itself the tree of what is evaluated, decoding, the LLM and
+THOR), Ray's resources and the job's own, nested in `Options`; one parser (`add_option_groups`) for `roblm evaluate`
+and `jobs/eval.py`, and a sweep file's configurations read through the same dataclasses (`Options.from_dict`)."""
 from __future__ import annotations
 
 import json
 import os
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 from roblm import storage
-from roblm.dataset.graph2nl import CONTEXT_MODES
-from roblm.dataset.samples import INSTRUCTIONS
-from roblm.eval.config import (DIALECTS, FD_SEARCH, LOOPS, MAX_PLAN_STEPS, SELECTS, SIMULATORS, EvalConfig,
-                               absolute, llm_checkpoint, planner_help, resolve_context)
-from roblm.options import OptionError, add_options, from_dict, opt, option_fields, pick
+from roblm.eval.config import ConfigOptions, EvalConfig, LoopOptions
+from roblm.options import OptionError, add_options, add_progress_flag, coerce, from_dict, opt, option_fields
 from roblm.planners.llm.options import LLMOptions
-from roblm.planners.lm.options import ENSEMBLE_HELP, GenerationConfig
-from roblm.sim.goals import GOAL_RULES
-from roblm.sim.grounding import DEFAULT_CANDIDATE_CAP
-from roblm.sim.reach import REACH_MODES
+from roblm.planners.lm.options import GenerationConfig
 from roblm.sim.thor import ThorOptions
-
-
-@dataclass
-class ConfigOptions:
-    """What is evaluated, on what, and how it is scored (with GenerationConfig, LLMOptions and ThorOptions: a
-    configuration)."""
-
-    data: str = opt(os.environ.get("ROBLM_DATA", "results/demo/data"), "output folder of `roblm prepare`")
-    alfred: str = opt(os.environ.get("ROBLM_ALFRED", "../shared/alfred"), "ALFRED json folder or archive")
-    layouts: str = opt(os.environ.get("ROBLM_LAYOUTS", ""), "layouts folder (default: <alfred>/layouts)")
-    object_types: str = opt("", "ai2thor_object_types.csv (default: beside the layouts)")
-    splits: tuple = opt(("valid_seen", "valid_unseen"), "comma-separated splits")
-    planner: str = opt("roblm", planner_help())
-    plans: str = opt("", "--planner file: the plans file (JSONL, Parquet or CSV: split, trial_id, annotation, plan, "
-                     "optionally sample)")
-    planner_args: str = opt("", "a JSON object of settings for a planner class (its cfg.planner_args)")
-    planner_timeout: float = opt(-1.0, "seconds a planner may take for one batch before its samples become error "
-                                 "rows (0: no limit; -1, the default: 600 for planners from outside; roblm's own are "
-                                 "bounded per sample by their own limits: fd by --fd-time-limit, llm by "
-                                 "--request-timeout per attempt, roblm by --max-new-tokens, file and expert look "
-                                 "plans up)")
-    checkpoint: str = opt("", "--planner roblm: checkpoint folder from `roblm train`")
-    ensemble: tuple = opt((), ENSEMBLE_HELP, metavar="CKPT[,CKPT...]")
-    context: str | None = opt(None, "context mode (default: the checkpoint's training setting; none for other "
-                              "planners)", choices=CONTEXT_MODES)
-    symbols: bool = opt(None, "context as 3-letter relation symbols (default: the checkpoint's training setting)")
-    instructions: str | None = opt(None, "goal, steps (the goal and ALFRED's step descriptions) or first (the goal and "
-                                   "the first step's description); default: the "
-                                   "checkpoint's training setting", choices=INSTRUCTIONS)
-    force_context: bool = opt(False, "allow --context/--symbols/--instructions other than the checkpoint's training")
-    select: str = opt("first", "first: a row per generated plan; feasible: per sample the first candidate the "
-                      "simulator can execute step by step (never checking the goal), else the one with most "
-                      "executable steps", choices=SELECTS)
-    candidates: int = opt(0, "with --select feasible: N candidates per sample (sets --num-samples; 0: --num-samples)")
-    greedy_first: bool = opt(False, "with --select feasible: the greedy plan is the first candidate and is executed "
-                             "first; the other N-1 are decoded only for samples where one of its steps fails")
-    replan: int = opt(0, "when a simulated step fails, keep the steps carried out and decode the rest again (greedy, "
-                      "constrained, the failed step banned at its position), at most R times a sample", metavar="R")
-    candidate_cap: int = opt(DEFAULT_CANDIDATE_CAP, "most grounding candidates tried per step")
-    fd_time_limit: float = opt(30.0, "Fast Downward: seconds per problem (translate + search)",
-                               aliases=("--time-limit",))
-    fd_search: str = opt(FD_SEARCH, "Fast Downward: the search configuration", aliases=("--search",))
-    fd_domain: str = opt("", "Fast Downward: ALFRED's PDDL domain (default: <alfred>/pddl or beside it)",
-                         aliases=("--domain",))
-    fd_validate: bool = opt(False, "Fast Downward: check each plan with unified-planning's validator",
-                            aliases=("--validate",))
-    validate_per_type: int = opt(0, "Fast Downward: validate only the first N problems of each task type (0: all)")
-    use_ids: bool = opt(False, "expert: ground with ALFRED's own instance ids")
-    per_trajectory: bool = opt(False, "one sample per trajectory (its plan and first goal), not per annotation")
-    simulate: bool = opt(True, "execute the plans in the simulator (--no-simulate: score the plans only)")
-    simulator: str = opt("symbolic", "simulator backend: symbolic (embedded) or thor (AI2-THOR, needs ai2thor; "
-                         "--thor-* options)", choices=SIMULATORS)
-    reach: str = opt("visible", "what the simulated agent can act on: visible (in the camera's view within 1.5 m, as "
-                     "in AI2-THOR) or location (ALFRED's PDDL: what it went to and what lies there)", choices=REACH_MODES)
-    goal_rules: str = opt("alfred", "which objects a goal's type names: alfred (the leaderboard's judge: the type is "
-                          "a substring of the objectId, a Pencil counts for Pen) or exact (the type itself); rows keep "
-                          "the other rules' verdict in success_other_rules", choices=GOAL_RULES)
-    shard_size: int = opt(64, "samples per shard (one unit of work: a Ray task, a finished file)")
-    max_samples: int = opt(0, "only the first N samples of each split (0: all)")
-    max_plan_steps: int = opt(MAX_PLAN_STEPS, "a plan of more steps is its sample's error row (PlanTooLong), never "
-                              "scored or simulated (ALFRED's longest expert plans have under 100)")
-
-
-@dataclass
-class LoopOptions:
-    """Step-by-step evaluation: an agent acts in roblm's text environment (roblm.env), one action per turn."""
-
-    loop: str = opt("plan", "plan: the planner writes the whole plan, then the simulator runs it; step: an agent "
-                    "(--planner expert, random, llm, or package.module:Class) acts one step at a time, seeing what "
-                    "each action did (docs/agents.md)", choices=LOOPS)
-    dialect: str = opt("roblm", "--loop step: roblm (actions in the plan grammar, GotoLocation(fridge)) or alfworld "
-                       "(ALFWorld's text game: go to fridge 1, take apple 1 from countertop 1; acts at PDDL "
-                       "locations: sets --reach location)", choices=DIALECTS)
-    max_steps: int = opt(50, "--loop step: actions per episode before it is cut off (stop_reason max_steps)")
-    agent_template: str = opt("plain", "--loop step --planner llm: plain (the observations and the model's actions "
-                              "as a chat) or react (the model may write `think: ...` lines, kept in the trace, not "
-                              "carried out), or a text file holding your own instructions (the system message)")
-    agent_turns: int = opt(0, "--loop step --planner llm: the prompt holds the first observation and the last N "
-                           "turns (a model's context is finite); 0: every turn")
-    alfworld_data: str = opt("", "--loop step --dialect alfworld: a folder holding ALFWorld's json_2.1.1/ (what "
-                             "alfworld-download installs, $ALFWORLD_DATA): its game files are the episodes, one row "
-                             "per game, the games ALFWorld's AlfredTWEnv collects; --splits are folders of json_2.1.1/ "
-                             "(valid_seen: ALFWorld's eval_in_distribution, valid_unseen: eval_out_of_distribution); "
-                             "--data and --alfred are not read")
-    alfworld_logic: str = opt("file", "--alfworld-data: each game in its file's own logic (file: what ALFWorld's "
-                              "AlfredTWEnv plays) or in ALFWorld 0.4.2's (0.4.2: `move X to Y`, `help`)",
-                              choices=("file", "0.4.2"))
 
 
 @dataclass
@@ -183,31 +90,27 @@ class JobOptions:
                               f"storage the cluster keeps, or s3://bucket/prefix (gs://...)")
 
 
-# the groups of one configuration, and of a job (a sweep's configurations may set only the first)
+# the groups of one configuration (EvalConfig's option fields, the LLM's and THOR's), and of a job; a sweep's
+# configurations may set only the first
 CONFIG_GROUPS = (("config", ConfigOptions, ""), ("loop", LoopOptions, ""), ("decoding", GenerationConfig, ""),
                  ("llm", LLMOptions, ""), ("thor", ThorOptions, "thor_"))
 JOB_GROUPS = (("ray", RayOptions, ""), ("job", JobOptions, ""))
+NESTED = ("llm", "thor")   # groups nested in the configuration, each built where its planner or simulator is used
 
 
 @dataclass
 class Options:
-    """One evaluation's options, by concern; `config` is the EvalConfig they make, validated before any work."""
+    """One job's options: the run's configuration (validated before any work), Ray's and the job's."""
 
-    config: ConfigOptions = field(default_factory=ConfigOptions)
-    loop: LoopOptions = field(default_factory=LoopOptions)
-    decoding: GenerationConfig = field(default_factory=GenerationConfig)
-    llm: dict = field(default_factory=dict)     # LLMOptions' fields: built (and checked) for --planner llm only
-    thor: dict = field(default_factory=dict)    # ThorOptions' fields: built for --simulator thor only
+    config: EvalConfig
     ray: RayOptions = field(default_factory=RayOptions)
     job: JobOptions = field(default_factory=JobOptions)
-
-    def __post_init__(self):
-        self.eval_config = eval_config(self)
 
     @classmethod
     def from_dict(cls, values: dict, source: str) -> "Options":
         """Options from a flat mapping of option names (a parsed command line, a sweep file's configuration): each
-        value to its group, coerced to its field's type; an unknown name is an error naming it."""
+        value to its group, coerced to its field's type; an unknown name is an error naming it. The LLM's and
+        THOR's groups are kept for `--planner llm` and `--simulator thor` alone."""
         flat = {k.replace("-", "_"): v for k, v in values.items()}
         known = {prefix + f.name for _, c, prefix in CONFIG_GROUPS + JOB_GROUPS for f in option_fields(c)}
         unknown = sorted(set(flat) - known)
@@ -215,18 +118,15 @@ class Options:
             raise OptionError(f"{source}: unknown option(s) {', '.join(unknown)}")
         groups = {}
         for name, cls_, prefix in CONFIG_GROUPS + JOB_GROUPS:
-            mine = {k[len(prefix):]: v for k, v in flat.items() if k.startswith(prefix) and k[len(prefix):] in
-                    {f.name for f in option_fields(cls_)}}
-            if name in ("llm", "thor"):   # built inside EvalConfig, where the planner and simulator are known
-                groups[name] = {k: _typed(cls_, k, v, source) for k, v in mine.items()}
-            else:
-                groups[name] = from_dict(cls_, mine, source)
-        return cls(**groups)
-
-
-def _typed(cls_, name: str, value, source: str):
-    from roblm.options import coerce
-    return coerce(cls_, name, value, source)
+            names = {f.name for f in option_fields(cls_)}
+            groups[name] = {k[len(prefix):]: coerce(cls_, k[len(prefix):], v, source) for k, v in flat.items()
+                            if k.startswith(prefix) and k[len(prefix):] in names}
+        config = groups["config"] | groups["loop"] | groups["decoding"]
+        used = {"llm": config.get("planner", "roblm") == "llm", "thor": config.get("simulator") == "thor"}
+        nested = {g: groups[g] if used[g] else {} for g in NESTED}
+        # the job's and Ray's options first: their checks are quick, the configuration's read files and import planners
+        ray, job = from_dict(RayOptions, groups["ray"], source), from_dict(JobOptions, groups["job"], source)
+        return cls(EvalConfig(**config, **nested), ray, job)
 
 
 def submitted_job_dir() -> str | None:
@@ -241,57 +141,6 @@ def submitted_job_dir() -> str | None:
     return os.getcwd() if working_dir else None
 
 
-def planner_args(text: str) -> dict:
-    """--planner-args: a JSON object."""
-    if not text:
-        return {}
-    try:
-        d = json.loads(text)
-    except ValueError as e:
-        raise OptionError(f"--planner-args {text!r}: not JSON ({e})") from e
-    if not isinstance(d, dict):
-        raise OptionError(f"--planner-args {text!r}: a JSON object is expected")
-    return d
-
-
-def eval_config(o: Options) -> EvalConfig:
-    """The configuration the options make: the checkpoint's training context unless given (a mismatch is an error
-    unless forced), paths resolved, the planner's and simulator's settings as their dataclasses."""
-    c, d, lp = o.config, o.decoding, o.loop
-    llm = o.llm if c.planner == "llm" else {}
-    checkpoint = absolute(c.checkpoint, "--checkpoint") if c.checkpoint and c.planner == "roblm" else c.checkpoint
-    trained = checkpoint if c.planner == "roblm" else llm_checkpoint(c.planner, llm)
-    if c.planner == "roblm" and not (checkpoint and storage.is_file(storage.join(checkpoint, "model.safetensors"))):
-        raise OptionError("--planner roblm needs --checkpoint, a folder from roblm train with model.safetensors"
-                          + (f" ({checkpoint} holds none)" if checkpoint else ""))
-    if trained:
-        context, symbols, instructions = resolve_context(trained, c.context or None, c.symbols, c.force_context,
-                                                         c.instructions or None)
-    else:
-        context, symbols = c.context or "none", bool(c.symbols)
-        instructions = c.instructions or "goal"
-    # the scenes' folders where they are read (simulation, fd, ids, per trajectory), else where they exist
-    scenes = c.simulate or c.planner == "fd" or c.use_ids or c.per_trajectory or not c.data
-    alfred = c.alfred if c.alfred and (scenes or os.path.exists(c.alfred)) else None
-    layouts = c.layouts or (os.path.join(alfred, "layouts") if alfred else "")
-    return EvalConfig(
-        data=c.data or None, alfred=alfred, layouts=layouts if scenes or os.path.exists(layouts) else None,
-        object_types=c.object_types, planner=c.planner, planner_args=planner_args(c.planner_args),
-        planner_timeout=None if c.planner_timeout == -1 else c.planner_timeout, plans=c.plans or None,
-        llm=llm, checkpoint=checkpoint or None, ensemble=tuple(c.ensemble), splits=tuple(c.splits),
-        context=context, symbols=symbols, instructions=instructions, decoding=d.decoding,
-        num_samples=c.candidates or d.num_samples, top_k=d.top_k, top_p=d.top_p, num_beams=d.num_beams,
-        batch_size=d.batch_size, max_new_tokens=d.max_new_tokens, constrained=d.constrained, decoder=d.decoder,
-        select=c.select, greedy_first=c.greedy_first, candidate_cap=c.candidate_cap, replan=c.replan,
-        fd_time_limit=c.fd_time_limit, fd_search=c.fd_search, fd_domain=c.fd_domain or None,
-        validate=c.fd_validate, validate_per_type=c.validate_per_type or None, use_ids=c.use_ids,
-        per_trajectory=c.per_trajectory, simulate=c.simulate, seed=d.seed, simulator=c.simulator, reach=c.reach,
-        goal_rules=c.goal_rules, thor=o.thor if c.simulator == "thor" else {}, shard_size=c.shard_size,
-        max_samples=c.max_samples or None, max_plan_steps=c.max_plan_steps, loop=lp.loop, dialect=lp.dialect, max_steps=lp.max_steps,
-        agent_template=lp.agent_template, agent_turns=lp.agent_turns, alfworld_data=lp.alfworld_data or None,
-        alfworld_logic=lp.alfworld_logic)
-
-
 def add_option_groups(ap, job: bool = True) -> None:
     """Every group's fields as options of `ap`, with one name, type, default and set of choices everywhere; `job`:
     with the Ray and job groups (jobs/eval.py), else without (roblm evaluate, which runs in its own process)."""
@@ -299,23 +148,10 @@ def add_option_groups(ap, job: bool = True) -> None:
               "ray": "Ray", "job": "the job"}
     for name, cls_, prefix in CONFIG_GROUPS + (JOB_GROUPS if job else ()):
         add_options(ap if titles[name] is None else ap.add_argument_group(titles[name]), cls_, prefix=prefix)
-    ap.add_argument("--no-progress", action="store_true", help="no progress bar (or log lines)")
+    add_progress_flag(ap)
 
 
 def parse(values: dict, source: str) -> Options:
-    """Options from a parsed command line (argparse's namespace as a mapping), each group's fields picked."""
-    groups = {}
-    for name, cls_, prefix in CONFIG_GROUPS + JOB_GROUPS:
-        got = pick(cls_, values, prefix=prefix)
-        groups[name] = got if name in ("llm", "thor") else cls_(**got)
-    return Options(**groups)
-
-
-def flat_values(o: Options) -> dict:
-    """Options as the flat mapping of option names a sweep's configurations are merged over."""
-    out = {}
-    for name, cls_, prefix in CONFIG_GROUPS + JOB_GROUPS:
-        group = getattr(o, name)
-        got = group if isinstance(group, dict) else asdict(group)
-        out |= {prefix + f.name: got[f.name] for f in option_fields(cls_) if f.name in got}
-    return out
+    """Options from a parsed command line (argparse's namespace as a mapping): its options' values, as a sweep's."""
+    known = {prefix + f.name for _, c, prefix in CONFIG_GROUPS + JOB_GROUPS for f in option_fields(c)}
+    return Options.from_dict({k: v for k, v in values.items() if k in known}, source)

@@ -3,28 +3,17 @@ one; Fast Downward with its time limit) and a pool of simulator actors; shards g
 from __future__ import annotations
 
 import json
-import logging
 import time
 from collections import defaultdict
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 
 from roblm.eval.config import EvalConfig
 from roblm.eval.options import RayOptions
 from roblm.errors import UserError
-from roblm.eval.rows import base_row, error_fields
-from roblm.eval.run import RunInfo, finish_run, prepare_run, process_shard, shard_path, write_shard
+from roblm.eval.execute import RunEntry, execute  # noqa: F401  (roblm.eval.ray_runner.RunEntry)
+from roblm.eval.run import RunInfo, process_shard
 from roblm.eval.workers import Routed, SweepWorker, inline
 
-log = logging.getLogger("roblm.scheduler")
-
-
-@dataclass
-class RunEntry:
-    """One configuration a job runs: its config, its run id, and the options it sets beyond a sweep's base."""
-
-    cfg: EvalConfig
-    run_id: str
-    varies: dict = field(default_factory=dict)
 
 
 def _ray_shard(rows: list[dict], cfg: EvalConfig, planner, sim) -> list[dict]:
@@ -220,93 +209,84 @@ def _actors(entries: list[RunEntry], plan: RayOptions, name: str, commit: str | 
 def schedule(entries: list[RunEntry], out, resume: bool = False, plan: RayOptions | None = None,
              name: str | None = None, progress: bool = True, commit: str | None = None, retry: bool = False,
              timings: dict | None = None) -> list[RunInfo]:
-    """The one scheduler: every configuration's shards on one set of actors (a job is a sweep of one). The least
-    loaded actors take the next shard, configuration after configuration; a shard whose retries are spent becomes
-    error rows; each run is timed and finished (metrics, summary) as its last shard is written. `timings`: phases
-    the caller measured before (ray.init)."""
+    """Every configuration's shards on one set of actors (a job is a sweep of one), through the one executor: the
+    least loaded actors take the next shard, configuration after configuration; a shard whose retries are spent
+    becomes error rows. `timings`: phases the caller measured before (ray.init)."""
     import ray
-    from roblm.progress import progress as bar_for
     plan, name = plan or RayOptions(), name or entries[0].run_id
-    t0, created = time.perf_counter(), time.time()
-    # Actors start first: they import and load (the model, the trajectories) while this process cuts the shards.
-    sims, pools, prepared, reused, asked = _actors(entries, plan, name, commit)
-    actors = sims + [a for p in pools.values() for a in p]
-    # One in-flight rule: 4 shards per actor of the largest pool. Queued calls keep both pools fed when a shard goes
-    # back and forth between them, or consecutive shards load them unequally (a sweep's configurations).
-    limit = plan.max_in_flight or 4 * max(len(sims), *(len(p) for p in pools.values()), 1)
+    # Actors start first: they import and load (the model, the trajectories) while the executor cuts the shards.
+    workers = RayWorkers(entries, plan, name, commit)
     try:
-        infos = {e.run_id: prepare_run(e.cfg, out, e.run_id, resume, commit, retry=retry) for e in entries}
-        t_cut = time.perf_counter() - t0
-        ray.get(prepared, timeout=plan.actor_start_timeout)
-        starts = actors_ready(actors, limit, plan.actor_start_timeout)
+        return execute(entries, out, workers, resume, retry, progress, name, commit, timings)
     except (ray.exceptions.RayActorError, ray.exceptions.GetTimeoutError) as e:
-        err = not_started(e, actors, plan, asked)
+        err = not_started(e, workers.actors, plan, workers.asked)
         if err is None:
             raise
         raise err from e
-    except BaseException:   # a run folder that refuses this run: no actor outlives it (kept ones exit when idle)
-        release_kept(actors) if plan.keep_actors else _kill(actors)
-        raise
-    t1 = time.perf_counter()
-    shared = {**(timings or {}), "actors_s": round(t1 - t0, 2), "cut_s": round(t_cut, 2),
-              "actor_wait_s": round(max(0.0, max(r["started"] for r in starts) - created), 2),
-              "actor_init_s": round(max(r["init_s"] for r in starts), 2),
-              **({"sweep": name} if len(entries) > 1 else {}),
-              **({"kept_actors": len(actors), "reused_actors": reused} if plan.keep_actors else {})}
-    cfgs = {e.run_id: e.cfg for e in entries}
-    # Shard tasks only orchestrate (they wait on actors), so they hold no CPU.
-    task = ray.remote(_ray_shard).options(num_cpus=0, max_retries=plan.retries, retry_exceptions=False)
-    # configuration after configuration, each run's rows read as its shards are submitted, let go once written
-    todo = ((e.run_id, shard, rows) for e in entries for shard, rows in infos[e.run_id].shards)
-    pending = next(todo, None)
-    left = {e.run_id: len(infos[e.run_id].shards) for e in entries}
-    begun, first, running = {}, {}, {}
+    finally:   # kept actors exit when idle; the others end with the job, also when a run folder refused it
+        workers.close()
 
-    def finish(rid: str) -> None:
-        # the actors' peak memory once nothing is queued on them (asking earlier would stall the other runs' shards)
-        memory = peak_memory(actors) if pending is None and not running else {}
-        infos[rid].timings = shared | {"shards_s": round(time.perf_counter() - begun.get(rid, time.perf_counter()), 2),
-                                       "first_shard_s": first.get(rid), **memory}
-        finish_run(infos[rid], cfgs[rid])
-        log.info("%s: %d rows, written to %s", rid, infos[rid].summary["rows"], infos[rid].out)
 
-    for rid in [r for r, n in left.items() if n == 0]:   # resumed and already complete
-        finish(rid)
-    load = {id(a): 0 for a in actors}   # shards in flight per actor
-    desc = f"shards ({name})" if len(entries) == 1 else f"sweep {name} ({len(entries)} runs)"
-    bar = bar_for(total=sum(left.values()), desc=desc, enabled=progress)
-    while pending is not None or running:
-        while pending is not None and len(running) < limit:
-            (rid, shard, rows), pending = pending, next(todo, None)
-            pool = pools.get(planner_group(cfgs[rid]), [])
-            # the least loaded actors take the next shard (not actor k mod n): a slow actor holds no one back
-            p = min(pool, key=lambda a: load[id(a)]) if pool else None
-            m = min(sims, key=lambda a: load[id(a)])
-            ref = task.remote(rows, cfgs[rid], Routed(p, rid) if p is not None else None, Routed(m, rid))
-            running[ref] = (rid, shard, rows, p, m)
-            begun.setdefault(rid, time.perf_counter())
-            for a in (p, m):
-                if a is not None:
-                    load[id(a)] += 1
-        ready, _ = ray.wait(list(running), num_returns=1)
-        for ref in ready:
-            rid, shard, rows, p, m = running.pop(ref)
-            for a in (p, m):
-                if a is not None:
-                    load[id(a)] -= 1
-            try:
-                result = ray.get(ref)
-            except Exception as e:   # retries spent: the shard's samples become error rows, none is lost
-                result = [base_row(r, 0, cfgs[rid]) | error_fields(e, with_traceback=False) for r in rows]
-            write_shard(shard_path(infos[rid], shard), result, infos[rid], cfgs[rid])
-            first.setdefault(rid, round(time.perf_counter() - t0, 2))
-            bar.update(1)
-            left[rid] -= 1
-            if left[rid] == 0:
-                finish(rid)
-    bar.close()
-    release_kept(actors) if plan.keep_actors else _kill(actors)
-    return [infos[e.run_id] for e in entries]
+class RayWorkers:
+    """The executor's workers on Ray: a pool of simulator actors and a pool of planner actors per planner; a shard
+    is a task (it holds no CPU: it only waits on actors) that calls the least loaded ones. A lost actor restarts
+    and a lost task is retried (`RayOptions.retries`); then the shard's samples are error rows."""
+
+    lost = (Exception,)
+
+    def __init__(self, entries: list[RunEntry], plan: RayOptions, name: str, commit: str | None):
+        import ray
+        self.plan, self.t0, self.created = plan, time.perf_counter(), time.time()
+        self.sims, self.pools, self.prepared, self.reused, self.asked = _actors(entries, plan, name, commit)
+        self.actors = self.sims + [a for p in self.pools.values() for a in p]
+        # One in-flight rule: 4 shards per actor of the largest pool. Queued calls keep both pools fed when a shard
+        # goes back and forth between them, or consecutive shards load them unequally (a sweep's configurations).
+        self.limit = plan.max_in_flight or 4 * max(len(self.sims), *(len(p) for p in self.pools.values()), 1)
+        self.task = ray.remote(_ray_shard).options(num_cpus=0, max_retries=plan.retries, retry_exceptions=False)
+        self.load = {id(a): 0 for a in self.actors}   # shards in flight per actor
+        self.where: dict = {}
+        self.extra = {**({"sweep": name} if len(entries) > 1 else {}),
+                      **({"kept_actors": len(self.actors)} if plan.keep_actors else {})}
+
+    def world(self, cfg: EvalConfig):
+        return None   # the simulator actors load their own
+
+    def started(self, cut_s: float) -> dict:
+        """Once every actor is ready: how long they and the shards' cut took."""
+        import ray
+        ray.get(self.prepared, timeout=self.plan.actor_start_timeout)
+        starts = actors_ready(self.actors, self.limit, self.plan.actor_start_timeout)
+        return {"actors_s": round(time.perf_counter() - self.t0, 2), "cut_s": round(cut_s, 2),
+                "actor_wait_s": round(max(0.0, max(r["started"] for r in starts) - self.created), 2),
+                "actor_init_s": round(max(r["init_s"] for r in starts), 2), **self.extra,
+                **({"reused_actors": self.reused} if self.plan.keep_actors else {})}
+
+    def submit(self, run_id: str, cfg: EvalConfig, rows: list[dict]):
+        pool = self.pools.get(planner_group(cfg), [])
+        # the least loaded actors take the next shard (not actor k mod n): a slow actor holds no one back
+        p = min(pool, key=lambda a: self.load[id(a)]) if pool else None
+        m = min(self.sims, key=lambda a: self.load[id(a)])
+        ref = self.task.remote(rows, cfg, Routed(p, run_id) if p is not None else None, Routed(m, run_id))
+        self.where[ref] = [a for a in (p, m) if a is not None]
+        for a in self.where[ref]:
+            self.load[id(a)] += 1
+        return ref
+
+    def ready(self, handles: list) -> list:
+        import ray
+        return ray.wait(handles, num_returns=1)[0]
+
+    def result(self, ref) -> list[dict]:
+        import ray
+        for a in self.where.pop(ref):
+            self.load[id(a)] -= 1
+        return ray.get(ref)
+
+    def memory(self) -> dict:
+        return peak_memory(self.actors)
+
+    def close(self) -> None:
+        release_kept(self.actors) if self.plan.keep_actors else _kill(self.actors)
 
 
 def run_ray(cfg: EvalConfig, out, run_id: str | None = None, resume: bool = False, plan: RayOptions | None = None,

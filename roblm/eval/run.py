@@ -1,11 +1,11 @@
-"""The evaluation core: planner → score → simulate → row, per shard of samples, into one run folder. Every command
-(`roblm evaluate`, `simulate`, `baseline`, `jobs/eval.py`) runs this; Ray (roblm.eval.ray_runner) only spreads it."""
+"""The evaluation core: planner → score → simulate → row, per shard of samples, into one run folder (its
+preparation, a shard's work, its file, the run's finish). Every command runs it through the one executor
+(roblm.eval.execute), here or on Ray (roblm.eval.ray_runner)."""
 from __future__ import annotations
 
 import json
 import time
 from collections import Counter
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from itertools import islice
@@ -23,8 +23,7 @@ from roblm.eval.replan import replan
 from roblm.eval.rows import base_row, error_fields, sample_table, write_atomic
 from roblm.sim.failures import row_class
 from roblm.eval.summary import action_counts, aggregate, run_values, scored, summarize, summary_rows
-from roblm.eval.workers import (PlannerWorker, SimulationWorker, inline, kind_class, needs_world, peak_rss_mb,
-                                world_for)
+from roblm.eval.workers import kind_class, needs_world, peak_rss_mb, world_for
 from roblm.planners import is_external, planner_class
 
 
@@ -60,9 +59,9 @@ def plan_shards(cfg: EvalConfig, world: World | None = None) -> list[tuple[str, 
                 for split, rows in samples.items() for k in range(0, len(rows), cfg.shard_size)]
     if cfg.per_trajectory and world is None:
         world = world_for(cfg)
-    samples = load_samples(cfg.data, cfg.splits, cfg.max_samples, world if cfg.per_trajectory else None,
+    samples = load_samples(cfg.data, cfg.splits, cfg.max_samples or None, world if cfg.per_trajectory else None,
                            sample_contexts(cfg))
-    if cfg.validate and cfg.validate_per_type is not None:
+    if cfg.fd_validate and cfg.validate_per_type:
         # the (slow) validator checks the first N of each task type in load order: deterministic, every type
         seen: Counter = Counter()
         for s in cfg.splits:
@@ -79,7 +78,7 @@ def plan_shards(cfg: EvalConfig, world: World | None = None) -> list[tuple[str, 
 def _streamed(cfg: EvalConfig) -> bool:
     """Shards read from the prepared data one at a time (not per trajectory, nor the validator's first N per type,
     which need every sample first)."""
-    return bool(cfg.data) and not cfg.per_trajectory and not (cfg.validate and cfg.validate_per_type is not None)
+    return bool(cfg.data) and not cfg.per_trajectory and not (cfg.fd_validate and cfg.validate_per_type)
 
 
 def _split_file(cfg: EvalConfig, split: str):
@@ -283,42 +282,3 @@ def finish_run(info: RunInfo, cfg: EvalConfig) -> dict:
     storage.write_bytes(runs, before + (json.dumps(prov, default=str) + "\n").encode())
     info.summary = summary
     return summary
-
-
-_LOCAL: dict = {}
-
-
-def _fork_shard(rows):
-    return process_shard(rows, _LOCAL["cfg"], _LOCAL["planner"], _LOCAL["sim"])
-
-
-def run_local(cfg: EvalConfig, out: str | Path, run_id: str | None = None, resume: bool = False, workers: int = 1,
-              progress: bool = False, retry: bool = False) -> RunInfo:
-    """The core in this process (no Ray); `workers` > 1 forks processes that share the loaded trajectories and
-    scenes (not for the RobLM planner: its model runs on threads)."""
-    from roblm.progress import progress as bar_for
-    t0 = time.perf_counter()
-    world = world_for(cfg) if cfg.simulate or needs_world(cfg) or cfg.per_trajectory else None
-    info = prepare_run(cfg, out, run_id, resume, world=world, retry=retry)
-    sim = SimulationWorker(cfg, world)
-    planner = None if inline(cfg) else PlannerWorker(cfg, world=world)
-    t1 = time.perf_counter()
-    bar = bar_for(total=len(info.shards), desc=f"{cfg.planner} shards", enabled=progress)
-    if workers > 1 and cfg.planner != "roblm" and len(info.shards) > 1:
-        import multiprocessing as mp
-        _LOCAL.update(cfg=cfg, planner=planner, sim=sim)   # inherited by the forked workers, not pickled
-        shards = list(info.shards)
-        with ProcessPoolExecutor(workers, mp_context=mp.get_context("fork")) as pool:
-            for (name, _), rows in zip(shards, pool.map(_fork_shard, [r for _, r in shards])):
-                write_shard(shard_path(info, name), rows, info, cfg)
-                bar.update(1)
-        _LOCAL.clear()
-    else:
-        for name, rows in info.shards:
-            write_shard(shard_path(info, name), process_shard(rows, cfg, planner, sim), info, cfg)
-            bar.update(1)
-    bar.close()
-    info.timings = {"load_s": round(t1 - t0, 2), "shards_s": round(time.perf_counter() - t1, 2),
-                    "peak_rss_mb": {"driver": peak_rss_mb()}}
-    finish_run(info, cfg)
-    return info

@@ -39,7 +39,7 @@ def sweep_entries(path: str, command_line: dict) -> tuple[str, list, list]:
     import yaml
 
     from roblm.eval.options import JOB_GROUPS, Options
-    from roblm.eval.ray_runner import RunEntry
+    from roblm.eval.execute import RunEntry
     from roblm.options import option_fields
     try:
         doc = yaml.safe_load(Path(path).read_text())
@@ -61,7 +61,7 @@ def sweep_entries(path: str, command_line: dict) -> tuple[str, list, list]:
             raise UserError(e if str(e).startswith("--sweep") else f"--sweep {path}: configuration {i} ({what}): "
                             f"{e}") from None
         options.append(o)
-        entries.append(RunEntry(o.eval_config, o.job.run_id or f"{o.eval_config.planner}-{o.eval_config.hash()}",
+        entries.append(RunEntry(o.config, o.job.run_id or f"{o.config.planner}-{o.config.hash()}",
                                 dict(raw)))
     check_entries(entries, path)
     return name, options, entries
@@ -75,12 +75,6 @@ def check_entries(entries: list, source: str) -> None:
             raise UserError(f"--sweep {source}: configurations {seen[e.run_id]} and {i} are the same run "
                             f"({e.run_id}): the same settings, or the same --run-id")
         seen[e.run_id] = i
-
-
-def run_sweep_local(entries: list, out, resume: bool, progress: bool, retry: bool = False) -> list:
-    """Each configuration in this process, one after the other (no Ray)."""
-    from roblm.eval.run import run_local
-    return [run_local(e.cfg, out, e.run_id, resume, progress=progress, retry=retry) for e in entries]
 
 
 def write_index(sweep_dir, name: str, entries: list, infos: list, seconds: float) -> dict:

@@ -19,6 +19,9 @@ from roblm.sim.reach import REACH_MODES, check_mode
 from roblm.alfred.scene import Scene
 from roblm.sim.symbolic import SymbolicSimulator
 from roblm.dataset.plan import parse_plan
+from roblm.dataset.options import SampleOptions
+from roblm.options import add_options
+from roblm.sim.options import SimOptions
 
 STATE_CHANGES = ("HeatObject", "CoolObject", "CleanObject", "SliceObject", "ToggleObject")
 
@@ -418,20 +421,17 @@ def run(opts: CheckOptions) -> dict:
 def register_cli(sub, common, locations) -> None:
     p = sub.add_parser("check-simulator", help="execute seeded corruptions of the expert plans; print success rates")
     common(p)
-    p.set_defaults(splits="valid_seen,valid_unseen")
-    p.add_argument("--data", default=None, help="prepared data folder (its trajectories and scene evidence)")
-    p.add_argument("--reach", default="visible", choices=REACH_MODES,
-                   help="visible: THOR's camera view within 1.5 m; location: ALFRED's PDDL locations")
+    # the prepared folder's trajectories and scene evidence (default: none, ALFRED's files read here)
+    add_options(p, SampleOptions, only=("data",), defaults={"data": None})
+    add_options(p, SimOptions, only=("reach", "goal_rules"))
     p.add_argument("--seed", type=int, default=0, help="seed of the corruptions")
-    p.add_argument("--goal-rules", default="alfred", choices=GOAL_RULES,
-                   help="which objects a goal's type names: alfred (the leaderboard's substring test) or exact")
     p.add_argument("--plans-out", default=None, metavar="FILE.jsonl",
                    help="also write every corrupted plan as a plans file for --planner file (one row per annotation and "
                         "corruption; columns corruption and expected_class name them)")
 
     def main(args) -> int:
         alfred, layouts = locations(args)
-        s = run(CheckOptions(alfred, layouts, args.data, args.object_types, tuple(args.splits.split(",")), args.reach,
+        s = run(CheckOptions(alfred, layouts, args.data, args.object_types, tuple(args.splits), args.reach,
                              args.seed, args.summary_json, not args.no_progress, args.plans_out, args.goal_rules))
         print(render(s))
         print(json.dumps({"bounds": s["bounds"], "class_targets": s["class_targets"], "seconds": s["seconds"]}, indent=2))

@@ -215,3 +215,34 @@ def test_a_broken_game_file_is_named(root, tmp_path, damage, says):
     with pytest.raises(GameFileError) as e:
         load(bad)
     assert str(bad) in str(e.value) and says in str(e.value)
+
+
+def test_the_planner_expert_is_alfworlds_and_replans(root):
+    """DAgger's training env (`general.training_method: dagger`, `env.expert_type: planner`) gives
+    `extra.expert_plan`, batched as ALFWorld batches it: at the start, ALFWorld's own planner's plan (its recorded
+    walkthrough: optimal, ties broken alike); after a step off the plan, a new plan from there, which wins; an
+    inadmissible command keeps the plan. ALFWorld's handcoded expert is refused, naming why."""
+    doc = json.loads((DATA / "collect.json").read_text())
+    config = json.loads(json.dumps(doc["config"]).replace(doc["data_root"], str(root)))
+    walkthrough = {g["game"]: g["walkthrough"] for g in read_transcripts(DATA / "file.json.xz")["games"]}
+    config["general"]["training_method"] = "dagger"
+    config["env"]["expert_type"] = "handcoded"
+    with pytest.raises(ValueError, match="handcoded expert .* not reproduced"):
+        environment.AlfredTWEnv(config, train_eval="train").init_env(1)
+    config["env"]["expert_type"] = "planner"
+    config["dataset"]["num_train_games"] = 3
+    env = environment.AlfredTWEnv(config, train_eval="train").init_env(batch_size=3)
+    obs, infos = env.reset()
+    plans = infos["extra.expert_plan"]
+    games = [str(Path(g).relative_to(root)) for g in infos["extra.gamefile"]]
+    assert sum(p == walkthrough[g] for p, g in zip(plans, games)) >= 2 and all(plans)
+    detour = [next(c for c in a if c != p[0] and c.startswith("go to")) for a, p in
+              zip(infos["admissible_commands"], plans)]
+    _, _, _, infos = env.step(["jump"] * 3)   # admitted nowhere: nothing changes, nor does the plan
+    assert infos["extra.expert_plan"] == plans
+    _, _, _, infos = env.step(detour)
+    for _ in range(40):
+        if all(infos["won"]):
+            break
+        _, _, dones, infos = env.step([p[0] if p else "look" for p in infos["extra.expert_plan"]])
+    assert all(infos["won"]) and infos["extra.expert_plan"] == [[], [], []]

@@ -11,7 +11,8 @@ import pytest
 
 from roblm.cli import main
 from roblm.eval.config import EvalConfig
-from roblm.eval.run import plan_shards, run_local
+from roblm.eval.execute import run_local
+from roblm.eval.run import plan_shards
 from roblm.eval.summary import read_samples
 from tests.conftest import LAYOUTS, SAMPLE
 
@@ -114,7 +115,7 @@ def test_baseline_on_the_sample(tmp_path):
 
 def test_validation_subset_is_per_task_type(trajectories):
     cfg = EvalConfig(data=None, alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="fd", per_trajectory=True,
-                     splits=("train", "valid_seen", "valid_unseen"), validate=True, validate_per_type=1)
+                     splits=("train", "valid_seen", "valid_unseen"), fd_validate=True, validate_per_type=1)
     rows = [r for _, shard in plan_shards(cfg) for r in shard]
     picked = [r["task_type"] for r in rows if r["validate"]]
     assert sorted(picked) == sorted({t.task_type for t in trajectories})

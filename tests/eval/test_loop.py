@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from roblm.eval.config import EvalConfig, OptionError
-from roblm.eval.run import run_local
+from roblm.eval.execute import run_local
 from tests.conftest import LAYOUTS, SAMPLE
 
 KEY = ["split", "trial_id", "annotation", "sample"]
@@ -250,7 +250,7 @@ def test_alfworld_game_files_one_row_per_game(alfworld_tree, planner, tmp_path):
     `won`; the expert (Fast Downward on the game's own PDDL) wins every game, the broken file is an error row
     naming it; count in = count out."""
     root, broken = alfworld_tree
-    cfg = EvalConfig(None, None, None, planner=planner, loop="step", dialect="alfworld", alfworld_data=str(root),
+    cfg = EvalConfig(data=None, alfred=None, layouts=None, planner=planner, loop="step", dialect="alfworld", alfworld_data=str(root),
                      splits=("valid_seen", "valid_unseen"), shard_size=2, max_steps=30)
     rows = rows_of(run_local(cfg, tmp_path, planner))
     assert rows.groupby("split").size().to_dict() == {"valid_seen": 4, "valid_unseen": 3}
@@ -267,6 +267,6 @@ def test_alfworld_game_files_one_row_per_game(alfworld_tree, planner, tmp_path):
 def test_alfworld_data_options_are_checked_before_any_work(alfworld_tree, tmp_path):
     root, _ = alfworld_tree
     with pytest.raises(OptionError, match="--loop step --dialect alfworld"):
-        EvalConfig(None, None, None, planner="expert", loop="step", dialect="roblm", alfworld_data=str(root), splits=("valid_seen",))
+        EvalConfig(data=None, alfred=None, layouts=None, planner="expert", loop="step", dialect="roblm", alfworld_data=str(root), splits=("valid_seen",))
     with pytest.raises(OptionError, match="nosuch.*valid_seen, valid_unseen"):
-        EvalConfig(None, None, None, planner="expert", loop="step", dialect="alfworld", alfworld_data=str(root), splits=("nosuch",))
+        EvalConfig(data=None, alfred=None, layouts=None, planner="expert", loop="step", dialect="alfworld", alfworld_data=str(root), splits=("nosuch",))

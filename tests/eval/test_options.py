@@ -57,7 +57,7 @@ def test_a_sweep_configuration_is_read_through_the_dataclasses_with_their_types(
     o = Options.from_dict(_base(prepared_sample) | {"splits": ["valid_seen"], "top-p": 0.5, "num_samples": 3.0,
                                                     "decoding": "sample", "max_samples": "4", "simulate": False,
                                                     "thor_controller": "standin", "planner_actors": 2}, "sweep.yaml")
-    c = o.eval_config
+    c = o.config
     assert c.splits == ("valid_seen",) and c.top_p == 0.5 and c.max_samples == 4 and not c.simulate
     assert c.num_samples == 3 and isinstance(c.num_samples, int) and o.ray.planner_actors == 2
     assert c.thor is None   # --thor-* are read, and used only with --simulator thor
@@ -126,10 +126,15 @@ def _calls(path: Path, name: str) -> list[str]:
     return out
 
 
-def test_one_scheduler_and_a_thin_job():
+def test_one_executor_and_a_thin_job():
+    """Shards are driven in one place (roblm.eval.execute.ShardLoop: it alone writes a shard and finishes a run),
+    here or on Ray (RayWorkers.ready alone waits on Ray)."""
     files = list((ROOT / "roblm").rglob("*.py")) + list((ROOT / "jobs").glob("*.py"))
-    waits = {str(f.relative_to(ROOT)): _calls(f, "ray.wait") for f in files}
-    assert {f: c for f, c in waits.items() if c} == {"roblm/eval/ray_runner.py": ["schedule"]}
+    for call, where in (("ray.wait", {"roblm/eval/ray_runner.py": ["ready"]}),
+                        ("write_shard", {"roblm/eval/execute.py": ["collect"]}),
+                        ("finish_run", {"roblm/eval/execute.py": ["finish"]})):
+        calls = {str(f.relative_to(ROOT)): _calls(f, call) for f in files}
+        assert {f: c for f, c in calls.items() if c} == where
     assert len((ROOT / "jobs" / "eval.py").read_text().splitlines()) <= 120
 
 
@@ -155,3 +160,21 @@ def test_every_flag_a_command_took_before_the_new_parser_is_still_taken(command)
         ap = sub.choices[command]
     have = {s for a in ap._actions for s in a.option_strings}
     assert not [f for f in BEFORE[command].split() if f not in have]
+
+
+def test_a_run_folders_config_read_back_is_the_same_run(prepared_sample, tmp_path):
+    """config.yaml holds the configuration tree as it ran: read back, it is the same configuration, the same hash."""
+    import yaml
+    from roblm.eval.config import EvalConfig
+    from roblm.eval.run import prepare_run
+    from roblm.eval.runs import read_config
+    o = _job().build_parser().parse_args(["--planner", "expert", "--data", str(prepared_sample), "--alfred",
+                                          str(SAMPLE), "--layouts", str(LAYOUTS), "--splits", "valid_seen",
+                                          "--max-samples", "3", "--planner-args", '{"k": 1}', "--candidate-cap", "7"])
+    from roblm.eval.options import parse
+    cfg = parse(vars(o), "test").config
+    info = prepare_run(cfg, tmp_path, "r", resume=False)
+    back = EvalConfig(**read_config(str(info.out)))
+    assert back == cfg and back.hash() == cfg.hash() == info.config_hash
+    assert back.planner_args == {"k": 1} and back.candidate_cap == 7 and back.max_samples == 3
+    assert yaml.safe_load((tmp_path / "r" / "config.yaml").read_text())["config"]["candidate_cap"] == 7

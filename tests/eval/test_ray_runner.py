@@ -16,7 +16,8 @@ import pandas as pd
 import pytest
 
 from roblm.eval.config import EvalConfig, git_commit
-from roblm.eval.run import plan_shards, process_shard, run_local
+from roblm.eval.execute import run_local
+from roblm.eval.run import plan_shards, process_shard
 from roblm.eval.workers import PlannerWorker, SimulationWorker
 from tests.conftest import LAYOUTS, SAMPLE
 

@@ -14,7 +14,7 @@ import pandas as pd
 import pytest
 
 from roblm.eval.config import EvalConfig
-from roblm.eval.run import run_local
+from roblm.eval.execute import run_local
 from roblm.sim.check_simulator import check
 from tests.conftest import LAYOUTS, SAMPLE
 

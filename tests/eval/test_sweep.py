@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from roblm.eval.run import run_local
+from roblm.eval.execute import run_local
 from tests.conftest import LAYOUTS, SAMPLE
 from tests.eval.test_ray_runner import cfg_for, rows_of, stable
 

@@ -10,7 +10,8 @@ import pandas as pd
 import pytest
 
 from roblm.eval.config import EvalConfig, OptionError
-from roblm.eval.run import plan_shards, run_local
+from roblm.eval.execute import run_local
+from roblm.eval.run import plan_shards
 from tests.conftest import LAYOUTS, SAMPLE
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -213,7 +214,7 @@ def test_the_planners_source_and_settings_are_in_the_hash(on_path, prepared_samp
     assert cfg_for(prepared_sample, "myplanners.planners:Echo").planner_timeout == 600.0
     assert cfg_for(prepared_sample, "expert").planner_timeout == 0.0
     with pytest.raises(OptionError, match="--planner-timeout"):
-        cfg_for(prepared_sample, "myplanners.planners:Echo", planner_timeout=-1.0)
+        cfg_for(prepared_sample, "myplanners.planners:Echo", planner_timeout=-5.0)
 
 
 def test_a_planner_actor_reads_the_domain_words_at_start_up_not_in_its_first_batch():

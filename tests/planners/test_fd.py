@@ -107,7 +107,7 @@ def test_failures_are_results_not_exceptions(builder, plate_traj):
 def test_distributed_fd_rows_simulate_with_fd_instances(prepared_sample, tmp_path):
     import pandas as pd
     from roblm.eval.config import EvalConfig
-    from roblm.eval.run import run_local
+    from roblm.eval.execute import run_local
     cfg = EvalConfig(data=str(prepared_sample), alfred=str(SAMPLE), layouts=str(LAYOUTS), planner="fd",
                      splits=("valid_seen",), shard_size=16)
     info = run_local(cfg, tmp_path, "fd")

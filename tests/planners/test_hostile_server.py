@@ -17,7 +17,7 @@ import pandas as pd
 import pytest
 
 from roblm.eval.config import EvalConfig
-from roblm.eval.run import run_local
+from roblm.eval.execute import run_local
 from tests.conftest import LAYOUTS, SAMPLE
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -14,7 +14,7 @@ import pandas as pd
 import pytest
 
 from roblm.eval.config import EvalConfig, OptionError
-from roblm.eval.run import run_local
+from roblm.eval.execute import run_local
 from tests.conftest import LAYOUTS, SAMPLE, TORCH_THREADS
 from roblm.planners.answers import FORMS
 from benchmarks.servers import FaultProxy, Served

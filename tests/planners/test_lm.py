@@ -174,8 +174,8 @@ def test_generate_cli_on_prepared_rows_matches_generate(prepared, checkpoint, tm
     import json
     from roblm.cli import main
     out = tmp_path / "rows.jsonl"
-    assert main(["generate", "--checkpoint", str(checkpoint[0]), "--data", str(prepared), "--max-samples", "3",
-                 "--constrained", "--out", str(out)]) == 0
+    assert main(["generate", "--checkpoint", str(checkpoint[0]), "--data", str(prepared), "--splits", "valid_unseen",
+                 "--max-samples", "3", "--constrained", "--out", str(out)]) == 0
     lines = [json.loads(x) for x in out.read_text().splitlines()]
     rows = pd.read_parquet(prepared / "valid_unseen.parquet").head(3)
     assert [(x["trial_id"], x["annotation"]) for x in lines] == list(zip(rows.trial_id, rows.annotation))

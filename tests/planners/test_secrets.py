@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 
 from roblm.eval.config import EvalConfig
-from roblm.eval.run import run_local
+from roblm.eval.execute import run_local
 from roblm.planners.llm.options import LLMOptions, redact_url
 from tests.conftest import LAYOUTS, SAMPLE
 from benchmarks.servers import free_port

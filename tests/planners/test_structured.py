@@ -13,7 +13,7 @@ from roblm.alfred.trajectories import HIGH_ACTIONS
 from roblm.dataset.plan import ARITY, parse_plan
 from roblm.dataset.samples import scene_words
 from roblm.eval.config import EvalConfig
-from roblm.eval.run import run_local
+from roblm.eval.execute import run_local
 from roblm.planners.llm.structured import plan_ebnf, plan_schema, response_format
 from tests.conftest import LAYOUTS, SAMPLE
 

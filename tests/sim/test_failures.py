@@ -8,7 +8,7 @@ import pandas as pd
 
 from roblm.dataset.plan import Plan, PlanStep
 from roblm.eval.config import EvalConfig
-from roblm.eval.run import run_local
+from roblm.eval.execute import run_local
 from roblm.sim.check_simulator import CLASS_TARGETS, CORRUPTIONS, check
 from roblm.sim.failures import alignment, row_class, step_class, step_diff
 from tests.conftest import LAYOUTS, SAMPLE

@@ -5,7 +5,7 @@ import sys
 import pytest
 
 from roblm.eval.config import EvalConfig
-from roblm.eval.run import run_local
+from roblm.eval.execute import run_local
 from roblm.sim.grounding import Executor
 from roblm.dataset.plan import Plan
 from roblm.sim.symbolic import SymbolicSimulator

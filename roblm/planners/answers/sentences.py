@@ -233,68 +233,93 @@ def read_clause(toks: list[str], vocab: Vocabulary, state: State) -> Read:
         return Read(why="a turn without on or off", skipped=True)
     if action == SKIP:
         return Read(skipped=True, why="done by ALFRED's high-level actions")
-    objs = objects(rest[:purpose - 1] if purpose else rest, vocab, {state.held, state.at})
-    it = lambda n: (state.held if n == "<it>" else state.at if n == "<there>" else n)
-    steps = []
-    if action == GOTO:
-        if verb in ("find", "locate"):   # "find the apple on the counter": the counter is where to go
-            target = first(objs, ("at",), {"<it>", "<there>"}) or first(objs, ("obj",))
-        else:
-            target = first(objs, ("obj", "at", "to")) or first(objs, ("from", "rest"))
-        target = it(target) if target else None
-        if not target:
-            return Read(why="GotoLocation without a place")
-        return Read([(GOTO, (target,))])
-    if action == CARRY:
-        target = first(objs, ("to", "at"), {"<it>"})
-        obj = first(objs, ("obj",))
-        if not target:
-            return Read(why="carry without a place")
-        if obj and obj not in ("<it>", "<there>") and obj != state.held:
-            steps.append((PICK, (obj,)))
-        return Read(steps + [(GOTO, (it(target),))])
-    if action == PICK:
-        obj = first(objs, ("obj",)) or first(objs, ("at",))
-        if obj == "<it>":      # "take it out" of what it holds; else what was just put here; else where it is
-            obj = state.held or (state.last_put[1] if state.last_put and state.last_put[1] == state.at else
-                                 state.at)
-        if not obj or obj == "<there>":
-            return Read(why="PickupObject without its object")
-        place = next((n for r, n in objs if r in ("from", "at") and n not in ("<it>", "<there>", obj) and
-                      n in vocab.known), None)
-        if place and not same_place(place, state.at):
-            steps.append((GOTO, (place,)))
-        steps.append((PICK, (obj,)))
-        to = first(objs, ("to",), {"<it>", "<there>"})
-        if to:                                 # "take the apple to the fridge"
-            steps.append((GOTO, (to,)))
-        return Read(steps)
-    if action == PUT:
-        obj = first(objs, ("obj",))
-        place = first(objs, ("at", "to"), {"<it>"}) or first(objs, ("at", "to"))
-        throw = verb in ("throw", "toss", "discard", "dispose")
-        obj = state.held if obj in (None, "<it>", "<there>") or (obj not in vocab.known and state.held) else obj
-        place = state.at if place in (None, "<it>", "<there>") else place
-        if throw and not first(objs, ("at", "to")):
-            place = vocab.one("garbagecan") or "garbagecan"
-        if not obj or not place:
-            return Read(why="PutObject without its object or place")
-        if purpose is not None:                # "put the plate in the fridge to chill it": cooling, as ALFRED's
-            p = verb_at(rest, purpose)
-            if p and p[0] in (HEAT, COOL, CLEAN):
-                action = p[0]
-                if place != state.at:
-                    steps.append((GOTO, (place,)))
-                return Read(steps + [(action, (obj,))])
-        if not same_place(place, state.at):
-            steps.append((GOTO, (place,)))
-        elif state.at:
-            place = state.at
-        return Read(steps + [(PUT, (obj, place))])
-    # heat, cool, clean, slice, toggle: the appliance or tool named beside the object is not the object
-    implied = {x for w in IMPLIED[action] for x in (w, vocab.one(w))}
-    obj = first(objs, ("obj",), implied) or (first(objs, ("at",), implied) if action == TOGGLE else None)
-    if obj and obj not in vocab.known and obj[0] != "<" and state.held and action in (HEAT, COOL, CLEAN):
+    c = Clause(verb, rest, purpose, objects(rest[:purpose - 1] if purpose else rest, vocab, {state.held, state.at}),
+               vocab, state)
+    return CLAUSE_READERS.get(action, read_operation)(c, action)
+
+
+@dataclass
+class Clause:
+    """A clause being read: its verb, the words after it, where a purpose ("to chill it") starts, the objects it
+    names with their roles, and what is known (the vocabulary, where the agent is and what it holds)."""
+
+    verb: str
+    rest: list[str]
+    purpose: int | None
+    objs: list
+    vocab: Vocabulary
+    state: State
+
+    def it(self, n: str) -> str:
+        return self.state.held if n == "<it>" else self.state.at if n == "<there>" else n
+
+
+def read_goto(c: Clause, _action: str) -> Read:
+    if c.verb in ("find", "locate"):   # "find the apple on the counter": the counter is where to go
+        target = first(c.objs, ("at",), {"<it>", "<there>"}) or first(c.objs, ("obj",))
+    else:
+        target = first(c.objs, ("obj", "at", "to")) or first(c.objs, ("from", "rest"))
+    target = c.it(target) if target else None
+    if not target:
+        return Read(why="GotoLocation without a place")
+    return Read([(GOTO, (target,))])
+
+
+def read_carry(c: Clause, _action: str) -> Read:
+    target, obj = first(c.objs, ("to", "at"), {"<it>"}), first(c.objs, ("obj",))
+    if not target:
+        return Read(why="carry without a place")
+    steps = [(PICK, (obj,))] if obj and obj not in ("<it>", "<there>") and obj != c.state.held else []
+    return Read(steps + [(GOTO, (c.it(target),))])
+
+
+def read_pick(c: Clause, _action: str) -> Read:
+    state, steps = c.state, []
+    obj = first(c.objs, ("obj",)) or first(c.objs, ("at",))
+    if obj == "<it>":      # "take it out" of what it holds; else what was just put here; else where it is
+        obj = state.held or (state.last_put[1] if state.last_put and state.last_put[1] == state.at else state.at)
+    if not obj or obj == "<there>":
+        return Read(why="PickupObject without its object")
+    place = next((n for r, n in c.objs if r in ("from", "at") and n not in ("<it>", "<there>", obj) and
+                  n in c.vocab.known), None)
+    if place and not same_place(place, state.at):
+        steps.append((GOTO, (place,)))
+    steps.append((PICK, (obj,)))
+    to = first(c.objs, ("to",), {"<it>", "<there>"})
+    if to:                                 # "take the apple to the fridge"
+        steps.append((GOTO, (to,)))
+    return Read(steps)
+
+
+def read_put(c: Clause, _action: str) -> Read:
+    state, steps = c.state, []
+    obj = first(c.objs, ("obj",))
+    place = first(c.objs, ("at", "to"), {"<it>"}) or first(c.objs, ("at", "to"))
+    obj = state.held if obj in (None, "<it>", "<there>") or (obj not in c.vocab.known and state.held) else obj
+    place = state.at if place in (None, "<it>", "<there>") else place
+    if c.verb in ("throw", "toss", "discard", "dispose") and not first(c.objs, ("at", "to")):
+        place = c.vocab.one("garbagecan") or "garbagecan"
+    if not obj or not place:
+        return Read(why="PutObject without its object or place")
+    if c.purpose is not None:                # "put the plate in the fridge to chill it": cooling, as ALFRED's
+        p = verb_at(c.rest, c.purpose)
+        if p and p[0] in (HEAT, COOL, CLEAN):
+            if place != state.at:
+                steps.append((GOTO, (place,)))
+            return Read(steps + [(p[0], (obj,))])
+    if not same_place(place, state.at):
+        steps.append((GOTO, (place,)))
+    elif state.at:
+        place = state.at
+    return Read(steps + [(PUT, (obj, place))])
+
+
+def read_operation(c: Clause, action: str) -> Read:
+    """Heat, cool, clean, slice, toggle: the appliance or tool named beside the object is not the object."""
+    state, steps = c.state, []
+    implied = {x for w in IMPLIED[action] for x in (w, c.vocab.one(w))}
+    obj = first(c.objs, ("obj",), implied) or (first(c.objs, ("at",), implied) if action == TOGGLE else None)
+    if obj and obj not in c.vocab.known and obj[0] != "<" and state.held and action in (HEAT, COOL, CLEAN):
         obj = state.held            # "heat the slice" while holding the apple: what it holds
     if obj in (None, "<it>", "<there>"):
         if action == SLICE:     # slice "it": what was put down here, else where the agent went
@@ -305,12 +330,15 @@ def read_clause(toks: list[str], vocab: Vocabulary, state: State) -> Read:
             obj = state.held or (state.last_put[0] if state.last_put else None)
     if not obj:
         return Read(why=f"{action} without its object")
-    named = next((n for r, n in objs if n in implied), None)
+    named = next((n for r, n in c.objs if n in implied), None)
     if named and action in (HEAT, COOL, CLEAN):
-        place = vocab.one("sinkbasin") or "sinkbasin" if action == CLEAN else named
+        place = c.vocab.one("sinkbasin") or "sinkbasin" if action == CLEAN else named
         if place != state.at and not (action == CLEAN and state.at in implied):
             steps.append((GOTO, (place,)))
     return Read(steps + [(action, (obj,))])
+
+
+CLAUSE_READERS = {GOTO: read_goto, CARRY: read_carry, PICK: read_pick, PUT: read_put}
 
 
 def same_place(a: str | None, b: str | None) -> bool:

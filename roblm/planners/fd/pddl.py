@@ -114,31 +114,7 @@ def problem(scene: Scene, traj: Trajectory, types: ObjectTypes, prune: bool = Tr
         if o.object_id in scene.toggled_on:
             init.append(f"(isOn {n})")
     for o in movable:
-        n = pddl_name(o.object_id)
-        init.append(f"(objectType {n} {o.type}Type)")
-        info = types.get(o.type)
-        for prop, pred in (("Heatable", "heatable"), ("Coolable", "coolable"), ("Cleanable", "cleanable"),
-                           ("Sliceable", "sliceable"), ("Toggleable", "toggleable")):
-            if info is not None and info.has(prop):
-                init.append(f"({pred} {n})")
-        if o.receptacle:
-            init.append(f"(isReceptacleObject {n})")
-        holder = scene.containment.get(o.object_id)
-        outer = holder
-        if holder in scene.objects and scene.objects[holder].movable:
-            init.append(f"(inReceptacleObject {n} {pddl_name(holder)})")
-            outer = scene.containment.get(holder)
-        if outer in rec_loc:
-            loc = rec_loc[outer]
-            own = _own_location(scene, o, scene.objects[outer])
-            if own is not None:   # out of view from the receptacle's pose: the object has a location of its own
-                loc = loc_name(own)
-                locs.setdefault(loc, own)
-            init += [f"(inReceptacle {n} {pddl_name(outer)})", f"(objectAtLocation {n} {loc})"]
-        else:  # on the floor: where the agent would stand to reach it
-            lp = o.pose
-            locs.setdefault(loc_name(lp), lp)
-            init.append(f"(objectAtLocation {n} {loc_name(lp)})")
+        init += _movable_facts(o, scene, types, rec_loc, locs)
     otypes = sorted(({o.type + "Type" for o in movable + lamps} | {t.removesuffix("Sliced") + "Type" for t in _goal_types(traj)})
                     - set(DOMAIN_CONSTANTS["otype"]))
     parent = traj.pddl_params.get("parent_target", "")
@@ -151,6 +127,39 @@ def problem(scene: Scene, traj: Trajectory, types: ObjectTypes, prune: bool = Tr
     text = (f"(define (problem {pddl_name(traj.trial_id)})\n (:domain put_task)\n (:objects\n  "
             + "\n  ".join(objects) + "\n )\n (:init\n  " + "\n  ".join(init) + "\n )\n (:goal " + goal(traj) + ")\n)\n")
     return Problem(text, names, words, locs)
+
+
+def _movable_facts(o, scene: Scene, types: ObjectTypes, rec_loc: dict, locs: dict) -> list[str]:
+    """A movable object's facts: its type and properties, what holds it, and where it is (a location of its own
+    where it is out of view from its receptacle's pose; on the floor, where the agent would stand); `locs` gains the
+    locations it adds."""
+    facts = []
+    n = pddl_name(o.object_id)
+    facts.append(f"(objectType {n} {o.type}Type)")
+    info = types.get(o.type)
+    for prop, pred in (("Heatable", "heatable"), ("Coolable", "coolable"), ("Cleanable", "cleanable"),
+                       ("Sliceable", "sliceable"), ("Toggleable", "toggleable")):
+        if info is not None and info.has(prop):
+            facts.append(f"({pred} {n})")
+    if o.receptacle:
+        facts.append(f"(isReceptacleObject {n})")
+    holder = scene.containment.get(o.object_id)
+    outer = holder
+    if holder in scene.objects and scene.objects[holder].movable:
+        facts.append(f"(inReceptacleObject {n} {pddl_name(holder)})")
+        outer = scene.containment.get(holder)
+    if outer in rec_loc:
+        loc = rec_loc[outer]
+        own = _own_location(scene, o, scene.objects[outer])
+        if own is not None:   # out of view from the receptacle's pose: the object has a location of its own
+            loc = loc_name(own)
+            locs.setdefault(loc, own)
+        facts += [f"(inReceptacle {n} {pddl_name(outer)})", f"(objectAtLocation {n} {loc})"]
+    else:  # on the floor: where the agent would stand to reach it
+        lp = o.pose
+        locs.setdefault(loc_name(lp), lp)
+        facts.append(f"(objectAtLocation {n} {loc_name(lp)})")
+    return facts
 
 
 def _usable(scene: Scene, traj: Trajectory, keep: set[str], fixed: list, lamps: list) -> tuple[list, list]:

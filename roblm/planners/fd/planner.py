@@ -40,7 +40,7 @@ class FDPlanner(Planner):
         fields = {"fd_status": res.status, "fd_message": res.message[-2000:], "fd_plan": list(res.fd_plan)}
         if not res.solved:
             return Planned([res.plan_text], res.seconds, None, fields, failure=res.status)
-        if self.cfg.validate and row.get("validate", True):
+        if self.cfg.fd_validate and row.get("validate", True):
             ok, msg = validate_plan(fd_domain(self.domain), res.problem, res.fd_plan)
             fields |= {"validator_valid": ok, "validator_message": msg}
         # FD's instances, with its GotoLocation poses dropped under `visible` (a PDDL location's one pose may not

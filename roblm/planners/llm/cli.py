@@ -6,25 +6,19 @@ import json
 from pathlib import Path
 from types import SimpleNamespace
 
-from roblm.dataset.graph2nl import CONTEXT_MODES
-from roblm.dataset.samples import INSTRUCTIONS
-from roblm.options import add_options
+from roblm.dataset.options import ReadOptions, SampleOptions
+from roblm.options import add_options, pick
 from roblm.planners.llm.options import LLMOptions
 
 
 def register_prompts(sub) -> None:
     p = sub.add_parser("prompts", help="write the llm planner's prompt per sample (JSONL), to answer anywhere and "
                                        "score with --planner file")
-    p.add_argument("--data", required=True, help="output folder of `roblm prepare`")
-    p.add_argument("--splits", default="valid_seen,valid_unseen", help="comma-separated splits")
+    add_options(p, SampleOptions, only=("data", "splits", "max_samples"))
     # the llm planner's own options, as it reads them (fewshot by default: a prompt to answer anywhere)
     add_options(p, LLMOptions, only=("prompt_template", "shots", "llm_api", "answer_format"),
                 defaults={"prompt_template": "fewshot"})
-    p.add_argument("--context", default="none", choices=list(CONTEXT_MODES), help="the Graph2NL context in the prompt")
-    p.add_argument("--symbols", action="store_true", help="context in 3-letter relation symbols")
-    p.add_argument("--instructions", default="goal", choices=list(INSTRUCTIONS),
-                   help="goal; steps: the goal and ALFRED's step descriptions; first: the goal and the first of them")
-    p.add_argument("--max-samples", type=int, default=None, help="only the first N samples of each split")
+    add_options(p, ReadOptions)
     p.add_argument("--out", required=True, help="the JSONL file to write")
 
     def run(args) -> int:
@@ -32,7 +26,9 @@ def register_prompts(sub) -> None:
         from roblm.errors import UserError
         from roblm.planners.llm.options import TEMPLATES
         from roblm.planners.llm.prompts import PromptBuilder, read_template
-        splits = tuple(args.splits.split(","))
+        splits = tuple(args.splits)
+        read = ReadOptions(**pick(ReadOptions, args))
+        read.read_defaults()
         data = Path(args.data)
         try:
             missing = [s for s in splits if not (data / f"{s}.parquet").is_file()]
@@ -47,8 +43,8 @@ def register_prompts(sub) -> None:
                     raise ValueError(f"--shots {args.shots}: {data}/train.parquet (the examples' split) not found")
         except ValueError as e:
             raise UserError(str(e)) from e
-        cfg = SimpleNamespace(data=str(data.resolve()), context=args.context, symbols=args.symbols,
-                              instructions=args.instructions)
+        cfg = SimpleNamespace(data=str(data.resolve()), context=read.context, symbols=read.symbols,
+                              instructions=read.instructions)
         builder = PromptBuilder(cfg, args.prompt_template, args.shots, args.llm_api, args.answer_format)
         template = args.prompt_template if args.prompt_template in TEMPLATES else Path(args.prompt_template).name
         shots = 0 if args.prompt_template == "roblm" else args.shots
@@ -56,7 +52,7 @@ def register_prompts(sub) -> None:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(f"{args.out}.tmp")
         with open(tmp, "w") as f:
-            for split, rows in load_samples(str(data), splits, args.max_samples).items():
+            for split, rows in load_samples(str(data), splits, args.max_samples or None).items():
                 for r in rows:
                     line = {"split": split, "trial_id": r["trial_id"], "annotation": int(r["annotation"]),
                             "key": f"{split}/{r['trial_id']}/{int(r['annotation'])}", "template": template,

@@ -5,18 +5,23 @@ import json
 import sys
 from pathlib import Path
 
-from roblm.options import add_options, pick
-from roblm.planners.lm.options import ENSEMBLE_HELP, TrainOptions, add_decoding_args, decoding_config
+from roblm.options import add_options, add_progress_flag, pick
+from roblm.dataset.options import SampleOptions
+from roblm.planners.lm.options import CheckpointOptions, TrainOptions, add_decoding_args, decoding_config
 
 
 def register_train(sub) -> None:
     p = sub.add_parser("train", help="train a RobLM checkpoint on a prepared dataset")
+    add_options(p, SampleOptions, only=("data",), defaults={"data": None})
     add_options(p, TrainOptions)
-    p.add_argument("--no-progress", action="store_true")
+    add_progress_flag(p)
 
     def run(args) -> int:
+        from roblm.errors import UserError
         from roblm.planners.lm.train import train
-        r = train(TrainOptions(**pick(TrainOptions, args), progress=not args.no_progress))
+        if not args.data:
+            raise UserError("--data: the output folder of `roblm prepare` to train on")
+        r = train(TrainOptions(args.data, **pick(TrainOptions, args), progress=not args.no_progress))
         print(json.dumps({k: r[k] for k in ("train_samples", "steps_done", "history", "seconds", "measured")
                           if k in r}, indent=2))
         return 0
@@ -25,14 +30,12 @@ def register_train(sub) -> None:
 
 def register_generate(sub) -> None:
     p = sub.add_parser("generate", help="plans for goals (given, or a prepared split), one JSON line each")
-    p.add_argument("--checkpoint", required=True, help="checkpoint folder from `roblm train`")
-    p.add_argument("--ensemble", default="", metavar="CKPT[,CKPT...]", help=ENSEMBLE_HELP)
+    add_options(p, CheckpointOptions)
     p.add_argument("--goal", action="append", default=[], help="a goal text (repeatable)")
-    p.add_argument("--context", default="", help="with --goal: the context text (Graph2NL)")
+    p.add_argument("--context-text", default="", help="with --goal: the context text (Graph2NL)")
     p.add_argument("--objects", default="", help="with --goal --constrained: comma-separated allowed argument words")
-    p.add_argument("--data", default=None, help="instead of --goal: output folder of `roblm prepare`")
-    p.add_argument("--splits", default="valid_unseen", help="with --data")
-    p.add_argument("--max-samples", type=int, default=None, help="with --data: the first N annotations")
+    # instead of --goal: the prepared samples (--data), each split's first --max-samples
+    add_options(p, SampleOptions, only=("data", "splits", "max_samples"), defaults={"data": None})
     add_decoding_args(p)
     p.add_argument("--out", default=None, help="JSON lines file (default: stdout)")
 
@@ -43,7 +46,9 @@ def register_generate(sub) -> None:
         from roblm.planners.lm.generate import generate, generate_for
         from roblm.planners.lm.ensemble import load_models
         cfg = decoding_config(args)
-        ensemble = [c for c in args.ensemble.split(",") if c]
+        ensemble = list(args.ensemble)
+        if not args.checkpoint:
+            raise UserError("--checkpoint: a checkpoint folder from roblm train")
         if ensemble and (cfg.decoding == "beam" or cfg.decoder != "roblm"):
             raise UserError("--ensemble: roblm's loop only (--decoding greedy or sample, --decoder roblm)")
         for option, c in [("--checkpoint", args.checkpoint)] + [("--ensemble", c) for c in ensemble]:
@@ -56,7 +61,7 @@ def register_generate(sub) -> None:
         if args.data:   # the prepared rows, exactly as `roblm evaluate` prompts them
             from roblm.dataset.samples import context_column, domain_words, load_samples
             col = context_column(training.get("context", "none"), training.get("symbols", False))
-            rows = [r for rs in load_samples(args.data, tuple(args.splits.split(",")), args.max_samples).values()
+            rows = [r for rs in load_samples(args.data, tuple(args.splits), args.max_samples or None).values()
                     for r in rs]
             texts, seconds = generate_for(m, rows, col, cfg, domain_words(rows), training.get("instructions", "goal"))
             keys = [{"split": r["split"], "trial_id": r["trial_id"], "annotation": int(r["annotation"])} for r in rows]
@@ -64,7 +69,7 @@ def register_generate(sub) -> None:
             allowed = frozenset(w.strip().lower() for w in args.objects.split(",") if w.strip())
             if args.constrained and not allowed:
                 raise UserError("--constrained with --goal needs --objects")
-            g = generate(m, [(goal, args.context) for goal in args.goal], cfg,
+            g = generate(m, [(goal, args.context_text) for goal in args.goal], cfg,
                          [allowed] * len(args.goal) if cfg.constrained else None)
             texts, seconds = g.texts, g.seconds
             keys = [{"goal": goal} for goal in args.goal]

@@ -36,6 +36,46 @@ def sample_tokens(scores: torch.Tensor, top_k: int, top_p: float) -> torch.Tenso
 
 
 @torch.no_grad()
+def _grammar_mask(scores: torch.Tensor, rows: list[int], states: list, constraint: Constraint, n: int,
+                  eos: int) -> torch.Tensor:
+    """`scores` (one line per row of `rows`) with every token the grammar does not allow there masked out."""
+    g, ri, ti = constraint.grammar, [], []
+    for k, r in enumerate(rows):
+        allowed = g.allowed(states[r], constraint.args[r // n]) or [eos]   # nothing to name: the plan ends
+        ri.extend([k] * len(allowed))
+        ti.extend(allowed)
+    mask = torch.full_like(scores, float("-inf"))
+    mask[torch.tensor(ri, device=scores.device), torch.tensor(ti, device=scores.device)] = 0.0
+    return scores + mask
+
+
+def _with_forced(g, state, token: int, args, room: int, eos: int) -> tuple[list[int], object]:
+    """The chosen token and what the grammar then forces, which joins the same model call (a step's number and
+    dot, `(`, `)` or `,`), at most `room` tokens; and the grammar's state after them."""
+    new = [token]
+    state = g.advance(state, token, args)
+    while len(new) < room:
+        allowed = g.allowed(state, args)
+        if len(allowed) != 1:
+            break
+        new.append(allowed[0])
+        if allowed[0] == eos:
+            break
+        state = g.advance(state, allowed[0], args)
+    return new, state
+
+
+def _block(feed: dict[int, list[int]], rows: int, pad: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """The tokens each row feeds next, right-padded into one block, and the mask of its real ones."""
+    width = max(len(v) for v in feed.values())
+    block = torch.full((rows, width), pad, dtype=torch.long)
+    real = torch.zeros((rows, width), dtype=torch.long)
+    for j, toks in feed.items():
+        block[j, :len(toks)] = torch.tensor(toks)
+        real[j, :len(toks)] = 1
+    return block, real
+
+
 def decode(model, ids: torch.Tensor, att: torch.Tensor, cache, n: int, max_new_tokens: int, eos: int, pad: int,
            sample: tuple[int, float] | None = None, track: bool = False, constraint: Constraint | None = None) -> Decoded:
     """Plans for left-padded prompts `ids` (`att` their mask), `n` rows per prompt; `sample`: (top_k, top_p), else
@@ -61,15 +101,7 @@ def decode(model, ids: torch.Tensor, att: torch.Tensor, cache, n: int, max_new_t
         live = [j for j, r in enumerate(present) if not done[r]]
         scores = logits[live]
         if g is not None:
-            ri, ti = [], []
-            for k, j in enumerate(live):
-                r = present[j]
-                allowed = g.allowed(states[r], constraint.args[r // n]) or [eos]   # nothing to name: the plan ends
-                ri.extend([k] * len(allowed))
-                ti.extend(allowed)
-            mask = torch.full_like(scores, float("-inf"))
-            mask[torch.tensor(ri, device=dev), torch.tensor(ti, device=dev)] = 0.0
-            scores = scores + mask
+            scores = _grammar_mask(scores, [present[j] for j in live], states, constraint, n, eos)
         chosen = sample_tokens(scores, *sample) if sample else scores.argmax(-1)
         if logprob is not None:
             lp = torch.log_softmax(scores, dim=-1).gather(-1, chosen[:, None]).squeeze(-1).double().cpu()
@@ -79,17 +111,8 @@ def decode(model, ids: torch.Tensor, att: torch.Tensor, cache, n: int, max_new_t
             r = present[j]
             new = [t]
             if g is not None and t != eos:
-                args = constraint.args[r // n]
-                states[r] = g.advance(states[r], t, args)
-                # what the grammar forces next joins this call: a step's number and dot, `(`, `)` or `,`
-                while len(out[r]) + len(new) < max_new_tokens:
-                    allowed = g.allowed(states[r], args)
-                    if len(allowed) != 1:
-                        break
-                    new.append(allowed[0])
-                    if allowed[0] == eos:
-                        break
-                    states[r] = g.advance(states[r], allowed[0], args)
+                new, states[r] = _with_forced(g, states[r], t, constraint.args[r // n], max_new_tokens - len(out[r]),
+                                              eos)
             new = new[:max_new_tokens - len(out[r])]
             out[r].extend(new)
             if new[-1] == eos or len(out[r]) >= max_new_tokens:
@@ -98,22 +121,15 @@ def decode(model, ids: torch.Tensor, att: torch.Tensor, cache, n: int, max_new_t
                 feed[j] = new
         if not feed:
             break
-        finished = len(present) - len(feed)
-        if finished and finished >= DROP_SHARE * len(present):
+        if len(present) - len(feed) >= max(1, DROP_SHARE * len(present)):   # the finished rows leave the batch
             keep = sorted(feed)
             cache.batch_select_indices(torch.tensor(keep, device=dev))
-            att, nxt = att[keep], nxt[keep]
+            att, nxt, present = att[keep], nxt[keep], [present[j] for j in keep]
             feed = {k: feed[j] for k, j in enumerate(keep)}
-            present = [present[j] for j in keep]
-        width = max(len(v) for v in feed.values())
-        block = torch.full((len(present), width), pad, dtype=torch.long)
-        real = torch.zeros((len(present), width), dtype=torch.long)
-        for j, toks in feed.items():
-            block[j, :len(toks)] = torch.tensor(toks)
-            real[j, :len(toks)] = 1
+        block, real = _block(feed, len(present), pad)
         lengths = real.sum(-1).to(dev)
         att = torch.cat([att, real.to(dev)], dim=1)
-        positions = nxt[:, None] + torch.arange(width, device=dev)[None, :]
+        positions = nxt[:, None] + torch.arange(block.shape[1], device=dev)[None, :]
         step = model(input_ids=block.to(dev), attention_mask=att, position_ids=positions, cache=cache,
                      use_cache=True).logits
         # each row's next choice reads the logits after its last real token (a finished row's are unused)

@@ -8,12 +8,21 @@ from roblm.errors import MissingInput
 from roblm.options import OptionError, add_options, opt, pick, required
 
 from roblm.dataset.graph2nl import CONTEXT_MODES
+from roblm.dataset.options import ReadOptions
 from roblm.dataset.samples import INSTRUCTIONS
 
 DECODINGS = ("greedy", "sample", "beam")
 DECODERS = ("roblm", "transformers")
 ENSEMBLE_HELP = ("more checkpoints of the same tokenizer and training settings, comma-separated: each token is "
                  "chosen from the mean of every checkpoint's log-probabilities (roblm's loop: greedy or sample)")
+
+
+@dataclass
+class CheckpointOptions:
+    """Which RobLM checkpoint plans (with an ensemble's further members)."""
+
+    checkpoint: str | None = opt("", "checkpoint folder from `roblm train` (--planner roblm)")
+    ensemble: tuple = opt((), ENSEMBLE_HELP, metavar="CKPT[,CKPT...]")
 
 
 @dataclass
@@ -46,16 +55,12 @@ def decoding_config(args) -> GenerationConfig:
 
 
 @dataclass
-class TrainOptions:
-    """`roblm train`'s options: the data, the model to start from, and the schedule."""
+class TrainOptions(ReadOptions):
+    """`roblm train`'s options: the data, what the model reads (ReadOptions), the model to start from, and the
+    schedule."""
 
-    data: str = required("output folder of `roblm prepare`")
+    data: str                             # --data (SampleOptions')
     out: str = required("checkpoint folder (save_pretrained, safetensors)")
-    context: str = opt("none", "the Graph2NL context the model reads", choices=CONTEXT_MODES)
-    symbols: bool = opt(False, "context in 3-letter relation symbols instead of words")
-    instructions: str = opt("goal", "goal: the goal sentence; steps: the goal and ALFRED's step-by-step descriptions "
-                            "(Goal <SEP> Steps [<SEP> Context] <BOS> Plan); first: the goal and the first step's "
-                            "description alone, in the same place", choices=INSTRUCTIONS)
     model: str | None = opt(None, "pretrained weights: HF id (gpt2) or local folder (or --model-config)")
     model_config: str | None = opt(None, "build GPT-2 from a preset: tiny, small, medium, gpt2-124m (or --model)")
     symbol_tokens: bool = opt(False, "add the 64 relation symbols as single tokens")
@@ -80,6 +85,7 @@ class TrainOptions:
     progress: bool = True
 
     def __post_init__(self):
+        self.read_defaults()
         if (self.model is None) == (self.model_config is None):
             raise OptionError("--model or --model-config: the weights to start from, or a preset to build (one)")
         for name, choices in (("loss", ("plan", "all")), ("instructions", INSTRUCTIONS), ("context", CONTEXT_MODES)):

@@ -5,7 +5,7 @@ import json
 import math
 import random
 import time
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -82,43 +82,22 @@ def train(opts: TrainOptions) -> dict:
     np.random.seed(opts.seed)
     torch.manual_seed(opts.seed)
     t0 = time.perf_counter()
-    data = Path(opts.data)
     col = context_column(opts.context, opts.symbols)
-    train_df = storage.read_parquet(data / "train.parquet")
-    if opts.max_train_samples:
-        train_df = train_df.sample(n=min(opts.max_train_samples, len(train_df)), random_state=opts.seed)
-    valid_df = storage.read_parquet(data / "valid_seen.parquet") if (data / "valid_seen.parquet").is_file() else train_df[:0]
-    train_texts, valid_texts = _texts(train_df, col, opts.instructions), _texts(valid_df, col, opts.instructions)[: opts.eval_samples]
-
+    train_texts, valid_texts, valid_df = _texts_of(opts, col)
     out = Path(opts.out)
     resume_dir = out.with_name(out.name + RESUME)   # beside the export, so the checkpoint folder is the model alone
     pretrained = opts.model is not None
     epochs = opts.epochs if opts.epochs is not None else (2.0 if pretrained else 4.0)
     lr = opts.lr if opts.lr is not None else (5e-5 if pretrained else 1e-3)
-    if (resume_dir / "model.safetensors").is_file():
-        m, _ = load_checkpoint(resume_dir)
-    elif pretrained:
-        m = load_pretrained(opts.model, opts.symbol_tokens)
-    else:
-        tok = train_tokenizer((f"{g} {s} {c} {p}" for g, c, p, s in train_texts), opts.vocab_size, opts.symbol_tokens)
-        m = LoadedModel(build_model(opts.model_config, tok, n_positions=max(opts.max_length, 64), seed=opts.seed),
-                        tok, opts.model_config)
-    tok = m.tokenizer
-    enc = lambda texts: [encode_sample(tok, g, c, p, s) for g, c, p, s in texts]
+    m = _starting_model(opts, resume_dir, train_texts)
+    enc = lambda texts: [encode_sample(m.tokenizer, g, c, p, s) for g, c, p, s in texts]   # noqa: E731
     train_s = [s for s in enc(train_texts) if len(s[0]) <= opts.max_length]
-    dropped = len(train_texts) - len(train_s)
     valid_s = [s for s in enc(valid_texts) if len(s[0]) <= opts.max_length]
-
     per_epoch = math.ceil(len(train_s) / opts.batch_size)
     total_steps = max(1, int(per_epoch * epochs))
-    model = m.model
-    model.to(opts.device or ("cuda" if torch.cuda.is_available() else "cpu"))
-    model.train()
-    no_decay = [p for n, p in model.named_parameters() if p.ndim < 2]
-    decay = [p for n, p in model.named_parameters() if p.ndim >= 2]
-    optim = torch.optim.AdamW([{"params": decay, "weight_decay": opts.weight_decay},
-                               {"params": no_decay, "weight_decay": 0.0}], lr=lr)
-    sched = get_linear_schedule_with_warmup(optim, int(opts.warmup * total_steps), total_steps)
+    m.model.to(opts.device or ("cuda" if torch.cuda.is_available() else "cpu"))
+    m.model.train()
+    optim, sched = _optimizer(m.model, opts, lr, total_steps)
     step, history = 0, []
     if (resume_dir / "optimizer.safetensors").is_file():
         state = json.loads((resume_dir / "state.json").read_text())
@@ -126,41 +105,19 @@ def train(opts: TrainOptions) -> dict:
         _load_optimizer(optim, resume_dir / "optimizer.safetensors", state["optimizer"])
         sched.load_state_dict(state["scheduler"])
     training = {**asdict(opts), "epochs": epochs, "lr": lr, "total_steps": total_steps, "source": m.source,
-                "context_column": col, "train_samples": len(train_s), "dropped_too_long": dropped}
+                "context_column": col, "train_samples": len(train_s), "dropped_too_long": len(train_texts) - len(train_s)}
     # the steps this call makes: --max-steps stops before the schedule's end (which stays what it was set for)
     bar = progress(total=min(total_steps, opts.max_steps or total_steps), initial=step, desc="train",
                    enabled=opts.progress)
-    stopped_early = False
-    epoch = step // per_epoch
-    loss = torch.tensor(float("nan"))
-    while step < total_steps:
-        order = _batches([len(s[0]) for s in train_s], opts.batch_size, random.Random(opts.seed + epoch))
-        for b_idx, batch in enumerate(order):
-            if epoch * per_epoch + b_idx < step:
-                continue   # resumed: these were done
-            if step >= total_steps:
-                break
-            b = collate([train_s[i] for i in batch], tok.pad_token_id, opts.loss, model.device)
-            loss = model(**b).loss
-            loss.backward()
-            torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
-            optim.step()
-            sched.step()
-            optim.zero_grad(set_to_none=True)
-            step += 1
-            bar.update(1)
-            bar.set_postfix(loss=f"{loss.item():.3f}")
-            if (opts.max_minutes and time.perf_counter() - t0 > opts.max_minutes * 60) or \
-                    (opts.max_steps and step >= opts.max_steps):
-                stopped_early = True
-                break
+    fit = _Fit(m, opts, train_s, per_epoch, total_steps, optim, sched, bar, t0)
+    stopped_early, epoch, loss = False, step // per_epoch, torch.tensor(float("nan"))
+    while step < total_steps and not stopped_early:
+        step, stopped_early, loss = fit.epoch(epoch, step, loss)
         epoch += 1
         ev = evaluation_loss(m, valid_s, opts.batch_size, opts.loss) if valid_s else float("nan")
         history.append({"epoch": epoch, "step": step, "train_loss": loss.item(), "valid_seen_loss": ev,
                         "seconds": round(time.perf_counter() - t0, 1)})
         _save_resume(m, optim, sched, step, history, resume_dir, training)
-        if stopped_early:
-            break
     bar.close()
     training |= {"steps_done": step, "history": history, "stopped_early": stopped_early,
                  "seconds": round(time.perf_counter() - t0, 1)}
@@ -169,6 +126,80 @@ def train(opts: TrainOptions) -> dict:
                                                  opts.instructions)
     save_checkpoint(m, out, training)
     return training
+
+
+def _texts_of(opts: TrainOptions, col: str | None) -> tuple[list, list, pd.DataFrame]:
+    """The training split's samples (a seeded subsample with --max-train-samples), the first --eval-samples of
+    valid_seen, and valid_seen's rows (for the model card)."""
+    data = Path(opts.data)
+    train_df = storage.read_parquet(data / "train.parquet")
+    if opts.max_train_samples:
+        train_df = train_df.sample(n=min(opts.max_train_samples, len(train_df)), random_state=opts.seed)
+    valid_df = (storage.read_parquet(data / "valid_seen.parquet") if (data / "valid_seen.parquet").is_file()
+                else train_df[:0])
+    return (_texts(train_df, col, opts.instructions), _texts(valid_df, col, opts.instructions)[: opts.eval_samples],
+            valid_df)
+
+
+def _starting_model(opts: TrainOptions, resume_dir: Path, train_texts: list) -> LoadedModel:
+    """A stopped run's model, else the pretrained weights, else a preset built with a tokenizer trained on the
+    training texts."""
+    if (resume_dir / "model.safetensors").is_file():
+        return load_checkpoint(resume_dir)[0]
+    if opts.model is not None:
+        return load_pretrained(opts.model, opts.symbol_tokens)
+    tok = train_tokenizer((f"{g} {s} {c} {p}" for g, c, p, s in train_texts), opts.vocab_size, opts.symbol_tokens)
+    return LoadedModel(build_model(opts.model_config, tok, n_positions=max(opts.max_length, 64), seed=opts.seed),
+                       tok, opts.model_config)
+
+
+def _optimizer(model, opts: TrainOptions, lr: float, total_steps: int):
+    """AdamW (no weight decay on biases and norms) with a linear schedule after --warmup."""
+    no_decay = [p for n, p in model.named_parameters() if p.ndim < 2]
+    decay = [p for n, p in model.named_parameters() if p.ndim >= 2]
+    optim = torch.optim.AdamW([{"params": decay, "weight_decay": opts.weight_decay},
+                               {"params": no_decay, "weight_decay": 0.0}], lr=lr)
+    return optim, get_linear_schedule_with_warmup(optim, int(opts.warmup * total_steps), total_steps)
+
+
+@dataclass
+class _Fit:
+    """What an epoch of optimizer steps works with."""
+
+    m: LoadedModel
+    opts: TrainOptions
+    train_s: list
+    per_epoch: int
+    total_steps: int
+    optim: object
+    sched: object
+    bar: object
+    t0: float
+
+    def epoch(self, epoch: int, step: int, loss):
+        """Epoch `epoch`'s steps from `step` (a resumed run's earlier ones skipped): the step reached, whether
+        --max-minutes or --max-steps stopped it, the last loss."""
+        opts, model = self.opts, self.m.model
+        order = _batches([len(s[0]) for s in self.train_s], opts.batch_size, random.Random(opts.seed + epoch))
+        for b_idx, batch in enumerate(order):
+            if epoch * self.per_epoch + b_idx < step:
+                continue   # resumed: these were done
+            if step >= self.total_steps:
+                break
+            b = collate([self.train_s[i] for i in batch], self.m.tokenizer.pad_token_id, opts.loss, model.device)
+            loss = model(**b).loss
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
+            self.optim.step()
+            self.sched.step()
+            self.optim.zero_grad(set_to_none=True)
+            step += 1
+            self.bar.update(1)
+            self.bar.set_postfix(loss=f"{loss.item():.3f}")
+            if (opts.max_minutes and time.perf_counter() - self.t0 > opts.max_minutes * 60) or \
+                    (opts.max_steps and step >= opts.max_steps):
+                return step, True, loss
+        return step, False, loss
 
 
 def measured_accuracy(m: LoadedModel, rows: list[dict], col: str | None, instructions: str) -> dict:
