@@ -42,10 +42,14 @@ class Deadline:
         self.timer.daemon = True
 
     def __enter__(self):
-        if Deadline.aborted.is_set():
-            raise KeyboardInterrupt
         with Deadline.lock:
             Deadline.live.add(self)
+        # checked once live: abort_all sets the flag before it reads who is live, so either it ends this attempt or
+        # this attempt sees the flag (checked before joining, one could start after abort_all had looked)
+        if Deadline.aborted.is_set():
+            with Deadline.lock:
+                Deadline.live.discard(self)
+            raise KeyboardInterrupt
         Deadline.local.current = self
         self.timer.start()
         return self
