@@ -62,8 +62,8 @@ class ShardLoop:
         while self.pending is not None or self.running:
             while self.pending is not None and len(self.running) < self.workers.limit:
                 (i, shard, rows), self.pending = self.pending, next(self.todo, None)
+                self.begun.setdefault(i, time.perf_counter())   # (before: here a shard runs inside submit)
                 self.running[self.workers.submit(self.infos[i].run_id, self.cfgs[i], rows)] = (i, shard, rows)
-                self.begun.setdefault(i, time.perf_counter())
             for handle in self.workers.ready(list(self.running)):
                 self.collect(handle)
                 bar.update(1)
