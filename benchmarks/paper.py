@@ -59,7 +59,9 @@ PAPER = {
 # where roblm's figure differs from the paper's by more than noise, why (one line each, under the table)
 WHY = {
     "accuracy": "Lower than the paper's: the model size (a tiny preset trained from scratch at fixed steps on 2 CPU "
-                "cores, not 124M pretrained GPT-2 for 2 epochs); the paper reports no whole-task success.",
+                "cores, not 124M pretrained GPT-2 for 2 epochs); the paper reports no whole-task success. `full` (the "
+                "whole scene, up to 768 tokens, 1,000 steps) writes one plan whatever the goal: the tiny model does "
+                "not learn to read the goal past that much context.",
     "subtask": "The judge and the grounding: a sub-task succeeds here when the simulated step does, under the "
                "`visible` reach rule (THOR's 1.5 m camera view) and ALFRED's own goal conditions, with each word "
                "grounded to an instance by roblm; the paper's simulator and grounding are its own, and its baseline's "

@@ -46,3 +46,29 @@ def test_make_paper_runs_every_step_writes_every_table_and_resumes(tmp_path):
     (tmp_path / "other.json").write_text(json.dumps(doc))
     other = _paper(out, "--models", "none,full,first_instruction", "--check", str(tmp_path / "other.json"))
     assert other.returncode == 1 and "/runs/fd/valid_seen/success: -1.0 !=" in other.stdout
+
+
+def _paper_module():
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("paper_bench", ROOT / "benchmarks" / "paper.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_committed_paper_run_holds_every_table_and_every_readme_figure():
+    """benchmarks/results/paper.json, one full `make paper` run (its machine and time named): paper.md made from it
+    holds every table beside the paper's numbers, with a line on why they differ, and every RobLM figure the
+    README shows."""
+    import re
+    paper = _paper_module()
+    doc = json.loads((ROOT / "benchmarks" / "results" / "paper.json").read_text())
+    assert doc["scale"] == "paper" and doc["machine"] and doc["seconds_total"] > 0
+    assert set(paper.MODELS) | {"fd"} <= set(doc["runs"]) and all(
+        doc["runs"][n][s]["n"] > 800 for n in (*paper.MODELS, "fd") for s in paper.SPLITS)
+    md = paper.markdown(doc)
+    assert all(s in md for s in SECTIONS) and all(why in md for why in paper.WHY.values())
+    readme = (ROOT / "README.md").read_text()
+    rows = [line for line in readme.splitlines() if line.startswith("| RobLM")]
+    figures = [f for line in rows for f in re.findall(r"\b0\.\d{3}\b", line)]
+    assert rows and figures and [f for f in figures if f not in md] == []
