@@ -110,11 +110,12 @@ class TextWorldGame:
         self.expert = "expert_plan" in request.extras or request.policy_commands
         self.plan: list[str] = []
         self._start_plan: list[str] | None = None
+        self._data: dict | None = None
 
     def load(self, gamefile: str) -> None:
         if self.gamefile != gamefile:
             self.game, self.gamefile = load(gamefile, self.logic), gamefile
-            self._start_plan = None
+            self._start_plan = self._data = None
 
     def _infos(self, won: bool, command: str | None) -> dict:
         g, r = self.game, self.request
@@ -141,7 +142,9 @@ class TextWorldGame:
 
     def _replanned(self) -> list[str]:
         from roblm.env.alfworld_expert import plan_from
-        return plan_from(self.game, game_data(self.gamefile, self.logic)) or []
+        if self._data is None:   # the game file's texts, read once a game (Fast Downward's domain and problem)
+            self._data = game_data(self.gamefile, self.logic)
+        return plan_from(self.game, self._data) or []
 
     def step(self, command: str) -> tuple[str, int, bool, dict]:
         admitted = self.expert and str(command).strip() in self.game.admissible

@@ -161,8 +161,6 @@ class EvalConfig(ConfigOptions, LoopOptions, GenerationConfig):
             raise OptionError("--data: a `roblm prepare` folder is needed to evaluate annotations")
         if not self.data and not self.alfred:
             raise OptionError("--alfred: no trajectories without it (or --data)")
-        if self.planner == "roblm":
-            self.checkpoint = absolute(self.checkpoint, "--checkpoint")
         self.ensemble = tuple(self.ensemble)
         if self.ensemble:
             self._check_ensemble()
@@ -182,18 +180,18 @@ class EvalConfig(ConfigOptions, LoopOptions, GenerationConfig):
         layouts = self.layouts or (os.path.join(self.alfred, "layouts") if self.alfred else "")
         self.layouts = layouts if layouts and (scenes or os.path.exists(layouts)) else None
         self.data = self.data or None
-        if self.planner != "roblm":   # (a folder the planner never reads decides nothing)
-            self.checkpoint = self.checkpoint or None
-        elif not (self.checkpoint and storage.is_file(storage.join(absolute(self.checkpoint, "--checkpoint"),
-                                                                     "model.safetensors"))):
+        # (a folder a planner other than roblm never reads decides nothing)
+        self.checkpoint = absolute(self.checkpoint, "--checkpoint") if self.checkpoint and self.planner == "roblm" \
+            else self.checkpoint or None
+        if self.planner == "roblm" and not (self.checkpoint and
+                                            storage.is_file(storage.join(self.checkpoint, "model.safetensors"))):
             raise OptionError("--planner roblm needs --checkpoint, a folder from roblm train with model.safetensors"
                               + (f" ({self.checkpoint} holds none)" if self.checkpoint else ""))
         self._typed_groups()
         trained = self.checkpoint if self.planner == "roblm" else llm_checkpoint(self.planner, self.llm)
         if trained:
             self.context, self.symbols, self.instructions = resolve_context(
-                absolute(trained, "--checkpoint"), self.context or None, self.symbols, self.force_context,
-                self.instructions or None)
+                trained, self.context or None, self.symbols, self.force_context, self.instructions or None)
         else:
             self.read_defaults()
 

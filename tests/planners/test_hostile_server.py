@@ -198,8 +198,8 @@ def test_sigint_during_a_pending_request_ends_the_run_within_seconds_and_it_resu
             "--layouts", str(LAYOUTS), "--planner", "llm", "--llm-model", "m", "--prompt-template", "fewshot",
             "--shots", "0", "--llm-cache", "off", "--splits", "valid_seen", "--max-samples", "6", "--shard-size", "2",
             "--out", str(tmp_path / "int"), "--request-timeout", "300", "--max-retries", "4"]
-    p = subprocess.Popen(args + ["--endpoint", h.endpoint], cwd=ROOT, stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(args + ["--endpoint", h.endpoint], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True, env={**os.environ, "PYTHONFAULTHANDLER": "1"})   # (SIGABRT: every thread's stack)
     deadline = time.time() + 120
     while h.requests == 0 and time.time() < deadline and p.poll() is None:
         time.sleep(0.2)
@@ -208,9 +208,14 @@ def test_sigint_during_a_pending_request_ends_the_run_within_seconds_and_it_resu
     p.send_signal(signal.SIGINT)
     try:
         _, err = p.communicate(timeout=20)
-    except subprocess.TimeoutExpired:
-        p.kill()
-        pytest.fail("still running 20 s after SIGINT")
+    except subprocess.TimeoutExpired:   # where it waits, said: faulthandler prints each thread's stack on SIGABRT
+        p.send_signal(signal.SIGABRT)
+        try:
+            err = p.communicate(timeout=20)[1]
+        except subprocess.TimeoutExpired:
+            p.kill()
+            err = ""
+        pytest.fail("still running 20 s after SIGINT; its threads:\n" + err[-8000:])
     assert p.returncode == 130 and "interrupted" in err and time.perf_counter() - t0 < 20
     ok = hostile("ok")
     r = subprocess.run(args + ["--endpoint", ok.endpoint, "--resume"], cwd=ROOT, capture_output=True, text=True)
