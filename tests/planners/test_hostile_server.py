@@ -198,8 +198,11 @@ def test_sigint_during_a_pending_request_ends_the_run_within_seconds_and_it_resu
             "--layouts", str(LAYOUTS), "--planner", "llm", "--llm-model", "m", "--prompt-template", "fewshot",
             "--shots", "0", "--llm-cache", "off", "--splits", "valid_seen", "--max-samples", "6", "--shard-size", "2",
             "--out", str(tmp_path / "int"), "--request-timeout", "300", "--max-retries", "4"]
+    # SIGINT's default action restored in the child: a suite started in the background (`make test &`, nohup, a CI
+    # step's shell without job control) ignores SIGINT, the child inherits that, and Python then keeps ignoring it
     p = subprocess.Popen(args + ["--endpoint", h.endpoint], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True, env={**os.environ, "PYTHONFAULTHANDLER": "1"})   # (SIGABRT: every thread's stack)
+                         text=True, env={**os.environ, "PYTHONFAULTHANDLER": "1"},   # (SIGABRT: every thread's stack)
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 120
     while h.requests == 0 and time.time() < deadline and p.poll() is None:
         time.sleep(0.2)
