@@ -154,7 +154,10 @@ def record(data: Path, walks: int, steps: int, out: Path, jobs: int, finish: boo
         if part.exists():
             for line in part.read_text().splitlines():
                 rec = json.loads(line)
-                done[logic][rec["game"]] = rec
+                if "error" not in rec and len(rec["walks"]) - 1 < walks:   # made with fewer walks: extended
+                    base[logic][rec["game"]] = rec
+                else:
+                    done[logic][rec["game"]] = rec
         for g, r in base[logic].items():   # recorded with enough walks: kept as it is
             if g not in done[logic] and len(r["walks"]) - 1 >= walks:
                 done[logic][g] = r
