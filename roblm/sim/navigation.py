@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import functools
+import gc
 from dataclasses import dataclass
 
 import networkx as nx
@@ -49,18 +50,20 @@ class Navigator:
         cells.add_edges_from(((x, z), (x + dx, z + dz)) for (x, z) in self.grid for dx, dz in ((1, 0), (0, 1))
                              if (x + dx, z + dz) in self.grid)
         comps = sorted(nx.connected_components(cells), key=lambda c: (-len(c), min(c)))
+        # each cell's piece, looked up (a union of every other piece per piece was quadratic in the pieces)
+        piece_of = {c: j for j, comp in enumerate(comps) for c in comp}
         n = 0
         for i, comp in enumerate(comps[1:], 1):
-            others = set().union(*(c for j, c in enumerate(comps) if j != i))
             best = None
             for (x, z) in sorted(comp):
                 for r, (dx, dz) in STEP.items():
                     for k in range(2, max_gap + 2):
-                        if (x + k * dx, z + k * dz) in others:
+                        j = piece_of.get((x + k * dx, z + k * dz))
+                        if j is not None and j != i:   # another piece
                             if best is None or k < best[0]:
                                 best = (k, (x, z), r)
                             break
-                        if (x + k * dx, z + k * dz) in comp:
+                        if j == i:
                             break
             if best is None:
                 continue
@@ -119,4 +122,12 @@ class Navigator:
 
 @functools.lru_cache(maxsize=256)
 def navigator(floor_plan: str, grid: frozenset[tuple[int, int]]) -> Navigator:
-    return Navigator(grid)
+    # a floor plan's graph is some 10^4 small dicts, none in a cycle: the cyclic collector's passes while they are
+    # made (over them and every object the run already holds) took half the time of building it
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        return Navigator(grid)
+    finally:
+        if collecting:
+            gc.enable()
