@@ -263,7 +263,7 @@ def markdown(doc: dict) -> str:
                    for n in ("first_instruction", "none", "fd")]), ""]
     sp = doc["speed"]
     out += ["## Inference speed (iterations per second, after loading)", "",
-            f"Planner seconds per sample, one sample at a time (Fast Downward: one problem at a time in its run), "
+            f"Plans per second, one sample at a time (Fast Downward: one problem at a time in its run), "
             f"this machine ({doc['machine']}), beside the paper's ({PAPER['speed_it_per_s']['machine']}); in "
             f"batches of 64, as the evaluation runs decode, in the last column.", ""]
     out += [table(["planner", "it/s here", "it/s paper", "samples/s in batches of 64"],
