@@ -96,6 +96,11 @@ def main() -> None:
                            "ratio_steps": round(ours["steps_per_s"] / theirs["steps_per_s"], 1),
                            "ratio_reset": round(theirs["reset_ms"] / ours["reset_ms"], 1)}
         print(json.dumps(result["speed"]))
+    else:   # the replay alone: the speed figures of the last run that measured them kept, with where they were made
+        last = ROOT / "benchmarks" / "results" / "alfworld_files.json"
+        old = json.loads(last.read_text()) if last.exists() else {}
+        if "speed" in old:
+            result["speed"] = dict(old["speed"], measured_on=old["speed"].get("measured_on", old.get("machine")))
     save("alfworld_files", result)
 
 
