@@ -21,7 +21,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.common import save  # noqa: E402
+from benchmarks.common import RESULTS, save  # noqa: E402
 from roblm.env.alfworld_files import LOGICS, load, read_transcripts, replay  # noqa: E402
 
 DATA = ROOT / "tests" / "data" / "alfworld_files"
@@ -97,7 +97,7 @@ def main() -> None:
                            "ratio_reset": round(theirs["reset_ms"] / ours["reset_ms"], 1)}
         print(json.dumps(result["speed"]))
     else:   # the replay alone: the speed figures of the last run that measured them kept, with where they were made
-        last = ROOT / "benchmarks" / "results" / "alfworld_files.json"
+        last = RESULTS / "alfworld_files.json"
         old = json.loads(last.read_text()) if last.exists() else {}
         if "speed" in old:
             result["speed"] = dict(old["speed"], measured_on=old["speed"].get("measured_on", old.get("machine")))
